@@ -1,0 +1,1 @@
+"""omnisurf console package."""

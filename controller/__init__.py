@@ -1,0 +1,1 @@
+"""omnisurf's control law: whole-body force-controlled surface tracking (pure numpy + pinocchio)."""

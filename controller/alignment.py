@@ -1,0 +1,73 @@
+"""Tool perpendicularity: drive the contact-point torques to zero (paper eq. 8).
+
+    φ̇_x = K τ_x,   φ̇_y = K τ_y
+
+A dome pad pressed off-normal by θ feels a torque about its tip of about R·F·sin θ (R: dome
+radius), and turning the tool with the sign of that torque brings it back to the normal, so K > 0.
+K is scheduled by the tangential speed (the paper's adaptive law): low when the tool creeps, where
+a high gain makes it wiggle, and high when it moves fast over curvature; bounded on both sides.
+The torque is low-pass filtered first: on raw torque the loop rings at the tool's own inertia.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from controller.errors import ParameterError
+
+
+@dataclass(frozen=True, slots=True)
+class AlignmentParams:
+    """Attributes:
+    gain_ref: K at speed_ref [rad/s per N·m].
+    speed_ref: tangential speed at which K = gain_ref [m/s].
+    gain_min, gain_max: bounds of the scheduled K [rad/s per N·m].
+    torque_cutoff_hz: low-pass cut-off applied to τ_x, τ_y [Hz].
+    max_rate: bound on |φ̇_x|, |φ̇_y| [rad/s].
+    """
+
+    gain_ref: float = 4.0
+    speed_ref: float = 0.05
+    gain_min: float = 1.2
+    gain_max: float = 8.0
+    torque_cutoff_hz: float = 4.0
+    max_rate: float = 0.5
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.gain_ref <= 100.0:
+            raise ParameterError(f"alignment.gain_ref = {self.gain_ref} must be in [0, 100]")
+        if not 0.001 <= self.speed_ref <= 1.0:
+            raise ParameterError(
+                f"alignment.speed_ref = {self.speed_ref} m/s must be in [0.001, 1]"
+            )
+        if not 0.0 <= self.gain_min <= self.gain_max <= 100.0:
+            raise ParameterError(
+                f"alignment.gain_min = {self.gain_min}, gain_max = {self.gain_max}: "
+                "need 0 <= gain_min <= gain_max <= 100"
+            )
+        if not 0.1 <= self.torque_cutoff_hz <= 100.0:
+            raise ParameterError(
+                f"alignment.torque_cutoff_hz = {self.torque_cutoff_hz} must be in [0.1, 100]"
+            )
+        if not 0.0 < self.max_rate <= 3.0:
+            raise ParameterError(f"alignment.max_rate = {self.max_rate} rad/s must be in (0, 3]")
+
+
+def scheduled_gain(tangential_speed: float, params: AlignmentParams) -> float:
+    """K proportional to the tangential speed [m/s], clamped to [gain_min, gain_max]."""
+    k = params.gain_ref * tangential_speed / params.speed_ref
+    return min(params.gain_max, max(params.gain_min, k))
+
+
+def lowpass_coefficient(cutoff_hz: float, dt: float) -> float:
+    """Coefficient a of the first-order filter y += a (x − y) for a cut-off [Hz] at period dt [s]."""
+    tau = 1.0 / (2.0 * math.pi * cutoff_hz)
+    return dt / (dt + tau)
+
+
+def alignment_rates(torque_xy: np.ndarray, gain: float, params: AlignmentParams) -> np.ndarray:
+    """(φ̇_x, φ̇_y) [rad/s] from the filtered contact-point torques τ_x, τ_y [N·m], shape (2,)."""
+    return np.clip(gain * torque_xy, -params.max_rate, params.max_rate)

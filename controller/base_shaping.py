@@ -1,0 +1,124 @@
+"""Shaping of the operator's base command (paper section IV-A, eqs. 13-15), in this order:
+
+1. per-DOF velocity saturation;
+2. (13)-(14): if the base command would move the tool along its normal faster than v_zLim,
+   scale the whole command by v_zLim/|ż|, which keeps the operator's direction;
+3. (15): acceleration and deceleration limit, s_t = max(min(r_t, s_{t−1} + aΔt), s_{t−1} − aΔt).
+
+Each step reports whether it acted.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from controller.errors import ParameterError
+
+
+@dataclass(frozen=True, slots=True)
+class BaseShapingParams:
+    """Attributes:
+    max_velocity: saturation of (v_x, v_y [m/s], ω [rad/s]), (3,).
+    normal_speed_limit: v_zLim, tool-normal speed the base command may induce [m/s].
+    acceleration_limit: a_lim per DOF (m/s², m/s², rad/s²), (3,).
+    scale_normal: apply (13)-(14).
+    limit_acceleration: apply (15).
+    """
+
+    max_velocity: tuple[float, float, float] = (0.3, 0.3, 0.4)
+    normal_speed_limit: float = 0.02
+    acceleration_limit: tuple[float, float, float] = (0.25, 0.25, 0.5)
+    scale_normal: bool = True
+    limit_acceleration: bool = True
+
+    def __post_init__(self) -> None:
+        for i, v in enumerate(self.max_velocity):
+            if not 0.0 <= v <= 1.5:
+                raise ParameterError(f"base.max_velocity[{i}] = {v} must be in [0, 1.5]")
+        if not 0.0 < self.normal_speed_limit <= 1.0:
+            raise ParameterError(
+                f"base.normal_speed_limit = {self.normal_speed_limit} m/s must be in (0, 1]"
+            )
+        for i, a in enumerate(self.acceleration_limit):
+            if not 0.0 < a <= 3.0:
+                raise ParameterError(f"base.acceleration_limit[{i}] = {a} must be in (0, 3]")
+
+
+@dataclass(frozen=True, slots=True)
+class ShapedBase:
+    """The shaped base command and what acted on it.
+
+    Attributes:
+        velocity: the command sent (v_x, v_y, ω) in base_link, (3,).
+        saturated: step 1 clipped at least one DOF.
+        normal_scale: the factor of step 2 (1.0 when it did not act).
+        induced_normal_speed: ż the saturated command would induce [m/s].
+        acceleration_limited: step 3 acted.
+    """
+
+    velocity: np.ndarray
+    saturated: bool
+    normal_scale: float
+    induced_normal_speed: float
+    acceleration_limited: bool
+
+
+def saturate(v: np.ndarray, v_max: np.ndarray) -> tuple[np.ndarray, bool]:
+    """Per-DOF clip to ±v_max."""
+    out = np.clip(v, -v_max, v_max)
+    return out, bool(np.any(out != v))
+
+
+def normal_scale(v: np.ndarray, normal_row: np.ndarray, limit: float) -> tuple[float, float]:
+    """Eqs. (13)-(14). Returns (scale factor, induced tool-normal speed ż [m/s]).
+
+    Args:
+        v: base command (3,).
+        normal_row: tool-z row of the base columns of J, the ż each unit base rate induces, (3,).
+        limit: v_zLim [m/s].
+    """
+    z_dot = float(normal_row @ v)
+    if abs(z_dot) <= limit:
+        return 1.0, z_dot
+    return limit / abs(z_dot), z_dot
+
+
+def limit_acceleration(
+    target: np.ndarray, previous: np.ndarray, a_lim: np.ndarray, dt: float
+) -> tuple[np.ndarray, bool]:
+    """Eq. (15) per DOF."""
+    step = a_lim * dt
+    out = np.maximum(np.minimum(target, previous + step), previous - step)
+    return out, bool(np.any(out != target))
+
+
+def shape_base_command(
+    command: np.ndarray,
+    previous: np.ndarray,
+    normal_row: np.ndarray,
+    params: BaseShapingParams,
+    dt: float,
+    near_surface: bool = True,
+) -> ShapedBase:
+    """Applies steps 1-3 to the operator's base command (3,), given the last shaped one (3,).
+
+    ``near_surface`` False (free space: idle, retract) skips step 2, which only matters in contact.
+    """
+    v, saturated = saturate(command, np.asarray(params.max_velocity))
+    scale, z_dot = normal_scale(v, normal_row, params.normal_speed_limit)
+    if params.scale_normal and near_surface and scale < 1.0:
+        v = v * scale
+    else:
+        scale = 1.0
+    limited = False
+    if params.limit_acceleration:
+        v, limited = limit_acceleration(v, previous, np.asarray(params.acceleration_limit), dt)
+    return ShapedBase(
+        velocity=v,
+        saturated=saturated,
+        normal_scale=scale,
+        induced_normal_speed=z_dot,
+        acceleration_limited=limited,
+    )

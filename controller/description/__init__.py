@@ -1,0 +1,131 @@
+"""The robot description: one MJCF file, and the names and facts read from it.
+
+Every other package reads the robot from here (pinocchio, MuJoCo, the console's drawing), so
+nothing re-types link lengths, limits or tool data.
+"""
+
+from __future__ import annotations
+
+import functools
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+MJCF_PATH = Path(__file__).with_name("rbkairos_ur5e.xml")
+
+BASE_JOINTS = ("base_x", "base_y", "base_yaw")
+ARM_JOINTS = (
+    "shoulder_pan_joint",
+    "shoulder_lift_joint",
+    "elbow_joint",
+    "wrist_1_joint",
+    "wrist_2_joint",
+    "wrist_3_joint",
+)
+BASE_FRAME = "base_link"  # REP-105 mobile base frame
+ARM_BASE_FRAME = "base"  # the UR's own base frame (UR driver name)
+FLANGE_FRAME = "tool0"  # the UR's flange frame; the wrist F/T sensor's frame
+CONTACT_FRAME = "contact_point"  # the brush pad's tip: the task frame
+TOOL_BODY = "tool"  # everything past the flange, as the F/T sensor sees it
+PAD_GEOM = "pad"
+FT_FORCE_SENSOR = "ft_force"
+FT_TORQUE_SENSOR = "ft_torque"
+
+NQ = len(BASE_JOINTS) + len(ARM_JOINTS)  # 9
+
+
+@dataclass(frozen=True, slots=True)
+class ToolInertial:
+    """Mass properties of everything past the flange (what the F/T sensor carries).
+
+    Attributes:
+        mass: [kg]
+        com_tool0: centre of mass in the tool0 frame [m], shape (3,).
+        contact_tool0: contact point (pad tip) in the tool0 frame [m], shape (3,).
+        pad_radius: radius of the dome pad [m].
+    """
+
+    mass: float
+    com_tool0: np.ndarray
+    contact_tool0: np.ndarray
+    pad_radius: float
+
+
+@dataclass(frozen=True, slots=True)
+class JointLimits:
+    """Arm joint limits read from the description (order of ARM_JOINTS).
+
+    Attributes:
+        lower, upper: position limits [rad], shape (6,).
+        velocity: speed limits [rad/s], shape (6,).
+        base_velocity: base speed limits (x, y [m/s], yaw [rad/s]), shape (3,).
+        arm_acceleration: joint acceleration limit of the arm's velocity servo [rad/s^2].
+        base_acceleration: base acceleration limit [m/s^2].
+    """
+
+    lower: np.ndarray
+    upper: np.ndarray
+    velocity: np.ndarray
+    base_velocity: np.ndarray
+    arm_acceleration: float
+    base_acceleration: float
+
+
+def _floats(text: str | None) -> np.ndarray:
+    return np.array([float(v) for v in (text or "").split()])
+
+
+@functools.cache
+def _tree() -> ET.Element:
+    return ET.parse(MJCF_PATH).getroot()
+
+
+def _numeric(name: str) -> float:
+    for node in _tree().iter("numeric"):
+        if node.get("name") == name:
+            return float(_floats(node.get("data"))[0])
+    raise KeyError(f"{MJCF_PATH.name} has no <numeric name={name!r}>")
+
+
+def _body(name: str) -> ET.Element:
+    for node in _tree().iter("body"):
+        if node.get("name") == name:
+            return node
+    raise KeyError(f"{MJCF_PATH.name} has no body {name!r}")
+
+
+@functools.cache
+def tool_inertial() -> ToolInertial:
+    """The tool's mass, centre of mass and contact point, read from the MJCF."""
+    tool = _body(TOOL_BODY)
+    inertial = tool.find("inertial")
+    assert inertial is not None, "the tool body needs an explicit <inertial>"
+    contact = next(s for s in tool.iter("site") if s.get("name") == CONTACT_FRAME)
+    pad = next(g for g in tool.iter("geom") if g.get("name") == PAD_GEOM)
+    return ToolInertial(
+        mass=float(inertial.get("mass", "0")),
+        com_tool0=_floats(inertial.get("pos")),
+        contact_tool0=_floats(contact.get("pos")),
+        pad_radius=float(_floats(pad.get("size"))[0]),
+    )
+
+
+@functools.cache
+def joint_limits() -> JointLimits:
+    """Arm and base limits, read from the MJCF."""
+    lower, upper = [], []
+    joints = {j.get("name"): j for j in _tree().iter("joint")}
+    for name in ARM_JOINTS:
+        lo, hi = _floats(joints[name].get("range"))
+        lower.append(lo)
+        upper.append(hi)
+    return JointLimits(
+        lower=np.array(lower),
+        upper=np.array(upper),
+        velocity=np.array([_numeric(f"velocity_limit/{n}") for n in ARM_JOINTS]),
+        base_velocity=np.array([_numeric(f"velocity_limit/{n}") for n in BASE_JOINTS]),
+        arm_acceleration=_numeric("acceleration_limit/arm"),
+        base_acceleration=_numeric("acceleration_limit/base"),
+    )

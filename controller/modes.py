@@ -1,0 +1,239 @@
+"""The mode state machine: idle → approach → in contact (teleoperated ⇄ automatic) → retract.
+
+Pure: ``advance`` maps (state, what happened this tick) to the next state and the events it
+raised. Faults and their reactions:
+
+- force above ``force_limit`` (any mode) → protective retract, then ``STOPPED`` (latched);
+- contact lost for longer than ``contact_loss_timeout`` → event, then re-approach or hold;
+- E-stop → ``STOPPED`` at once (latched until reset);
+- stale operator input and near-singularity are flags of the tracker, not modes: the tool and base
+  commands ramp to zero / the arm blocks while the base stays the operator's.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from enum import StrEnum
+
+from controller.errors import ParameterError
+
+
+class Mode(StrEnum):
+    IDLE = "idle"
+    APPROACH = "approach"
+    TELEOP = "teleop"  # in contact, operator drives tool x, y
+    AUTO = "auto"  # in contact, a coverage trajectory drives tool x, y
+    HOLD = "hold"  # contact lost and holding still, waiting for the operator
+    RETRACT = "retract"
+    STOPPED = "stopped"  # after a fault or E-stop; needs a reset
+
+
+IN_CONTACT = frozenset({Mode.TELEOP, Mode.AUTO})
+
+
+class Fault(StrEnum):
+    NONE = "none"
+    FORCE_LIMIT = "force_limit"
+    ESTOP = "estop"
+
+
+class Request(StrEnum):
+    """What an operator (or a script) can ask for."""
+
+    APPROACH = "approach"
+    RETRACT = "retract"
+    STOP = "stop"
+    TELEOP = "teleop"
+    AUTO = "auto"
+    ESTOP = "estop"
+    RESET = "reset"
+
+
+@dataclass(frozen=True, slots=True)
+class ContactParams:
+    """Attributes:
+    contact_force: pressing force that ends the approach [N].
+    loss_force: below this pressing force the contact counts as lost [N].
+    contact_loss_timeout: a loss longer than this raises the contact-lost reaction [s].
+    loss_reaction: "reapproach" or "hold".
+    force_limit: pressing force that triggers a protective retract [N].
+    approach_speed: along the tool axis [m/s].
+    approach_max_distance: approach gives up after this travel [m].
+    retract_speed: [m/s].
+    retract_distance: [m].
+    """
+
+    contact_force: float = 5.0
+    loss_force: float = 1.0
+    contact_loss_timeout: float = 0.3
+    loss_reaction: str = "reapproach"
+    force_limit: float = 60.0
+    approach_speed: float = 0.02
+    approach_max_distance: float = 0.3
+    retract_speed: float = 0.05
+    retract_distance: float = 0.08
+
+    def __post_init__(self) -> None:
+        if not 0.5 <= self.contact_force <= 50.0:
+            raise ParameterError(f"contact.contact_force = {self.contact_force} N: allowed [0.5, 50]")
+        if not 0.0 <= self.loss_force < self.contact_force:
+            raise ParameterError(
+                f"contact.loss_force = {self.loss_force} N: allowed [0, contact_force)"
+            )
+        if not 0.0 < self.contact_loss_timeout <= 10.0:
+            raise ParameterError(
+                f"contact.contact_loss_timeout = {self.contact_loss_timeout} s: allowed (0, 10]"
+            )
+        if self.loss_reaction not in ("reapproach", "hold"):
+            raise ParameterError(
+                f"contact.loss_reaction = {self.loss_reaction!r}: allowed 'reapproach', 'hold'"
+            )
+        if not self.contact_force < self.force_limit <= 200.0:
+            raise ParameterError(
+                f"contact.force_limit = {self.force_limit} N: allowed (contact_force, 200]"
+            )
+        for name in ("approach_speed", "retract_speed"):
+            v = getattr(self, name)
+            if not 0.0 < v <= 0.2:
+                raise ParameterError(f"contact.{name} = {v} m/s: allowed (0, 0.2]")
+        for name in ("approach_max_distance", "retract_distance"):
+            v = getattr(self, name)
+            if not 0.0 < v <= 1.0:
+                raise ParameterError(f"contact.{name} = {v} m: allowed (0, 1]")
+
+
+@dataclass(frozen=True, slots=True)
+class ModeState:
+    """Attributes:
+    mode: current mode.
+    fault: latched fault (NONE unless STOPPED or retracting after a fault).
+    contact_mode: TELEOP or AUTO, entered when contact is (re)established.
+    travelled: tool travel along its axis since approach/retract began [m].
+    loss_since: time the pressing force fell below loss_force [s], or None.
+    contact_losses: count of contact-lost reactions so far.
+    """
+
+    mode: Mode = Mode.IDLE
+    fault: Fault = Fault.NONE
+    contact_mode: Mode = Mode.TELEOP
+    travelled: float = 0.0
+    loss_since: float | None = None
+    contact_losses: int = 0
+
+
+def advance(
+    state: ModeState,
+    requests: tuple[Request, ...],
+    press_force: float,
+    t: float,
+    axial_step: float,
+    trajectory_done: bool,
+    params: ContactParams,
+) -> tuple[ModeState, tuple[str, ...]]:
+    """One tick of the state machine.
+
+    Args:
+        state: the state before this tick.
+        requests: operator requests received since the last tick, oldest first.
+        press_force: measured pressing force [N].
+        t: time [s].
+        axial_step: |tool travel along its axis| during the last tick [m].
+        trajectory_done: the automatic trajectory reached its end.
+        params: thresholds and speeds.
+
+    Returns:
+        (next state, events as human-readable strings).
+    """
+    events: list[str] = []
+    s = state
+    for request in requests:
+        s = _on_request(s, request, events)
+
+    mode = s.mode
+    if press_force > params.force_limit and mode not in (Mode.STOPPED, Mode.RETRACT):
+        events.append(
+            f"fault force_limit: pressing {press_force:.1f} N > limit {params.force_limit:.1f} N;"
+            " protective retract"
+        )
+        return replace(s, mode=Mode.RETRACT, fault=Fault.FORCE_LIMIT, travelled=0.0), tuple(events)
+
+    if mode is Mode.APPROACH:
+        s = replace(s, travelled=s.travelled + axial_step)
+        if press_force >= params.contact_force:
+            events.append(f"contact established at {press_force:.1f} N; mode {s.contact_mode}")
+            s = replace(s, mode=s.contact_mode, loss_since=None)
+        elif s.travelled > params.approach_max_distance:
+            events.append(
+                f"approach found no contact within {params.approach_max_distance:.2f} m; idle"
+            )
+            s = replace(s, mode=Mode.IDLE)
+    elif mode in IN_CONTACT:
+        if mode is Mode.AUTO and trajectory_done:
+            events.append("trajectory finished; mode teleop")
+            s = replace(s, mode=Mode.TELEOP, contact_mode=Mode.TELEOP)
+        if press_force < params.loss_force:
+            since = t if s.loss_since is None else s.loss_since
+            s = replace(s, loss_since=since)
+            if t - since > params.contact_loss_timeout:
+                nxt = Mode.APPROACH if params.loss_reaction == "reapproach" else Mode.HOLD
+                events.append(
+                    f"contact lost for {t - since:.2f} s; {params.loss_reaction}"
+                )
+                s = replace(
+                    s,
+                    mode=nxt,
+                    contact_mode=s.mode,
+                    travelled=0.0,
+                    loss_since=None,
+                    contact_losses=s.contact_losses + 1,
+                )
+        else:
+            s = replace(s, loss_since=None)
+    elif mode is Mode.RETRACT:
+        s = replace(s, travelled=s.travelled + axial_step)
+        if s.travelled >= params.retract_distance:
+            if s.fault is Fault.NONE:
+                events.append("retracted; idle")
+                s = replace(s, mode=Mode.IDLE)
+            else:
+                events.append(f"retracted after fault {s.fault}; stopped until reset")
+                s = replace(s, mode=Mode.STOPPED)
+    return s, tuple(events)
+
+
+def _on_request(s: ModeState, request: Request, events: list[str]) -> ModeState:
+    mode = s.mode
+    if request is Request.ESTOP:
+        events.append("E-STOP: all motion stopped; reset to continue")
+        return replace(s, mode=Mode.STOPPED, fault=Fault.ESTOP)
+    if request is Request.RESET:
+        if mode is Mode.STOPPED:
+            events.append(f"reset from {s.fault}; idle")
+            return replace(s, mode=Mode.IDLE, fault=Fault.NONE)
+        return s
+    if mode is Mode.STOPPED or (mode is Mode.RETRACT and s.fault is not Fault.NONE):
+        events.append(f"request {request} refused: stopped after {s.fault}; reset first")
+        return s
+    if request is Request.APPROACH:
+        if mode in (Mode.IDLE, Mode.HOLD):
+            events.append("approach")
+            return replace(s, mode=Mode.APPROACH, travelled=0.0)
+        events.append(f"request approach ignored in mode {mode}")
+        return s
+    if request in (Request.RETRACT, Request.STOP):
+        if mode in IN_CONTACT or mode is Mode.HOLD or (
+            mode is Mode.APPROACH and request is Request.RETRACT
+        ):
+            events.append("retract")
+            return replace(s, mode=Mode.RETRACT, travelled=0.0, loss_since=None)
+        if mode is Mode.APPROACH:
+            events.append("approach stopped; idle")
+            return replace(s, mode=Mode.IDLE)
+        return s
+    # TELEOP / AUTO
+    wanted = Mode.TELEOP if request is Request.TELEOP else Mode.AUTO
+    if mode in IN_CONTACT:
+        if mode is not wanted:
+            events.append(f"mode {wanted}")
+        return replace(s, mode=wanted, contact_mode=wanted)
+    return replace(s, contact_mode=wanted)

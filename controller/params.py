@@ -1,0 +1,180 @@
+"""All controller parameters in one typed, validated tree, and dotted-key overrides of it."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import types
+import typing
+from dataclasses import dataclass, field
+from typing import Any
+
+from controller.admittance import AdmittanceParams
+from controller.alignment import AlignmentParams
+from controller.base_shaping import BaseShapingParams
+from controller.errors import ParameterError
+from controller.joint_limits import JointLimitParams
+from controller.modes import ContactParams
+from controller.redundancy import W_OPERATOR_BASE, W_SHARED_BASE, DampingParams
+
+WEIGHT_PRESETS = {"operator_base": W_OPERATOR_BASE, "shared_base": W_SHARED_BASE}
+
+
+@dataclass(frozen=True, slots=True)
+class ControllerParams:
+    """The surface tracker's parameters.
+
+    Attributes:
+        dt: control period [s] (500 Hz on the UR e-Series).
+        force_setpoint: desired pressing force [N], a positive magnitude.
+        weights: diagonal of W (9,): base x, y, yaw then the six arm joints. Eq. (11) by default.
+        null_space_gain: α of eq. (5).
+        task_dims: 6 (the paper's task, φ_z held) or 5 (φ_z left to the null space, which then
+            raises the arm's manipulability).
+        manipulability_gain: null-space gain of the manipulability gradient (task_dims 5) [-].
+        manipulability_warn: arm manipulability |det J_arm| below which the workspace-edge flag
+            is raised [-].
+        tool_max_speed: bound on the tangential tool speed [m/s].
+        tool_acceleration: tangential acceleration limit of the tool command [m/s²]; mode
+            switches and stale-input ramps go through it, so the command never jumps.
+        operator_timeout: operator input older than this is stale (deadman) [s].
+        odometry_gain: K_p of eq. (7) on the tangential position error measured from odometry
+            [1/s]; 0 turns the feedback off.
+        odometry_velocity_feedback: feed the measured base velocity error forward into the
+            tangential rows of the primary task (the velocity form of eq. 7).
+    """
+
+    dt: float = 0.002
+    force_setpoint: float = 25.0
+    weights: tuple[float, ...] = W_OPERATOR_BASE
+    null_space_gain: float = 1.0
+    task_dims: int = 6
+    manipulability_gain: float = 0.5
+    manipulability_warn: float = 0.004
+    tool_max_speed: float = 0.15
+    tool_acceleration: float = 0.5
+    operator_timeout: float = 0.2
+    odometry_gain: float = 2.0
+    odometry_velocity_feedback: bool = True
+    damping: DampingParams = field(default_factory=DampingParams)
+    admittance: AdmittanceParams = field(default_factory=AdmittanceParams)
+    alignment: AlignmentParams = field(default_factory=AlignmentParams)
+    base: BaseShapingParams = field(default_factory=BaseShapingParams)
+    joint_limits: JointLimitParams = field(default_factory=JointLimitParams)
+    contact: ContactParams = field(default_factory=ContactParams)
+
+    def __post_init__(self) -> None:
+        if not 0.0005 <= self.dt <= 0.05:
+            raise ParameterError(f"dt = {self.dt} s: allowed [0.0005, 0.05]")
+        if not 0.0 < self.force_setpoint <= 50.0:
+            raise ParameterError(
+                f"force_setpoint = {self.force_setpoint} N: allowed (0, 50] (a positive magnitude;"
+                " the UR5e's sensor range is 50 N)"
+            )
+        if self.force_setpoint >= self.contact.force_limit:
+            raise ParameterError(
+                f"force_setpoint = {self.force_setpoint} N must stay below contact.force_limit ="
+                f" {self.contact.force_limit} N"
+            )
+        if len(self.weights) != 9 or not all(
+            math.isfinite(w) and 0.0 < w <= 1e12 for w in self.weights
+        ):
+            raise ParameterError(
+                f"weights = {self.weights}: allowed 9 finite values in (0, 1e12] "
+                f"or a preset name {sorted(WEIGHT_PRESETS)}"
+            )
+        if not 0.0 <= self.null_space_gain <= 1.0:
+            raise ParameterError(f"null_space_gain = {self.null_space_gain}: allowed [0, 1]")
+        if self.task_dims not in (5, 6):
+            raise ParameterError(f"task_dims = {self.task_dims}: allowed 5 or 6")
+        checks = {
+            "manipulability_gain": (0.0, 100.0),
+            "manipulability_warn": (0.0, 1.0),
+            "tool_max_speed": (0.0, 0.5),
+            "tool_acceleration": (0.01, 10.0),
+            "operator_timeout": (0.01, 5.0),
+            "odometry_gain": (0.0, 50.0),
+        }
+        for name, (lo, hi) in checks.items():
+            v = getattr(self, name)
+            if not (math.isfinite(v) and lo <= v <= hi):
+                raise ParameterError(f"{name} = {v}: allowed [{lo}, {hi}]")
+
+
+def with_overrides(params: Any, overrides: dict[str, Any], _prefix: str = "") -> Any:
+    """A copy of a (nested) parameter dataclass with dotted keys changed and validated.
+
+    ``with_overrides(p, {"admittance.mass": 1.0, "weights": "shared_base"})``. Unknown keys and
+    values of the wrong type are refused with a ParameterError naming the key.
+    """
+    nested: dict[str, dict[str, Any]] = {}
+    direct: dict[str, Any] = {}
+    fields = {f.name: f for f in dataclasses.fields(params)}
+    hints = typing.get_type_hints(type(params))
+    for key, value in overrides.items():
+        head, _, rest = key.partition(".")
+        if head not in fields:
+            raise ParameterError(
+                f"unknown parameter {_prefix + head!r}: allowed {', '.join(sorted(fields))}"
+            )
+        if rest:
+            nested.setdefault(head, {})[rest] = value
+        else:
+            direct[head] = _coerce(f"{_prefix}{head}", value, hints[head])
+    for head, sub in nested.items():
+        current = getattr(params, head)
+        if not dataclasses.is_dataclass(current):
+            raise ParameterError(f"{_prefix}{head} has no sub-parameters")
+        direct[head] = with_overrides(current, sub, f"{_prefix}{head}.")
+    # Each dataclass validates itself and names its fields with their section.
+    return dataclasses.replace(params, **direct)
+
+
+def _coerce(key: str, value: Any, hint: Any) -> Any:
+    if key.endswith("weights") and isinstance(value, str):
+        if value not in WEIGHT_PRESETS:
+            raise ParameterError(f"{key} = {value!r}: allowed presets {sorted(WEIGHT_PRESETS)}")
+        return WEIGHT_PRESETS[value]
+    origin = typing.get_origin(hint)
+    if dataclasses.is_dataclass(hint):
+        if not isinstance(value, dict):
+            raise ParameterError(f"{key}: expected a table of sub-parameters, got {value!r}")
+        return with_overrides(hint(), value, f"{key}.")
+    if origin is tuple:
+        if not isinstance(value, list | tuple) or not all(
+            isinstance(v, int | float) and not isinstance(v, bool) for v in value
+        ):
+            raise ParameterError(f"{key} = {value!r}: expected a list of numbers")
+        return tuple(float(v) for v in value)
+    if hint is bool:
+        if not isinstance(value, bool):
+            raise ParameterError(f"{key} = {value!r}: expected true or false")
+        return value
+    if hint is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ParameterError(f"{key} = {value!r}: expected an integer")
+        return value
+    if hint is float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ParameterError(f"{key} = {value!r}: expected a number")
+        return float(value)
+    if hint is str or isinstance(hint, types.UnionType):
+        if not isinstance(value, str):
+            raise ParameterError(f"{key} = {value!r}: expected a string")
+        return value
+    return value
+
+
+def from_dict(table: dict[str, Any]) -> ControllerParams:
+    """ControllerParams from a nested table (a scenario's [controller] section)."""
+    flat: dict[str, Any] = {}
+
+    def walk(prefix: str, t: dict[str, Any]) -> None:
+        for k, v in t.items():
+            if isinstance(v, dict):
+                walk(f"{prefix}{k}.", v)
+            else:
+                flat[f"{prefix}{k}"] = v
+
+    walk("", table)
+    return with_overrides(ControllerParams(), flat)

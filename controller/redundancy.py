@@ -1,0 +1,114 @@
+"""Whole-body differential IK: weighted least norm + damped least squares (paper eqs. 3-5, 10-12).
+
+    qd = W⁻¹Jᵀ(JW⁻¹Jᵀ + λ²I)⁻¹ rd + α (I − W⁻¹Jᵀ(JW⁻¹Jᵀ + λ²I)⁻¹J) sd
+
+The paper writes the null-space term with −α; here it is signed so that the base follows the
+operator's command sd (with α = 1 and W from eq. 11 the base rates equal sd). Both terms share one
+linear solve: qd = α sd + W⁻¹Jᵀ(JW⁻¹Jᵀ + λ²I)⁻¹ (rd − α J sd).
+
+The damping λ² follows the adaptive law (4) from the smallest singular value of the weighted
+Jacobian J W^(-1/2), which with the base penalised is the arm's own.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from controller.errors import ParameterError
+
+# (11): the base only follows the operator; (12): the base helps the primary task when it must.
+W_OPERATOR_BASE = (1e8, 1e8, 1e8, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0)
+W_SHARED_BASE = (100.0, 100.0, 100.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0)
+
+
+@dataclass(frozen=True, slots=True)
+class DampingParams:
+    """Adaptive damping (4).
+
+    Attributes:
+        epsilon: smallest singular value below which damping starts [same unit as J].
+        lambda_max: damping at a singular configuration (σ_min = 0).
+    """
+
+    epsilon: float = 0.04
+    lambda_max: float = 0.05
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.epsilon <= 1.0:
+            raise ParameterError(f"damping.epsilon = {self.epsilon} must be in (0, 1]")
+        if not 0.0 < self.lambda_max <= 1.0:
+            raise ParameterError(f"damping.lambda_max = {self.lambda_max} must be in (0, 1]")
+
+
+def damping_squared(sigma_min: float, params: DampingParams) -> float:
+    """Equation (4): λ² = 0 when σ_min ≥ ε, else (1 − σ_min/ε)² λ_max²."""
+    if sigma_min >= params.epsilon:
+        return 0.0
+    return (1.0 - sigma_min / params.epsilon) ** 2 * params.lambda_max**2
+
+
+@dataclass(frozen=True, slots=True)
+class RedundancyProblem:
+    """Equation (5) with everything it needs, built but not solved.
+
+    Attributes:
+        J: task Jacobian, shape (m, n).
+        w: diagonal of W, shape (n,).
+        rd: primary task velocity, shape (m,).
+        sd: secondary joint velocity, shape (n,).
+        alpha: null-space gain.
+        sigma_min: smallest singular value of J W^(-1/2).
+        lambda_sq: damping λ² from (4).
+    """
+
+    J: np.ndarray
+    w: np.ndarray
+    rd: np.ndarray
+    sd: np.ndarray
+    alpha: float
+    sigma_min: float
+    lambda_sq: float
+
+    @property
+    def damped(self) -> bool:
+        return self.lambda_sq > 0.0
+
+
+def build_problem(
+    J: np.ndarray,
+    w: np.ndarray,
+    rd: np.ndarray,
+    sd: np.ndarray,
+    damping: DampingParams,
+    alpha: float = 1.0,
+) -> RedundancyProblem:
+    """Computes σ_min of the weighted Jacobian and the damping; does not solve."""
+    A = J / w  # J W⁻¹, (m, n)
+    eig = np.linalg.eigvalsh(A @ J.T)  # σ² of J W^(-1/2), ascending
+    sigma_min = float(np.sqrt(max(eig[0], 0.0)))
+    return RedundancyProblem(
+        J=J,
+        w=w,
+        rd=rd,
+        sd=sd,
+        alpha=alpha,
+        sigma_min=sigma_min,
+        lambda_sq=damping_squared(sigma_min, damping),
+    )
+
+
+def solve(problem: RedundancyProblem) -> np.ndarray:
+    """Joint velocities qd, shape (n,), from equation (5)."""
+    J, w, sd = problem.J, problem.w, problem.sd
+    A = J / w  # (m, n)
+    M = A @ J.T  # (m, m)
+    M[np.diag_indices_from(M)] += problem.lambda_sq
+    y = np.linalg.solve(M, problem.rd - problem.alpha * (J @ sd))
+    return problem.alpha * sd + A.T @ y
+
+
+def primary_residual(problem: RedundancyProblem, qd: np.ndarray) -> np.ndarray:
+    """What the primary task did not get: rd − J qd, shape (m,)."""
+    return problem.rd - problem.J @ qd

@@ -1,0 +1,336 @@
+"""The surface tracker: the paper's whole control law, one pure ``step`` per control period.
+
+Per tick: the wrench chain gives the pressing force and contact torques; the mode machine
+advances; the hybrid task fills the tool-frame twist (x, y from the operator or a trajectory,
+z from the admittance, φ_x, φ_y from the torque alignment, φ_z held); the operator's base command
+is shaped; the weighted damped least-squares solve turns both into joint rates, with the base
+command in the null space.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from controller.admittance import admittance_step
+from controller.alignment import alignment_rates, lowpass_coefficient, scheduled_gain
+from controller.base_shaping import shape_base_command
+from controller.configuration import RobotModel
+from controller.hybrid_task import odometry_correction, ramp_vector
+from controller.joint_limits import limit_weights, speed_scale
+from controller.manipulability import manipulability_gradient
+from controller.modes import IN_CONTACT, Mode, ModeState, Request, advance
+from controller.params import ControllerParams
+from controller.redundancy import build_problem, solve
+from controller.robot import Command, Feedback, OperatorInput
+from controller.trajectory import Trajectory
+from controller.wrench import contact_wrench, tare
+
+_NEAR_SURFACE = frozenset({Mode.APPROACH, Mode.TELEOP, Mode.AUTO, Mode.HOLD})
+
+
+@dataclass(frozen=True, slots=True)
+class TrackerState:
+    """Everything the law carries from one tick to the next."""
+
+    modes: ModeState = field(default_factory=ModeState)
+    z_dot: float = 0.0  # admittance velocity along tool z [m/s]
+    axial_speed: float = 0.0  # last commanded tool-z speed [m/s]
+    torque_xy: np.ndarray = field(default_factory=lambda: np.zeros(2))  # filtered [N·m]
+    tool_xy: np.ndarray = field(default_factory=lambda: np.zeros(2))  # last tangential cmd [m/s]
+    base_cmd: np.ndarray = field(default_factory=lambda: np.zeros(3))  # last shaped base cmd
+    qd_arm: np.ndarray = field(default_factory=lambda: np.zeros(6))  # last arm command
+    bias: np.ndarray = field(default_factory=lambda: np.zeros(6))  # F/T bias from tare
+    operator: OperatorInput = field(default_factory=OperatorInput.neutral)
+    operator_refused: int = 0
+    trajectory: Trajectory | None = None
+    traj_time: float = 0.0  # trajectory time [s]
+    traj_rate: float = 0.0  # 0..1, trajectory time per real time (ramps for pauses)
+    p_ref: np.ndarray | None = None  # odometry-feedback reference of the contact point, odom
+
+
+@dataclass(frozen=True, slots=True)
+class Diagnostics:
+    """Why the command is what it is (paper quantities and the flags of every limit that acted)."""
+
+    press_force: float  # measured pressing force [N]
+    force_error: float  # setpoint − measured [N]
+    wrench_contact: np.ndarray  # (6,) external wrench at the contact point, contact frame
+    tilt_estimate: float  # angle of the contact force from the tool axis [rad]
+    tool_twist: np.ndarray  # (6,) commanded contact twist in the tool frame
+    lambda_: float  # DLS damping λ
+    sigma_min: float
+    manipulability: float  # |det J_arm|
+    base_normal_scale: float  # factor of eqs. (13)-(14)
+    induced_normal_speed: float  # ż the operator's base command would induce [m/s]
+    arm_speed_scale: float
+    alignment_gain: float
+    trajectory_progress: float
+    flags: frozenset[str]
+
+
+@dataclass(frozen=True, slots=True)
+class StepResult:
+    command: Command
+    mode: Mode
+    fault: str
+    events: tuple[str, ...]
+    diagnostics: Diagnostics
+
+
+class SurfaceTracker:
+    """The control law with its parameters; ``step`` is pure in the state it is given."""
+
+    def __init__(self, params: ControllerParams | None = None, robot: RobotModel | None = None):
+        self.params = params or ControllerParams()
+        self.robot = robot or RobotModel()
+        self._w = np.asarray(self.params.weights, dtype=float)
+        self._lowpass = lowpass_coefficient(self.params.alignment.torque_cutoff_hz, self.params.dt)
+
+    def with_params(self, params: ControllerParams) -> SurfaceTracker:
+        return SurfaceTracker(params, self.robot)
+
+    # --- state changes outside the tick -------------------------------------------------------
+
+    def set_trajectory(self, state: TrackerState, trajectory: Trajectory | None) -> TrackerState:
+        """Chooses the automatic-mode trajectory; it starts from where the tool is on entry."""
+        return replace(state, trajectory=trajectory, traj_time=0.0)
+
+    def tare(self, state: TrackerState, feedback: Feedback) -> TrackerState:
+        """Captures the F/T bias at the current orientation; refused in contact (TareRefused)."""
+        cfg = self.robot.configuration(feedback.q())
+        in_contact = state.modes.mode in IN_CONTACT or state.modes.mode is Mode.HOLD
+        bias = tare(feedback.wrench_sensor, cfg.R_odom_flange, self.robot.tool, in_contact)
+        return replace(state, bias=bias)
+
+    # --- the tick -----------------------------------------------------------------------------
+
+    def step(
+        self,
+        state: TrackerState,
+        feedback: Feedback,
+        operator: OperatorInput | None = None,
+        requests: tuple[Request, ...] = (),
+    ) -> tuple[TrackerState, StepResult]:
+        """One control period: feedback in, command and diagnostics out."""
+        p, dt, t = self.params, self.params.dt, feedback.stamp
+        cfg = self.robot.configuration(feedback.q())
+        R_odom_contact = cfg.R_odom_contact
+        R_flange_contact = cfg.R_odom_flange.T @ R_odom_contact
+        cw = contact_wrench(
+            feedback.wrench_sensor, state.bias, cfg.R_odom_flange, R_flange_contact, self.robot.tool
+        )
+        press = cw.press_force
+        events: list[str] = []
+        flags: list[str] = []
+
+        op, refused = _accept_operator(state.operator, operator, state.operator_refused)
+        stale = t - op.stamp > p.operator_timeout
+        if stale:
+            flags.append("stale_input")
+
+        torque_xy = state.torque_xy + self._lowpass * (cw.wrench_contact[3:5] - state.torque_xy)
+        traj = state.trajectory
+        traj_done = traj is not None and state.traj_time >= traj.duration
+        modes, mode_events = advance(
+            state.modes, requests, press, t, abs(state.axial_speed) * dt, traj_done, p.contact
+        )
+        events.extend(mode_events)
+        previous_mode, mode = state.modes.mode, modes.mode
+        traj_time, traj_rate, progress = state.traj_time, state.traj_rate, 0.0
+        if mode is Mode.AUTO and previous_mode is not Mode.AUTO:
+            if traj is None:
+                events.append("automatic mode refused: no trajectory set; teleop")
+                modes = replace(modes, mode=Mode.TELEOP, contact_mode=Mode.TELEOP)
+                mode = Mode.TELEOP
+            else:
+                traj_time, traj_rate = 0.0, 1.0
+                events.append(f"trajectory started ({traj.length:.2f} m, {traj.duration:.1f} s)")
+        if modes.fault.value != "none" and mode is not Mode.STOPPED:
+            flags.append("force_limit")
+
+        if mode is Mode.STOPPED:
+            return self._stopped(state, modes, op, refused, cw, torque_xy, events, flags)
+
+        # Hybrid force/position task, tool frame: [x, y, z, φx, φy, φz].
+        twist = np.zeros(6)
+        z_dot = state.z_dot
+        xy_target = np.zeros(2)
+        gain = 0.0
+        if mode is Mode.APPROACH:
+            twist[2] = p.contact.approach_speed
+        elif mode is Mode.RETRACT:
+            twist[2] = -p.contact.retract_speed
+        elif mode in IN_CONTACT:
+            if previous_mode not in IN_CONTACT:
+                z_dot = state.axial_speed  # continue the approach speed: no jump at contact
+            z_dot = admittance_step(z_dot, press, p.force_setpoint, p.admittance, dt)
+            twist[2] = z_dot
+            if mode is Mode.AUTO and traj is not None:
+                target_rate = 0.0 if stale else 1.0
+                traj_rate += max(-dt / 0.3, min(dt / 0.3, target_rate - traj_rate))
+                sample = traj.sample(min(traj_time, traj.duration))
+                xy_target = sample.velocity * traj_rate
+                progress = sample.progress
+                traj_time += traj_rate * dt
+            elif not stale:
+                xy_target = op.tool_velocity
+        if mode not in IN_CONTACT:
+            z_dot = 0.0
+        tool_xy = ramp_vector(state.tool_xy, xy_target, p.tool_acceleration * dt, p.tool_max_speed)
+        twist[0:2] = tool_xy
+        if mode in IN_CONTACT:
+            gain = scheduled_gain(math.hypot(tool_xy[0], tool_xy[1]), p.alignment)
+            twist[3:5] = alignment_rates(torque_xy, gain, p.alignment)
+
+        # Base: the operator's command, shaped (13)-(15), carried by the null space (10).
+        J_tool = cfg.jacobian_tool()  # (6, 9)
+        base_target = np.zeros(3) if stale else op.base_velocity
+        shaped = shape_base_command(
+            base_target, state.base_cmd, J_tool[2, :3], p.base, dt, mode in _NEAR_SURFACE
+        )
+        if shaped.saturated:
+            flags.append("base_saturated")
+        if shaped.normal_scale < 1.0:
+            flags.append("base_scaled")
+        if shaped.acceleration_limited:
+            flags.append("base_accel_limited")
+
+        rd = twist.copy()
+        p_ref = None
+        if mode in IN_CONTACT:
+            correction, p_ref = odometry_correction(
+                state.p_ref if previous_mode in IN_CONTACT else None,
+                cfg.T_odom_contact[:3, 3],
+                R_odom_contact,
+                tool_xy,
+                J_tool[:2, :3],
+                feedback.base_velocity - shaped.velocity,
+                p,
+            )
+            rd[0:2] += correction
+
+        w = self._w.copy()
+        factors, near = limit_weights(
+            feedback.q_arm, state.qd_arm, self.robot.limits.lower, self.robot.limits.upper,
+            p.joint_limits,
+        )
+        w[3:] *= factors
+        if near.any():
+            flags.append("joint_near_limit")
+        sd = np.zeros(9)
+        sd[:3] = shaped.velocity
+        if p.task_dims == 5:
+            J_task, rd_task = J_tool[:5], rd[:5]
+            sd[3:] = p.manipulability_gain * manipulability_gradient(self.robot, feedback.q())
+        else:
+            J_task, rd_task = J_tool, rd
+        problem = build_problem(J_task, w, rd_task, sd, p.damping, p.null_space_gain)
+        qd = solve(problem)
+        if problem.damped:
+            flags.extend(("damping_active", "near_singularity"))
+        scale = speed_scale(qd[3:], self.robot.limits.velocity)
+        if scale < 1.0:
+            flags.append("arm_speed_limited")
+        qd_arm = qd[3:] * scale
+        manip = abs(float(np.linalg.det(cfg.J_arm_base)))
+        if manip < p.manipulability_warn:
+            flags.append("workspace_edge")
+        if modes.loss_since is not None:
+            flags.append("contact_lost")
+
+        command = Command(qd_arm=qd_arm, base_velocity=qd[:3].copy())
+        new_state = replace(
+            state,
+            modes=modes,
+            z_dot=z_dot,
+            axial_speed=float(twist[2]),
+            torque_xy=torque_xy,
+            tool_xy=tool_xy,
+            base_cmd=shaped.velocity,
+            qd_arm=qd_arm,
+            operator=op,
+            operator_refused=refused,
+            traj_time=traj_time,
+            traj_rate=traj_rate,
+            p_ref=p_ref,
+        )
+        diag = Diagnostics(
+            press_force=press,
+            force_error=p.force_setpoint - press,
+            wrench_contact=cw.wrench_contact,
+            tilt_estimate=_tilt(cw.wrench_contact, press),
+            tool_twist=twist,
+            lambda_=math.sqrt(problem.lambda_sq),
+            sigma_min=problem.sigma_min,
+            manipulability=manip,
+            base_normal_scale=shaped.normal_scale,
+            induced_normal_speed=shaped.induced_normal_speed,
+            arm_speed_scale=scale,
+            alignment_gain=gain,
+            trajectory_progress=progress,
+            flags=frozenset(flags),
+        )
+        return new_state, StepResult(command, mode, modes.fault.value, tuple(events), diag)
+
+    def _stopped(self, state, modes, op, refused, cw, torque_xy, events, flags):  # noqa: ANN001
+        """Stopped (E-stop or after a fault): zero command at once, no ramp."""
+        new_state = replace(
+            state,
+            modes=modes,
+            z_dot=0.0,
+            axial_speed=0.0,
+            torque_xy=torque_xy,
+            tool_xy=np.zeros(2),
+            base_cmd=np.zeros(3),
+            qd_arm=np.zeros(6),
+            operator=op,
+            operator_refused=refused,
+            traj_rate=0.0,
+            p_ref=None,
+        )
+        press = cw.press_force
+        diag = Diagnostics(
+            press_force=press,
+            force_error=self.params.force_setpoint - press,
+            wrench_contact=cw.wrench_contact,
+            tilt_estimate=_tilt(cw.wrench_contact, press),
+            tool_twist=np.zeros(6),
+            lambda_=0.0,
+            sigma_min=float("nan"),
+            manipulability=float("nan"),
+            base_normal_scale=1.0,
+            induced_normal_speed=0.0,
+            arm_speed_scale=1.0,
+            alignment_gain=0.0,
+            trajectory_progress=0.0,
+            flags=frozenset(flags),
+        )
+        result = StepResult(Command.zero(), Mode.STOPPED, modes.fault.value, tuple(events), diag)
+        return new_state, result
+
+
+def _accept_operator(
+    current: OperatorInput, incoming: OperatorInput | None, refused: int
+) -> tuple[OperatorInput, int]:
+    """Keeps the newest valid operator input; refuses old, repeated or non-finite ones."""
+    if incoming is None or incoming is current:
+        return current, refused
+    ok = (
+        incoming.seq > current.seq
+        and incoming.stamp >= current.stamp
+        and bool(np.isfinite(incoming.tool_velocity).all())
+        and bool(np.isfinite(incoming.base_velocity).all())
+        and incoming.tool_velocity.shape == (2,)
+        and incoming.base_velocity.shape == (3,)
+    )
+    return (incoming, refused) if ok else (current, refused + 1)
+
+
+def _tilt(wrench_contact: np.ndarray, press: float) -> float:
+    """Angle between the contact force and the tool axis [rad] (0 when not pressing)."""
+    if press <= 0.5:
+        return 0.0
+    return math.atan2(math.hypot(wrench_contact[0], wrench_contact[1]), press)

@@ -1,0 +1,80 @@
+"""The wrench chain: F/T sensor → tare → tool gravity compensation → contact point.
+
+Sign convention (the one place it is stated; docs/conventions.md repeats it):
+    A wrench is what the outside world applies to the tool. The sensor reports the wrench on the
+    tool side of the flange, in tool0 axes, about the tool0 origin, and so includes the tool's own
+    weight. Pressing the pad on a surface pushes the tool back along −z of the contact frame, so
+    the pressing force is ``F_press = −f_z`` at the contact point: a positive magnitude, which
+    the operator sets and reads ("press with 25 N").
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from controller.description import ToolInertial
+from controller.errors import TareRefused
+from controller.spatial import cross
+
+GRAVITY_ODOM = np.array([0.0, 0.0, -9.81])  # [m/s^2], REP-103 z up
+
+
+@dataclass(frozen=True, slots=True)
+class ContactWrench:
+    """The external wrench at the contact point.
+
+    Attributes:
+        wrench_contact: [f (3) N, τ (3) N·m] in contact-frame axes about the contact point, (6,).
+        press_force: −f_z [N], positive when pressing.
+    """
+
+    wrench_contact: np.ndarray
+    press_force: float
+
+
+def tool_gravity_wrench(R_odom_flange: np.ndarray, tool: ToolInertial) -> np.ndarray:
+    """The tool's weight as the sensor sees it at this orientation, [f, τ] in tool0, (6,)."""
+    f = tool.mass * (R_odom_flange.T @ GRAVITY_ODOM)
+    return np.concatenate((f, cross(tool.com_tool0, f)))
+
+
+def contact_wrench(
+    wrench_sensor: np.ndarray,
+    bias: np.ndarray,
+    R_odom_flange: np.ndarray,
+    R_flange_contact: np.ndarray,
+    tool: ToolInertial,
+) -> ContactWrench:
+    """Turns a raw sensor reading into the external wrench at the contact point.
+
+    Args:
+        wrench_sensor: raw reading [f, τ] in tool0 about its origin, (6,).
+        bias: sensor bias captured by ``tare`` (6,), subtracted first.
+        R_odom_flange: orientation of tool0 (3, 3), for the gravity of the tool.
+        R_flange_contact: orientation of the contact frame in tool0 (3, 3).
+        tool: the tool's mass, centre of mass and contact point (from the description).
+    """
+    w = wrench_sensor - bias - tool_gravity_wrench(R_odom_flange, tool)
+    f, tau = w[:3], w[3:]
+    tau_at_contact = tau - cross(tool.contact_tool0, f)  # moment moved to the pad tip
+    R = R_flange_contact.T
+    out = np.concatenate((R @ f, R @ tau_at_contact))
+    return ContactWrench(wrench_contact=out, press_force=float(-out[2]))
+
+
+def tare(
+    wrench_sensor: np.ndarray,
+    R_odom_flange: np.ndarray,
+    tool: ToolInertial,
+    in_contact: bool,
+) -> np.ndarray:
+    """Captures the sensor bias: the reading minus the tool's expected weight, (6,).
+
+    Raises:
+        TareRefused: in contact, where the reading holds the contact force, not just the bias.
+    """
+    if in_contact:
+        raise TareRefused("tare refused: the tool is in contact; retract first")
+    return wrench_sensor - tool_gravity_wrench(R_odom_flange, tool)

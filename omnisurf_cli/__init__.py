@@ -1,0 +1,1 @@
+"""The omnisurf command line."""
