@@ -67,8 +67,8 @@ class ShapedBase:
 
 def saturate(v: np.ndarray, v_max: np.ndarray) -> tuple[np.ndarray, bool]:
     """Per-DOF clip to ±v_max."""
-    out = np.clip(v, -v_max, v_max)
-    return out, bool(np.any(out != v))
+    out = np.minimum(np.maximum(v, -v_max), v_max)
+    return out, not np.array_equal(out, v)
 
 
 def normal_scale(v: np.ndarray, normal_row: np.ndarray, limit: float) -> tuple[float, float]:
@@ -91,7 +91,7 @@ def limit_acceleration(
     """Eq. (15) per DOF."""
     step = a_lim * dt
     out = np.maximum(np.minimum(target, previous + step), previous - step)
-    return out, bool(np.any(out != target))
+    return out, not np.array_equal(out, target)
 
 
 def shape_base_command(
@@ -106,7 +106,7 @@ def shape_base_command(
 
     ``near_surface`` False (free space: idle, retract) skips step 2, which only matters in contact.
     """
-    v, saturated = saturate(command, np.asarray(params.max_velocity))
+    v, saturated = saturate(command, np.array(params.max_velocity))
     scale, z_dot = normal_scale(v, normal_row, params.normal_speed_limit)
     if params.scale_normal and near_surface and scale < 1.0:
         v = v * scale
@@ -114,7 +114,7 @@ def shape_base_command(
         scale = 1.0
     limited = False
     if params.limit_acceleration:
-        v, limited = limit_acceleration(v, previous, np.asarray(params.acceleration_limit), dt)
+        v, limited = limit_acceleration(v, previous, np.array(params.acceleration_limit), dt)
     return ShapedBase(
         velocity=v,
         saturated=saturated,

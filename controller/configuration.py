@@ -9,6 +9,8 @@ q = [x, y, yaw, q_arm(6)] are the base pose in the odometry frame and the arm jo
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pinocchio as pin
 
@@ -20,8 +22,9 @@ _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 class RobotModel:
     """The pinocchio model of the robot description, loaded once and shared."""
 
-    def __init__(self, mjcf_path: str | None = None) -> None:
-        path = str(mjcf_path or description.MJCF_PATH)
+    def __init__(self, mjcf_path: str | Path | None = None) -> None:
+        self.path = Path(mjcf_path or description.MJCF_PATH)
+        path = str(self.path)
         self.model = pin.buildModelFromMJCF(path)
         if self.model.nq != description.NQ or self.model.nv != description.NQ:
             raise ValueError(
@@ -30,8 +33,8 @@ class RobotModel:
         self.base_frame = self.model.getFrameId(description.BASE_FRAME)
         self.flange_frame = self.model.getFrameId(description.FLANGE_FRAME)
         self.contact_frame = self.model.getFrameId(description.CONTACT_FRAME)
-        self.limits = description.joint_limits()
-        self.tool = description.tool_inertial()
+        self.limits = description.joint_limits(self.path)
+        self.tool = description.tool_inertial(self.path)
         # One pinocchio Data per model: a Configuration copies out what it keeps.
         self.data = self.model.createData()
 
@@ -62,9 +65,10 @@ class Configuration:
         self.q = np.asarray(q, dtype=float)
         pin.computeJointJacobians(model, data, self.q)
         pin.updateFramePlacements(model, data)
-        self.T_odom_base = data.oMf[robot.base_frame].homogeneous
-        self.T_odom_flange = data.oMf[robot.flange_frame].homogeneous
-        self.T_odom_contact = data.oMf[robot.contact_frame].homogeneous
+        oMf = data.oMf
+        self.T_odom_base = oMf[robot.base_frame].homogeneous
+        self.T_odom_flange = oMf[robot.flange_frame].homogeneous
+        self.T_odom_contact = oMf[robot.contact_frame].homogeneous
         J_odom = pin.getFrameJacobian(model, data, robot.contact_frame, _LWA)  # (6, 9)
         R_odom_base = self.T_odom_base[:3, :3]
         R_base_odom = R_odom_base.T

@@ -47,6 +47,8 @@ def limit_weights(
     Returns:
         (factors (6,) ≥ 1 to multiply W's arm entries with, near (6,) bool: inside the margin).
     """
+    if float((q - lower).min()) >= params.margin and float((upper - q).min()) >= params.margin:
+        return np.ones(6), np.zeros(6, dtype=bool)  # the common case, cheaply
     d_upper = np.maximum(upper - q, 1e-9)
     d_lower = np.maximum(q - lower, 1e-9)
     toward_upper = qd_prev >= 0.0

@@ -187,7 +187,7 @@ def advance(
                     loss_since=None,
                     contact_losses=s.contact_losses + 1,
                 )
-        else:
+        elif s.loss_since is not None:
             s = replace(s, loss_since=None)
     elif mode is Mode.RETRACT:
         s = replace(s, travelled=s.travelled + axial_step)

@@ -49,7 +49,7 @@ class ControllerParams:
     weights: tuple[float, ...] = W_OPERATOR_BASE
     null_space_gain: float = 1.0
     task_dims: int = 6
-    manipulability_gain: float = 0.5
+    manipulability_gain: float = 5.0
     manipulability_warn: float = 0.004
     tool_max_speed: float = 0.15
     tool_acceleration: float = 0.5

@@ -7,7 +7,9 @@ operator's command sd (with α = 1 and W from eq. 11 the base rates equal sd). B
 linear solve: qd = α sd + W⁻¹Jᵀ(JW⁻¹Jᵀ + λ²I)⁻¹ (rd − α J sd).
 
 The damping λ² follows the adaptive law (4) from the smallest singular value of the weighted
-Jacobian J W^(-1/2), which with the base penalised is the arm's own.
+Jacobian J W^(-1/2), which with the base penalised is the arm's own. One symmetric
+eigendecomposition JW⁻¹Jᵀ = V diag(σ²) Vᵀ serves both: it gives σ_min, and the damped inverse
+(JW⁻¹Jᵀ + λ²I)⁻¹ = V diag(1/(σ² + λ²)) Vᵀ without a second factorisation.
 """
 
 from __future__ import annotations
@@ -21,6 +23,11 @@ from controller.errors import ParameterError
 # (11): the base only follows the operator; (12): the base helps the primary task when it must.
 W_OPERATOR_BASE = (1e8, 1e8, 1e8, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0)
 W_SHARED_BASE = (100.0, 100.0, 100.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0)
+
+# A weight this large is taken at its limit w → ∞: the joint follows sd exactly and leaves the
+# primary solve. That is eq. (5) at w = ∞; for w = 1e8 the two differ by O(|rd|/(w λ²)) ≈ 1e-6 at
+# a damped singularity, which is what the paper's 1e8 stands for ("blocked" joints).
+BLOCKED_WEIGHT = 1e6
 
 
 @dataclass(frozen=True, slots=True)
@@ -61,6 +68,9 @@ class RedundancyProblem:
         alpha: null-space gain.
         sigma_min: smallest singular value of J W^(-1/2).
         lambda_sq: damping λ² from (4).
+        eigvals: σ² of J W^(-1/2), ascending, (m,).
+        eigvecs: their eigenvectors V, (m, m).
+        free: mask of the joints that take part in the primary solve (w < BLOCKED_WEIGHT), (n,).
     """
 
     J: np.ndarray
@@ -70,6 +80,9 @@ class RedundancyProblem:
     alpha: float
     sigma_min: float
     lambda_sq: float
+    eigvals: np.ndarray
+    eigvecs: np.ndarray
+    free: np.ndarray
 
     @property
     def damped(self) -> bool:
@@ -85,9 +98,11 @@ def build_problem(
     alpha: float = 1.0,
 ) -> RedundancyProblem:
     """Computes σ_min of the weighted Jacobian and the damping; does not solve."""
-    A = J / w  # J W⁻¹, (m, n)
-    eig = np.linalg.eigvalsh(A @ J.T)  # σ² of J W^(-1/2), ascending
-    sigma_min = float(np.sqrt(max(eig[0], 0.0)))
+    free = w < BLOCKED_WEIGHT
+    J_free = J[:, free]
+    eigvals, eigvecs = np.linalg.eigh((J_free / w[free]) @ J_free.T)  # σ² of J W^(-1/2)
+    eigvals = np.maximum(eigvals, 0.0)
+    sigma_min = float(np.sqrt(eigvals[0]))
     return RedundancyProblem(
         J=J,
         w=w,
@@ -96,17 +111,23 @@ def build_problem(
         alpha=alpha,
         sigma_min=sigma_min,
         lambda_sq=damping_squared(sigma_min, damping),
+        eigvals=eigvals,
+        eigvecs=eigvecs,
+        free=free,
     )
 
 
 def solve(problem: RedundancyProblem) -> np.ndarray:
     """Joint velocities qd, shape (n,), from equation (5)."""
-    J, w, sd = problem.J, problem.w, problem.sd
-    A = J / w  # (m, n)
-    M = A @ J.T  # (m, m)
-    M[np.diag_indices_from(M)] += problem.lambda_sq
-    y = np.linalg.solve(M, problem.rd - problem.alpha * (J @ sd))
-    return problem.alpha * sd + A.T @ y
+    J, w, sd, V, free = problem.J, problem.w, problem.sd, problem.eigvecs, problem.free
+    denom = problem.eigvals + problem.lambda_sq
+    # An exactly singular, undamped direction gets no motion (λ_max > 0 makes this unreachable
+    # in use: σ = 0 < ε always damps).
+    inv = np.divide(1.0, denom, out=np.zeros_like(denom), where=denom > 1e-18)
+    y = V @ (inv * (V.T @ (problem.rd - problem.alpha * (J @ sd))))
+    qd = problem.alpha * sd
+    qd[free] += (J[:, free].T @ y) / w[free]
+    return qd
 
 
 def primary_residual(problem: RedundancyProblem, qd: np.ndarray) -> np.ndarray:

@@ -78,28 +78,28 @@ def _floats(text: str | None) -> np.ndarray:
 
 
 @functools.cache
-def _tree() -> ET.Element:
-    return ET.parse(MJCF_PATH).getroot()
+def _tree(path: Path) -> ET.Element:
+    return ET.parse(path).getroot()
 
 
-def _numeric(name: str) -> float:
-    for node in _tree().iter("numeric"):
+def _numeric(path: Path, name: str) -> float:
+    for node in _tree(path).iter("numeric"):
         if node.get("name") == name:
             return float(_floats(node.get("data"))[0])
-    raise KeyError(f"{MJCF_PATH.name} has no <numeric name={name!r}>")
+    raise KeyError(f"{path.name} has no <numeric name={name!r}>")
 
 
-def _body(name: str) -> ET.Element:
-    for node in _tree().iter("body"):
+def _body(path: Path, name: str) -> ET.Element:
+    for node in _tree(path).iter("body"):
         if node.get("name") == name:
             return node
-    raise KeyError(f"{MJCF_PATH.name} has no body {name!r}")
+    raise KeyError(f"{path.name} has no body {name!r}")
 
 
 @functools.cache
-def tool_inertial() -> ToolInertial:
-    """The tool's mass, centre of mass and contact point, read from the MJCF."""
-    tool = _body(TOOL_BODY)
+def tool_inertial(path: Path = MJCF_PATH) -> ToolInertial:
+    """The tool's mass, centre of mass and contact point, read from an MJCF (default: ours)."""
+    tool = _body(Path(path), TOOL_BODY)
     inertial = tool.find("inertial")
     assert inertial is not None, "the tool body needs an explicit <inertial>"
     contact = next(s for s in tool.iter("site") if s.get("name") == CONTACT_FRAME)
@@ -113,10 +113,11 @@ def tool_inertial() -> ToolInertial:
 
 
 @functools.cache
-def joint_limits() -> JointLimits:
-    """Arm and base limits, read from the MJCF."""
+def joint_limits(path: Path = MJCF_PATH) -> JointLimits:
+    """Arm and base limits, read from an MJCF (default: ours)."""
+    path = Path(path)
     lower, upper = [], []
-    joints = {j.get("name"): j for j in _tree().iter("joint")}
+    joints = {j.get("name"): j for j in _tree(path).iter("joint")}
     for name in ARM_JOINTS:
         lo, hi = _floats(joints[name].get("range"))
         lower.append(lo)
@@ -124,8 +125,8 @@ def joint_limits() -> JointLimits:
     return JointLimits(
         lower=np.array(lower),
         upper=np.array(upper),
-        velocity=np.array([_numeric(f"velocity_limit/{n}") for n in ARM_JOINTS]),
-        base_velocity=np.array([_numeric(f"velocity_limit/{n}") for n in BASE_JOINTS]),
-        arm_acceleration=_numeric("acceleration_limit/arm"),
-        base_acceleration=_numeric("acceleration_limit/base"),
+        velocity=np.array([_numeric(path, f"velocity_limit/{n}") for n in ARM_JOINTS]),
+        base_velocity=np.array([_numeric(path, f"velocity_limit/{n}") for n in BASE_JOINTS]),
+        arm_acceleration=_numeric(path, "acceleration_limit/arm"),
+        base_acceleration=_numeric(path, "acceleration_limit/base"),
     )

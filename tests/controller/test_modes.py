@@ -1,0 +1,99 @@
+"""The mode state machine and its fault reactions."""
+
+from __future__ import annotations
+
+import pytest
+
+from controller.errors import ParameterError
+from controller.modes import ContactParams, Fault, Mode, ModeState, Request, advance
+
+P = ContactParams()
+
+
+def run(state, *, requests=(), press=0.0, t=0.0, step=0.0, done=False):
+    return advance(state, tuple(requests), press, t, step, done, P)
+
+
+def test_approach_ends_in_contact_when_the_force_crosses_the_threshold():
+    s, ev = run(ModeState(), requests=[Request.APPROACH])
+    assert s.mode is Mode.APPROACH and ev == ("approach",)
+    s, _ = run(s, press=4.9, step=0.001)
+    assert s.mode is Mode.APPROACH and s.travelled == pytest.approx(0.001)
+    s, ev = run(s, press=5.1)
+    assert s.mode is Mode.TELEOP and "contact established" in ev[0]
+
+
+def test_approach_gives_up_after_its_maximum_travel():
+    s = ModeState(mode=Mode.APPROACH, travelled=P.approach_max_distance)
+    s, ev = run(s, step=0.001)
+    assert s.mode is Mode.IDLE and "no contact" in ev[0]
+
+
+def test_teleop_and_auto_switch_either_way_in_contact():
+    s = ModeState(mode=Mode.TELEOP)
+    s, _ = run(s, requests=[Request.AUTO], press=25.0)
+    assert s.mode is Mode.AUTO
+    s, _ = run(s, requests=[Request.TELEOP], press=25.0)
+    assert s.mode is Mode.TELEOP
+
+
+def test_auto_requested_before_contact_is_entered_on_contact():
+    s, _ = run(ModeState(), requests=[Request.AUTO, Request.APPROACH])
+    s, _ = run(s, press=6.0)
+    assert s.mode is Mode.AUTO
+
+
+def test_finished_trajectory_returns_to_teleop():
+    s, ev = run(ModeState(mode=Mode.AUTO, contact_mode=Mode.AUTO), press=25.0, done=True)
+    assert s.mode is Mode.TELEOP and "trajectory finished" in ev[0]
+
+
+def test_force_above_limit_retracts_then_stops_latched_until_reset():
+    s, ev = run(ModeState(mode=Mode.TELEOP), press=P.force_limit + 1.0)
+    assert s.mode is Mode.RETRACT and s.fault is Fault.FORCE_LIMIT and "force_limit" in ev[0]
+    s, ev = run(s, requests=[Request.APPROACH], step=P.retract_distance)
+    assert "refused" in ev[0]
+    assert s.mode is Mode.STOPPED and s.fault is Fault.FORCE_LIMIT
+    s, _ = run(s, requests=[Request.APPROACH])
+    assert s.mode is Mode.STOPPED
+    s, _ = run(s, requests=[Request.RESET])
+    assert s.mode is Mode.IDLE and s.fault is Fault.NONE
+
+
+@pytest.mark.parametrize(("reaction", "after"), [("reapproach", Mode.APPROACH), ("hold", Mode.HOLD)])
+def test_contact_lost_longer_than_the_timeout_triggers_the_chosen_reaction(reaction, after):
+    params = ContactParams(loss_reaction=reaction)
+    s = ModeState(mode=Mode.TELEOP)
+    s, _ = advance(s, (), 0.2, 1.0, 0.0, False, params)
+    assert s.mode is Mode.TELEOP and s.loss_since == 1.0
+    s, _ = advance(s, (), 0.2, 1.0 + params.contact_loss_timeout * 0.9, 0.0, False, params)
+    assert s.mode is Mode.TELEOP
+    s, ev = advance(s, (), 0.2, 1.0 + params.contact_loss_timeout * 1.1, 0.0, False, params)
+    assert s.mode is after and s.contact_losses == 1 and "contact lost" in ev[0]
+
+
+def test_short_contact_dips_are_forgiven():
+    s = ModeState(mode=Mode.TELEOP)
+    s, _ = run(s, press=0.2, t=1.0)
+    s, _ = run(s, press=20.0, t=1.1)
+    assert s.loss_since is None and s.mode is Mode.TELEOP
+
+
+def test_estop_stops_from_any_mode_at_once():
+    for mode in Mode:
+        s, ev = run(ModeState(mode=mode), requests=[Request.ESTOP], press=25.0)
+        assert s.mode is Mode.STOPPED and s.fault is Fault.ESTOP and "E-STOP" in ev[0]
+
+
+def test_stop_retracts_in_contact_and_retract_ends_idle():
+    s, _ = run(ModeState(mode=Mode.AUTO), requests=[Request.STOP], press=25.0)
+    assert s.mode is Mode.RETRACT
+    s, ev = run(s, step=P.retract_distance)
+    assert s.mode is Mode.IDLE and ev == ("retracted; idle",)
+
+
+def test_contact_parameters_are_validated_with_their_names():
+    with pytest.raises(ParameterError, match="contact.loss_reaction"):
+        ContactParams(loss_reaction="panic")
+    with pytest.raises(ParameterError, match="contact.force_limit"):
+        ContactParams(force_limit=3.0)
