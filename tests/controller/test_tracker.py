@@ -14,7 +14,7 @@ from controller.raster import Raster, RasterParams
 from controller.robot import OperatorInput
 from controller.tracker import SurfaceTracker, TrackerState
 
-from .spring_plane import SpringPlane
+from sim.ideal_plane import HOME_ARM, SpringPlane
 
 
 @pytest.fixture(scope="module")

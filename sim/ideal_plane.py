@@ -1,7 +1,9 @@
-"""A kinematic robot pressing its dome pad on a spring plane: an in-memory fake for law tests.
+"""An ideal robot pressing its dome pad on a spring plane: the paper's "ideal robot" check.
 
-Joint and base rates are integrated exactly (an ideal robot); the plane pushes back along its
-normal with k × penetration through the dome's centre, as a compliant pad would.
+Joint and base rates are integrated exactly (a robot that follows its references perfectly); the
+plane pushes back along its normal with k × penetration through the dome's centre, as a compliant
+pad would. No physics engine: this is the reference world for unit tests of the law and for the
+controller benchmark. ``sim.world`` is the realistic one.
 """
 
 from __future__ import annotations
@@ -17,6 +19,8 @@ HOME_ARM = np.array([-0.4291, -1.6712, 2.2232, -0.552, 1.1417, -1.5708])
 
 
 class SpringPlane:
+    """A ``controller.robot.Robot`` on an infinite spring plane (lockstep: write advances dt)."""
+
     def __init__(
         self,
         robot: RobotModel,
