@@ -9,12 +9,14 @@ q = [x, y, yaw, q_arm(6)] are the base pose in the odometry frame and the arm jo
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
 from controller import description
+from controller.spatial import rot_z
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -25,7 +27,12 @@ class RobotModel:
     def __init__(self, mjcf_path: str | Path | None = None) -> None:
         self.path = Path(mjcf_path or description.MJCF_PATH)
         path = str(self.path)
-        self.model = pin.buildModelFromMJCF(path)
+        full = pin.buildModelFromMJCF(path)
+        # The pad's compliance joint is physics, not kinematics: lock it at its rest position.
+        locked = [full.getJointId(description.PAD_JOINT)] if full.existJointName(
+            description.PAD_JOINT
+        ) else []
+        self.model = pin.buildReducedModel(full, locked, pin.neutral(full)) if locked else full
         if self.model.nq != description.NQ or self.model.nv != description.NQ:
             raise ValueError(
                 f"{path}: expected nq = nv = {description.NQ}, got {self.model.nq}/{self.model.nv}"
@@ -37,6 +44,11 @@ class RobotModel:
         self.tool = description.tool_inertial(self.path)
         # One pinocchio Data per model: a Configuration copies out what it keeps.
         self.data = self.model.createData()
+        # The contact frame is rigid on the flange: its relative orientation is a constant.
+        q0 = pin.neutral(self.model)
+        pin.framesForwardKinematics(self.model, self.data, q0)
+        oMf = self.data.oMf
+        self.R_flange_contact = oMf[self.flange_frame].rotation.T @ oMf[self.contact_frame].rotation
 
     def configuration(self, q: np.ndarray) -> Configuration:
         """Runs forward kinematics at q (9,) and returns the result."""
@@ -46,43 +58,33 @@ class RobotModel:
 class Configuration:
     """Forward kinematics and Jacobians at one configuration.
 
-    Building it runs forward kinematics; every quantity the control law needs is read off it.
+    Building it runs forward kinematics and the contact-point Jacobian; every quantity the control
+    law needs is read off it. Rows of ``J_tool`` are in the tool (contact-point) frame; the DLS
+    solution and σ_min do not depend on the frame the rows are written in (a rotation), so the
+    law works in the tool frame, where the hybrid task is defined.
     """
 
-    __slots__ = (
-        "q",
-        "T_odom_base",
-        "T_odom_flange",
-        "T_odom_contact",
-        "R_base_contact",
-        "p_base_contact",
-        "J_base",
-        "J_arm_base",
-    )
+    __slots__ = ("q", "T_odom_flange", "T_odom_contact", "J_tool", "_J_odom")
 
     def __init__(self, robot: RobotModel, q: np.ndarray) -> None:
         model, data = robot.model, robot.data
-        self.q = np.asarray(q, dtype=float)
-        pin.computeJointJacobians(model, data, self.q)
+        self.q = q
+        pin.computeJointJacobians(model, data, q)
         pin.updateFramePlacements(model, data)
         oMf = data.oMf
-        self.T_odom_base = oMf[robot.base_frame].homogeneous
         self.T_odom_flange = oMf[robot.flange_frame].homogeneous
         self.T_odom_contact = oMf[robot.contact_frame].homogeneous
-        J_odom = pin.getFrameJacobian(model, data, robot.contact_frame, _LWA)  # (6, 9)
-        R_odom_base = self.T_odom_base[:3, :3]
-        R_base_odom = R_odom_base.T
-        # Task twist of the contact point expressed in base_link axes.
-        J = np.empty((6, 9))
-        J[:3] = R_base_odom @ J_odom[:3]
-        J[3:] = R_base_odom @ J_odom[3:]
-        # Base velocity columns: pinocchio's base_x/base_y are odom-frame rates; ours are base_link
-        # rates, (x_dot, y_dot) = R_odom_base[:2, :2] (v_x, v_y).
-        J[:, :2] = J[:, :2] @ R_odom_base[:2, :2]
-        self.J_base = J  # (6, 9) contact twist in base_link axes per qd
-        self.J_arm_base = J[:, 3:]  # (6, 6)
-        self.R_base_contact = R_base_odom @ self.T_odom_contact[:3, :3]
-        self.p_base_contact = R_base_odom @ (self.T_odom_contact[:3, 3] - self.T_odom_base[:3, 3])
+        J = pin.getFrameJacobian(model, data, robot.contact_frame, _LWA)  # (6, 9) odom axes
+        # Base velocity columns: pinocchio's base_x/base_y are odom-frame rates; ours are
+        # base_link rates, (x_dot, y_dot) = R_odom_base[:2, :2] (v_x, v_y).
+        c, s = math.cos(q[2]), math.sin(q[2])
+        col_x, col_y = J[:, 0].copy(), J[:, 1].copy()
+        J[:, 0] = c * col_x + s * col_y
+        J[:, 1] = -s * col_x + c * col_y
+        self._J_odom = J
+        # Rows into the tool frame: [R_odom_contactᵀ v; R_odom_contactᵀ ω].
+        Rt = self.T_odom_contact[:3, :3].T
+        self.J_tool = np.matmul(Rt, J.reshape(2, 3, 9)).reshape(6, 9)  # (6, 9)
 
     @property
     def R_odom_contact(self) -> np.ndarray:
@@ -92,11 +94,24 @@ class Configuration:
     def R_odom_flange(self) -> np.ndarray:
         return self.T_odom_flange[:3, :3]
 
-    def jacobian_tool(self) -> np.ndarray:
-        """The contact twist Jacobian with rows in the tool (contact-point) frame, shape (6, 9)."""
-        R_t = self.R_base_contact.T
-        J = np.empty((6, 9))
-        J[:3] = R_t @ self.J_base[:3]
-        J[3:] = R_t @ self.J_base[3:]
-        return J
+    @property
+    def R_odom_base(self) -> np.ndarray:
+        return rot_z(float(self.q[2]))
 
+    @property
+    def J_base(self) -> np.ndarray:
+        """The contact twist Jacobian with rows in base_link axes (paper eq. 1), (6, 9)."""
+        return np.matmul(self.R_odom_base.T, self._J_odom.reshape(2, 3, 9)).reshape(6, 9)
+
+    @property
+    def J_arm_tool(self) -> np.ndarray:
+        """The arm columns of J_tool, (6, 6)."""
+        return self.J_tool[:, 3:]
+
+    @property
+    def R_base_contact(self) -> np.ndarray:
+        return self.R_odom_base.T @ self.R_odom_contact
+
+    def jacobian_tool(self) -> np.ndarray:
+        """The contact twist Jacobian with rows in the tool (contact-point) frame, (6, 9)."""
+        return self.J_tool

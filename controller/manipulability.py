@@ -16,7 +16,7 @@ _STEP = 1e-6  # [rad] finite-difference step
 
 def manipulability(robot: RobotModel, q: np.ndarray) -> float:
     """|det J_arm| of the contact-point Jacobian at q (9,)."""
-    return abs(float(np.linalg.det(robot.configuration(q).J_arm_base)))
+    return abs(float(np.linalg.det(robot.configuration(q).J_arm_tool)))
 
 
 def manipulability_gradient(robot: RobotModel, q: np.ndarray) -> np.ndarray:

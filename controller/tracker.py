@@ -118,9 +118,12 @@ class SurfaceTracker:
         p, dt, t = self.params, self.params.dt, feedback.stamp
         cfg = self.robot.configuration(feedback.q())
         R_odom_contact = cfg.R_odom_contact
-        R_flange_contact = cfg.R_odom_flange.T @ R_odom_contact
         cw = contact_wrench(
-            feedback.wrench_sensor, state.bias, cfg.R_odom_flange, R_flange_contact, self.robot.tool
+            feedback.wrench_sensor,
+            state.bias,
+            cfg.R_odom_flange,
+            self.robot.R_flange_contact,
+            self.robot.tool,
         )
         press = cw.press_force
         events: list[str] = []
@@ -235,7 +238,7 @@ class SurfaceTracker:
         if scale < 1.0:
             flags.append("arm_speed_limited")
         qd_arm = qd[3:] * scale
-        manip = abs(float(np.linalg.det(cfg.J_arm_base)))
+        manip = abs(float(np.linalg.det(cfg.J_arm_tool)))
         if manip < p.manipulability_warn:
             flags.append("workspace_edge")
         if modes.loss_since is not None:

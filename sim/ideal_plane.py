@@ -12,7 +12,7 @@ import numpy as np
 
 from controller.configuration import RobotModel
 from controller.robot import Command, Feedback
-from controller.spatial import rot_z
+from controller.spatial import cross, rot_z
 from controller.wrench import tool_gravity_wrench
 
 HOME_ARM = np.array([-0.4291, -1.6712, 2.2232, -0.552, 1.1417, -1.5708])
@@ -54,7 +54,7 @@ class SpringPlane:
         f_world, centre = self.force_world()
         f = R.T @ f_world
         r = R.T @ (centre - cfg.T_odom_flange[:3, 3])
-        wrench = np.concatenate((f, np.cross(r, f))) + tool_gravity_wrench(R, self.tool)
+        wrench = np.concatenate((f, cross(r, f))) + tool_gravity_wrench(R, self.tool)
         return Feedback(
             stamp=self.t,
             q_arm=self.q[3:].copy(),

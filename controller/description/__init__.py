@@ -30,6 +30,7 @@ FLANGE_FRAME = "tool0"  # the UR's flange frame; the wrist F/T sensor's frame
 CONTACT_FRAME = "contact_point"  # the brush pad's tip: the task frame
 TOOL_BODY = "tool"  # everything past the flange, as the F/T sensor sees it
 PAD_GEOM = "pad"
+PAD_JOINT = "pad_compression"  # the brush's compliance: simulated, locked for kinematics
 FT_FORCE_SENSOR = "ft_force"
 FT_TORQUE_SENSOR = "ft_torque"
 
@@ -100,13 +101,28 @@ def _body(path: Path, name: str) -> ET.Element:
 def tool_inertial(path: Path = MJCF_PATH) -> ToolInertial:
     """The tool's mass, centre of mass and contact point, read from an MJCF (default: ours)."""
     tool = _body(Path(path), TOOL_BODY)
-    inertial = tool.find("inertial")
-    assert inertial is not None, "the tool body needs an explicit <inertial>"
+    # Every body past the flange, each with an explicit <inertial>; positions in tool0.
+    mass, moment = 0.0, np.zeros(3)
+
+    def walk(body: ET.Element, offset: np.ndarray) -> None:
+        nonlocal mass, moment
+        inertial = body.find("inertial")
+        if inertial is None:
+            raise ValueError(f"body {body.get('name')!r} past the flange needs an <inertial>")
+        if body.get("quat") or body.get("euler"):
+            raise ValueError(f"body {body.get('name')!r}: rotated tool bodies are not supported")
+        m = float(inertial.get("mass", "0"))
+        mass += m
+        moment = moment + m * (offset + _floats(inertial.get("pos")))
+        for child in body.findall("body"):
+            walk(child, offset + _floats(child.get("pos", "0 0 0")))
+
+    walk(tool, np.zeros(3))
     contact = next(s for s in tool.iter("site") if s.get("name") == CONTACT_FRAME)
     pad = next(g for g in tool.iter("geom") if g.get("name") == PAD_GEOM)
     return ToolInertial(
-        mass=float(inertial.get("mass", "0")),
-        com_tool0=_floats(inertial.get("pos")),
+        mass=mass,
+        com_tool0=moment / mass,
         contact_tool0=_floats(contact.get("pos")),
         pad_radius=float(_floats(pad.get("size"))[0]),
     )

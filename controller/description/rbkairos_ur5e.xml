@@ -18,10 +18,10 @@
   (world axes) and base_yaw, velocity driven. The arm is mounted on the top plate at 0.68 m,
   turned half a turn so that the stretched arm (UR zero pose) points forward (+x of base_link).
 
-  Tool: spindle (1.0 kg) with a dome brush pad (0.2 kg, radius 0.05 m); 1.2 kg in all with its
-  centre of mass 0.075 m from the flange along tool0 z. The contact-point frame is the pad's tip,
-  0.16 m from the flange. The pad's compliance is set by its contact parameters (solref: direct
-  stiffness 8 kN/m, damping 120 N s/m).
+  Tool: spindle (1.0 kg, centre of mass 0.06 m out) with a dome brush pad (0.2 kg, radius 0.05 m,
+  centre 0.11 m out); 1.2 kg in all with its centre of mass 0.0683 m from the flange along tool0 z.
+  The contact-point frame is the pad's tip, 0.16 m from the flange. The pad rides on a sprung
+  slide joint (pad_compression: 8 kN/m, 120 N s/m), the brush's compliance; kinematics locks it.
 -->
 <mujoco model="rbkairos_ur5e">
   <compiler angle="radian" autolimits="true"/>
@@ -104,12 +104,20 @@
                          wrist F/T sensor measures. -->
                     <body name="tool" pos="0 0 0.0996">
                       <site name="tool0" pos="0 0 0" size="0.012"/>
-                      <inertial pos="0 0 0.075" mass="1.2" diaginertia="0.0035 0.0035 0.0009"/>
+                      <inertial pos="0 0 0.06" mass="1.0" diaginertia="0.0024 0.0024 0.0006"/>
                       <geom name="spindle" type="cylinder" pos="0 0 0.055" size="0.035 0.055" rgba="0.95 0.55 0.1 1"/>
-                      <geom name="pad" type="sphere" pos="0 0 0.11" size="0.05" rgba="0.3 0.3 0.3 1"
-                            contype="1" conaffinity="1" group="2" condim="3" friction="0.3 0.005 0.0001"
-                            solref="-8000 -120" solimp="0.95 0.99 0.001"/>
                       <site name="contact_point" pos="0 0 0.16" size="0.008"/>
+                      <!-- The brush pad rides on a sprung slide: its compliance (8 kN/m, 120 N s/m)
+                           is this joint's, so it does not depend on MuJoCo's contact softness.
+                           It bottoms out after 15 mm. Kinematics (pinocchio) locks it at 0. -->
+                      <body name="pad_body" pos="0 0 0.11">
+                        <joint name="pad_compression" type="slide" axis="0 0 1" stiffness="8000"
+                               damping="120" springref="0" range="-0.015 0.002" armature="0.01"/>
+                        <inertial pos="0 0 0" mass="0.2" diaginertia="0.0002 0.0002 0.0002"/>
+                        <geom name="pad" type="sphere" size="0.05" rgba="0.3 0.3 0.3 1"
+                              contype="1" conaffinity="1" group="2" condim="3" friction="0.3 0.005 0.0001"
+                              solref="0.002 1" solimp="0.95 0.99 0.001"/>
+                      </body>
                     </body>
                   </body>
                 </body>

@@ -1,0 +1,1 @@
+"""omnisurf's MuJoCo world: the robot from its description, the floor and the surfaces to press."""

@@ -1,0 +1,62 @@
+"""The mecanum base as it really follows a velocity command: lag, acceleration limit, roller
+vibration that grows with speed, wheel slip that odometry does not see, floor sway.
+
+Pure state update, one call per physics step; ``sim.robot`` applies the result to MuJoCo's base
+velocity actuators and integrates the odometry.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from sim.disturbances import BaseProfile
+
+
+class BaseDrive:
+    """Attributes after ``step`` (base frame, (3,) each): ``wheel_velocity`` (the wheels' motion
+    the drive produces), ``true_velocity`` (the chassis velocity target it gives the world) and
+    ``slip_velocity`` (wheel motion lost to slip: the encoders count it, the chassis never moves
+    by it, so odometry = true chassis motion + slip_velocity drifts from the truth)."""
+
+    def __init__(self, profile: BaseProfile | None, rng: np.random.Generator, dt: float):
+        self.profile = profile
+        self.rng = rng
+        self.dt = dt
+        self.wheel_velocity = np.zeros(3)
+        self.true_velocity = np.zeros(3)
+        self.slip_velocity = np.zeros(3)
+        self._vib = np.zeros(3)
+        self._slip = profile.slip if profile else 0.0
+        self._t = 0.0
+
+    def step(self, command: np.ndarray) -> np.ndarray:
+        """Advances by dt toward ``command`` (v_x, v_y, ω in base_link); returns true velocity."""
+        p, dt = self.profile, self.dt
+        self._t += dt
+        if p is None:
+            self.wheel_velocity = command.copy()
+            self.true_velocity = command.copy()
+            return self.true_velocity
+        # Drive: first-order lag, then the drive's acceleration limit.
+        desired = self.wheel_velocity + (command - self.wheel_velocity) * (dt / (p.lag + dt))
+        step = p.acceleration_limit * dt
+        self.wheel_velocity = np.clip(desired, self.wheel_velocity - step, self.wheel_velocity + step)
+        # Slip: a slowly varying fraction of the wheel motion is lost.
+        self._slip += (p.slip - self._slip) * dt + p.slip_noise * math.sqrt(dt) * self.rng.normal()
+        self._slip = min(max(self._slip, 0.0), 0.3)
+        # Roller vibration: band-limited noise around vibration_hz, σ proportional to speed.
+        speed = math.hypot(self.wheel_velocity[0], self.wheel_velocity[1])
+        a = min(1.0, 2.0 * math.pi * p.vibration_hz * dt)
+        self._vib += a * (self.rng.normal(0.0, 1.0, 3) - self._vib)
+        vib = self._vib * (p.vibration * speed * math.sqrt(2.0 / a))
+        vib[2] *= 0.5
+        self.slip_velocity = self.wheel_velocity * self._slip
+        true = self.wheel_velocity - self.slip_velocity + vib
+        if p.floor_unevenness > 0.0:
+            # Sway from an uneven floor: tilting about the wheels moves the deck sideways.
+            phase = 2.0 * math.pi * self._t
+            true[1] += p.floor_unevenness * speed * 2.0 * math.pi * math.cos(phase * 1.3)
+        self.true_velocity = true
+        return true
