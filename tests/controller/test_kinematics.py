@@ -43,6 +43,21 @@ def mj():
     return model, mujoco.MjData(model)
 
 
+def mj_qpos(model, q: np.ndarray) -> np.ndarray:
+    """MuJoCo's qpos for our q (9,): joints by name, the pad's compliance at rest."""
+    qpos = np.zeros(model.nq)
+    for i, name in enumerate(description.BASE_JOINTS + description.ARM_JOINTS):
+        qpos[model.jnt_qposadr[model.joint(name).id]] = q[i]
+    return qpos
+
+
+def mj_dofs(model) -> list[int]:
+    return [
+        int(model.jnt_dofadr[model.joint(n).id])
+        for n in description.BASE_JOINTS + description.ARM_JOINTS
+    ]
+
+
 def random_configurations(n: int, seed: int = 0) -> np.ndarray:
     rng = np.random.default_rng(seed)
     q = np.empty((n, 9))
@@ -60,7 +75,7 @@ def test_pinocchio_tool_pose_equals_mujoco_at_200_random_configurations(robot, m
         fid = robot.model.getFrameId(frame)
         for q in random_configurations(200):
             pin.framesForwardKinematics(robot.model, robot.data, q)
-            data.qpos[:] = q
+            data.qpos[:] = mj_qpos(model, q)
             mujoco.mj_kinematics(model, data)
             T = robot.data.oMf[fid]
             worst = max(
@@ -91,7 +106,7 @@ def test_contact_jacobian_equals_finite_differences_in_base_velocity_coordinates
     worst = 0.0
     for q in random_configurations(50, seed=2):
         cfg = robot.configuration(q)
-        R_ob = cfg.T_odom_base[:3, :3]
+        R_ob = cfg.R_odom_base
         J_fd = np.empty((6, 9))
         for i in range(9):
             qd = np.zeros(9)
@@ -108,18 +123,19 @@ def test_contact_jacobian_equals_finite_differences_in_base_velocity_coordinates
 def test_contact_jacobian_equals_mujoco_jac_site(robot, mj):
     model, data = mj
     site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, description.CONTACT_FRAME)
-    jacp, jacr = np.zeros((3, 9)), np.zeros((3, 9))
+    jacp, jacr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
+    dofs = mj_dofs(model)
     worst = 0.0
     for q in random_configurations(100, seed=3):
-        data.qpos[:] = q
+        data.qpos[:] = mj_qpos(model, q)
         mujoco.mj_kinematics(model, data)
         mujoco.mj_comPos(model, data)
         mujoco.mj_jacSite(model, data, jacp, jacr, site)
         cfg = robot.configuration(q)
-        R_ob = cfg.T_odom_base[:3, :3]
+        R_ob = cfg.R_odom_base
         J_odom = np.vstack((R_ob @ cfg.J_base[:3], R_ob @ cfg.J_base[3:]))
         J_odom[:, :2] = J_odom[:, :2] @ R_ob[:2, :2].T  # back to odom-frame base rates
-        worst = max(worst, np.abs(J_odom - np.vstack((jacp, jacr))).max())
+        worst = max(worst, np.abs(J_odom - np.vstack((jacp, jacr))[:, dofs]).max())
     assert worst < 1e-9
 
 
@@ -134,7 +150,8 @@ def test_tool_jacobian_rows_are_the_base_rows_rotated_into_the_tool_frame(robot)
 def test_description_facts_are_read_from_the_mjcf():
     tool = description.tool_inertial()
     limits = description.joint_limits()
-    assert tool.mass == pytest.approx(1.2)
+    assert tool.mass == pytest.approx(1.2)  # spindle 1.0 kg + pad 0.2 kg
+    np.testing.assert_allclose(tool.com_tool0, [0.0, 0.0, (1.0 * 0.06 + 0.2 * 0.11) / 1.2])
     np.testing.assert_allclose(tool.contact_tool0, [0.0, 0.0, 0.16])
     assert tool.pad_radius == pytest.approx(0.05)
     np.testing.assert_allclose(limits.velocity, np.pi)

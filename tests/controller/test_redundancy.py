@@ -99,7 +99,7 @@ def test_joint_speeds_stay_bounded_through_a_singular_configuration(robot):
         cfg = robot.configuration(q)
         problem = build_problem(cfg.J_base, np.array(W_OPERATOR_BASE), rd, np.zeros(9), damping)
         worst_damped = max(worst_damped, np.abs(solve(problem)).max())
-        J_arm = cfg.J_arm_base
+        J_arm = cfg.J_arm_tool
         worst_plain = max(worst_plain, np.abs(np.linalg.pinv(J_arm, rcond=1e-15) @ rd).max())
     # DLS bounds the gain by max(1/ε, 1/(2 λ_max)) = 25; the undamped inverse explodes.
     assert worst_damped <= np.linalg.norm(rd) * 25.0
