@@ -70,4 +70,12 @@ def lowpass_coefficient(cutoff_hz: float, dt: float) -> float:
 
 def alignment_rates(torque_xy: np.ndarray, gain: float, params: AlignmentParams) -> np.ndarray:
     """(φ̇_x, φ̇_y) [rad/s] from the filtered contact-point torques τ_x, τ_y [N·m], shape (2,)."""
-    return np.clip(gain * torque_xy, -params.max_rate, params.max_rate)
+    return np.array(alignment_rates_xy(float(torque_xy[0]), float(torque_xy[1]), gain, params))
+
+
+def alignment_rates_xy(
+    tau_x: float, tau_y: float, gain: float, params: AlignmentParams
+) -> tuple[float, float]:
+    """Eq. (8) on plain floats, bounded by max_rate."""
+    limit = params.max_rate
+    return min(limit, max(-limit, gain * tau_x)), min(limit, max(-limit, gain * tau_y))

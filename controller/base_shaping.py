@@ -105,18 +105,28 @@ def shape_base_command(
     """Applies steps 1-3 to the operator's base command (3,), given the last shaped one (3,).
 
     ``near_surface`` False (free space: idle, retract) skips step 2, which only matters in contact.
+    Written on plain floats: it runs every tick and numpy's per-call cost dominates at size 3.
     """
-    v, saturated = saturate(command, np.array(params.max_velocity))
-    scale, z_dot = normal_scale(v, normal_row, params.normal_speed_limit)
-    if params.scale_normal and near_surface and scale < 1.0:
-        v = v * scale
-    else:
-        scale = 1.0
+    v_max, a_lim = params.max_velocity, params.acceleration_limit
+    c = command.tolist()
+    v = [min(v_max[i], max(-v_max[i], c[i])) for i in range(3)]
+    saturated = v != c
+    n = normal_row.tolist()
+    z_dot = n[0] * v[0] + n[1] * v[1] + n[2] * v[2]
+    scale = 1.0
+    if params.scale_normal and near_surface and abs(z_dot) > params.normal_speed_limit:
+        scale = params.normal_speed_limit / abs(z_dot)
+        v = [x * scale for x in v]
     limited = False
     if params.limit_acceleration:
-        v, limited = limit_acceleration(v, previous, np.array(params.acceleration_limit), dt)
+        prev = previous.tolist()
+        target = v
+        v = [
+            max(min(target[i], prev[i] + a_lim[i] * dt), prev[i] - a_lim[i] * dt) for i in range(3)
+        ]
+        limited = v != target
     return ShapedBase(
-        velocity=v,
+        velocity=np.array(v),
         saturated=saturated,
         normal_scale=scale,
         induced_normal_speed=z_dot,

@@ -78,9 +78,7 @@ class Configuration:
         # Base velocity columns: pinocchio's base_x/base_y are odom-frame rates; ours are
         # base_link rates, (x_dot, y_dot) = R_odom_base[:2, :2] (v_x, v_y).
         c, s = math.cos(q[2]), math.sin(q[2])
-        col_x, col_y = J[:, 0].copy(), J[:, 1].copy()
-        J[:, 0] = c * col_x + s * col_y
-        J[:, 1] = -s * col_x + c * col_y
+        J[:, :2] = J[:, :2] @ np.array(((c, -s), (s, c)))
         self._J_odom = J
         # Rows into the tool frame: [R_odom_contactᵀ v; R_odom_contactᵀ ω].
         Rt = self.T_odom_contact[:3, :3].T

@@ -63,18 +63,19 @@ def odometry_correction(
         (correction to add to rd[0:2] [m/s] (2,), next reference (3,)).
     """
     if p_ref is None:
-        p_ref = p_odom_contact.copy()
-    error_odom = p_ref - p_odom_contact
-    error_tool = R_odom_contact.T @ error_odom
+        p_ref = p_odom_contact
+    error_tool = (p_ref - p_odom_contact) @ R_odom_contact  # Rᵀ e, (3,)
     if math.hypot(error_tool[0], error_tool[1]) > _MAX_ERROR:
-        p_ref, error_tool = p_odom_contact.copy(), np.zeros(3)
+        p_ref, error_tool = p_odom_contact, np.zeros(3)
     correction = params.odometry_gain * error_tool[:2]
     if params.odometry_velocity_feedback:
         correction = correction - J_xy_base @ base_velocity_error
-    correction = np.clip(correction, -_MAX_CORRECTION, _MAX_CORRECTION)
+    cx = min(_MAX_CORRECTION, max(-_MAX_CORRECTION, float(correction[0])))
+    cy = min(_MAX_CORRECTION, max(-_MAX_CORRECTION, float(correction[1])))
     # The reference moves with the command along the surface and follows the measurement along
-    # the normal, which the force loop owns.
-    n = R_odom_contact[:, 2]
-    p_next = p_ref + R_odom_contact[:, :2] @ (tool_xy * params.dt)
-    p_next = p_next + n * float(n @ (p_odom_contact - p_next))
-    return correction, p_next
+    # the normal, which the force loop owns: in tool axes, next = ref + (v dt, −e_z).
+    step_tool = np.array(
+        (float(tool_xy[0]) * params.dt, float(tool_xy[1]) * params.dt, -float(error_tool[2]))
+    )
+    p_next = p_ref + R_odom_contact @ step_tool
+    return np.array((cx, cy)), p_next

@@ -28,13 +28,17 @@ class JointLimitParams:
             raise ParameterError(f"joint_limits.gain = {self.gain} must be in [0, 1e6]")
 
 
+_FALSE = np.zeros(6, dtype=bool)
+_FALSE.flags.writeable = False
+
+
 def limit_weights(
     q: np.ndarray,
     qd_prev: np.ndarray,
     lower: np.ndarray,
     upper: np.ndarray,
     params: JointLimitParams,
-) -> tuple[np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray | None, np.ndarray]:
     """Weight factors for the arm joints, raised near a limit the joint is moving toward.
 
     Args:
@@ -45,10 +49,11 @@ def limit_weights(
         params: margin and gain.
 
     Returns:
-        (factors (6,) ≥ 1 to multiply W's arm entries with, near (6,) bool: inside the margin).
+        (factors (6,) ≥ 1 to multiply W's arm entries with, or None when no joint is inside its
+        margin; near (6,) bool: inside the margin).
     """
-    if float((q - lower).min()) >= params.margin and float((upper - q).min()) >= params.margin:
-        return np.ones(6), np.zeros(6, dtype=bool)  # the common case, cheaply
+    if min((q - lower).min(), (upper - q).min()) >= params.margin:
+        return None, _FALSE  # the common case, cheaply
     d_upper = np.maximum(upper - q, 1e-9)
     d_lower = np.maximum(q - lower, 1e-9)
     toward_upper = qd_prev >= 0.0
@@ -60,6 +65,5 @@ def limit_weights(
 
 def speed_scale(qd_arm: np.ndarray, velocity_limit: np.ndarray) -> float:
     """The factor in (0, 1] that brings every arm joint speed within its limit, keeping direction."""
-    ratio = np.abs(qd_arm) / velocity_limit
-    peak = float(ratio.max())
+    peak = float((np.abs(qd_arm) / velocity_limit).max())
     return 1.0 if peak <= 1.0 else 1.0 / peak

@@ -70,7 +70,8 @@ class RedundancyProblem:
         lambda_sq: damping λ² from (4).
         eigvals: σ² of J W^(-1/2), ascending, (m,).
         eigvecs: their eigenvectors V, (m, m).
-        free: mask of the joints that take part in the primary solve (w < BLOCKED_WEIGHT), (n,).
+        free: the joints that take part in the primary solve (w < BLOCKED_WEIGHT): a mask (n,)
+            or, in the usual case of the blocked base, the slice 3:.
     """
 
     J: np.ndarray
@@ -82,11 +83,33 @@ class RedundancyProblem:
     lambda_sq: float
     eigvals: np.ndarray
     eigvecs: np.ndarray
-    free: np.ndarray
+    free: slice | np.ndarray
 
     @property
     def damped(self) -> bool:
         return self.lambda_sq > 0.0
+
+
+_BASE_BLOCKED = [False, False, False] + [True] * 6
+
+try:  # numpy.linalg.eigh's own LAPACK kernel, without its ~8 µs of argument checking per call
+    from numpy.linalg import _umath_linalg
+
+    def _eigh(M: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return _umath_linalg.eigh_lo(M, signature="d->dd")
+
+except (ImportError, AttributeError):  # pragma: no cover - other numpy builds
+
+    def _eigh(M: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return np.linalg.eigh(M)
+
+
+def _free_columns(w: np.ndarray) -> slice | np.ndarray:
+    """Columns taking part in the primary solve: a slice in the usual case (base blocked)."""
+    mask = w < BLOCKED_WEIGHT
+    if mask.tolist() == _BASE_BLOCKED:
+        return slice(3, None)
+    return mask
 
 
 def build_problem(
@@ -98,9 +121,9 @@ def build_problem(
     alpha: float = 1.0,
 ) -> RedundancyProblem:
     """Computes σ_min of the weighted Jacobian and the damping; does not solve."""
-    free = w < BLOCKED_WEIGHT
+    free = _free_columns(w)
     J_free = J[:, free]
-    eigvals, eigvecs = np.linalg.eigh((J_free / w[free]) @ J_free.T)  # σ² of J W^(-1/2)
+    eigvals, eigvecs = _eigh((J_free / w[free]) @ J_free.T)  # σ² of J W^(-1/2)
     eigvals = np.maximum(eigvals, 0.0)
     sigma_min = float(np.sqrt(eigvals[0]))
     return RedundancyProblem(
@@ -120,13 +143,13 @@ def build_problem(
 def solve(problem: RedundancyProblem) -> np.ndarray:
     """Joint velocities qd, shape (n,), from equation (5)."""
     J, w, sd, V, free = problem.J, problem.w, problem.sd, problem.eigvecs, problem.free
-    denom = problem.eigvals + problem.lambda_sq
-    # An exactly singular, undamped direction gets no motion (λ_max > 0 makes this unreachable
-    # in use: σ = 0 < ε always damps).
-    inv = np.divide(1.0, denom, out=np.zeros_like(denom), where=denom > 1e-18)
-    y = V @ (inv * (V.T @ (problem.rd - problem.alpha * (J @ sd))))
-    qd = problem.alpha * sd
-    qd[free] += (J[:, free].T @ y) / w[free]
+    # σ² + λ² > 0 always: σ_min < ε damps with λ² > 0, and σ_min ≥ ε > 0 otherwise.
+    inv = 1.0 / (problem.eigvals + problem.lambda_sq)
+    alpha = problem.alpha
+    residual = problem.rd - (J @ sd if alpha == 1.0 else alpha * (J @ sd))
+    y = V @ (inv * (residual @ V))
+    qd = sd.copy() if alpha == 1.0 else alpha * sd
+    qd[free] += (y @ J[:, free]) / w[free]
     return qd
 
 

@@ -15,13 +15,13 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from controller.admittance import admittance_step
-from controller.alignment import alignment_rates, lowpass_coefficient, scheduled_gain
+from controller.alignment import alignment_rates_xy, lowpass_coefficient, scheduled_gain
 from controller.base_shaping import shape_base_command
 from controller.configuration import RobotModel
 from controller.hybrid_task import odometry_correction, ramp_vector
 from controller.joint_limits import limit_weights, speed_scale
 from controller.manipulability import manipulability_gradient
-from controller.modes import IN_CONTACT, Mode, ModeState, Request, advance
+from controller.modes import IN_CONTACT, Fault, Mode, ModeState, Request, advance
 from controller.params import ControllerParams
 from controller.redundancy import build_problem, solve
 from controller.robot import Command, Feedback, OperatorInput
@@ -29,6 +29,11 @@ from controller.trajectory import Trajectory
 from controller.wrench import contact_wrench, tare
 
 _NEAR_SURFACE = frozenset({Mode.APPROACH, Mode.TELEOP, Mode.AUTO, Mode.HOLD})
+_ZERO2 = np.zeros(2)
+_ZERO3 = np.zeros(3)
+_ZERO6 = np.zeros(6)
+for _a in (_ZERO2, _ZERO3, _ZERO6):
+    _a.flags.writeable = False
 
 
 @dataclass(frozen=True, slots=True)
@@ -38,7 +43,7 @@ class TrackerState:
     modes: ModeState = field(default_factory=ModeState)
     z_dot: float = 0.0  # admittance velocity along tool z [m/s]
     axial_speed: float = 0.0  # last commanded tool-z speed [m/s]
-    torque_xy: np.ndarray = field(default_factory=lambda: np.zeros(2))  # filtered [N·m]
+    torque_xy: tuple[float, float] = (0.0, 0.0)  # filtered contact torques τ_x, τ_y [N·m]
     tool_xy: np.ndarray = field(default_factory=lambda: np.zeros(2))  # last tangential cmd [m/s]
     base_cmd: np.ndarray = field(default_factory=lambda: np.zeros(3))  # last shaped base cmd
     qd_arm: np.ndarray = field(default_factory=lambda: np.zeros(6))  # last arm command
@@ -134,7 +139,11 @@ class SurfaceTracker:
         if stale:
             flags.append("stale_input")
 
-        torque_xy = state.torque_xy + self._lowpass * (cw.wrench_contact[3:5] - state.torque_xy)
+        # Torque low-pass (3-vectors stay plain floats: numpy costs more than the arithmetic).
+        a = self._lowpass
+        tau_prev = state.torque_xy
+        tau_x = tau_prev[0] + a * (float(cw.wrench_contact[3]) - tau_prev[0])
+        tau_y = tau_prev[1] + a * (float(cw.wrench_contact[4]) - tau_prev[1])
         traj = state.trajectory
         traj_done = traj is not None and state.traj_time >= traj.duration
         modes, mode_events = advance(
@@ -151,26 +160,25 @@ class SurfaceTracker:
             else:
                 traj_time, traj_rate = 0.0, 1.0
                 events.append(f"trajectory started ({traj.length:.2f} m, {traj.duration:.1f} s)")
-        if modes.fault.value != "none" and mode is not Mode.STOPPED:
+        if modes.fault is not Fault.NONE and mode is not Mode.STOPPED:
             flags.append("force_limit")
 
         if mode is Mode.STOPPED:
-            return self._stopped(state, modes, op, refused, cw, torque_xy, events, flags)
+            return self._stopped(state, modes, op, refused, cw, (tau_x, tau_y), events, flags)
 
         # Hybrid force/position task, tool frame: [x, y, z, φx, φy, φz].
-        twist = np.zeros(6)
-        z_dot = state.z_dot
-        xy_target = np.zeros(2)
-        gain = 0.0
+        in_contact = mode in IN_CONTACT
+        z_dot, v_z, w_x, w_y, gain = state.z_dot, 0.0, 0.0, 0.0, 0.0
+        xy_target = _ZERO2
         if mode is Mode.APPROACH:
-            twist[2] = p.contact.approach_speed
+            v_z = p.contact.approach_speed
         elif mode is Mode.RETRACT:
-            twist[2] = -p.contact.retract_speed
-        elif mode in IN_CONTACT:
+            v_z = -p.contact.retract_speed
+        elif in_contact:
             if previous_mode not in IN_CONTACT:
                 z_dot = state.axial_speed  # continue the approach speed: no jump at contact
             z_dot = admittance_step(z_dot, press, p.force_setpoint, p.admittance, dt)
-            twist[2] = z_dot
+            v_z = z_dot
             if mode is Mode.AUTO and traj is not None:
                 target_rate = 0.0 if stale else 1.0
                 traj_rate += max(-dt / 0.3, min(dt / 0.3, target_rate - traj_rate))
@@ -180,17 +188,17 @@ class SurfaceTracker:
                 traj_time += traj_rate * dt
             elif not stale:
                 xy_target = op.tool_velocity
-        if mode not in IN_CONTACT:
+        if not in_contact:
             z_dot = 0.0
         tool_xy = ramp_vector(state.tool_xy, xy_target, p.tool_acceleration * dt, p.tool_max_speed)
-        twist[0:2] = tool_xy
-        if mode in IN_CONTACT:
-            gain = scheduled_gain(math.hypot(tool_xy[0], tool_xy[1]), p.alignment)
-            twist[3:5] = alignment_rates(torque_xy, gain, p.alignment)
+        v_x, v_y = float(tool_xy[0]), float(tool_xy[1])
+        if in_contact:
+            gain = scheduled_gain(math.hypot(v_x, v_y), p.alignment)
+            w_x, w_y = alignment_rates_xy(tau_x, tau_y, gain, p.alignment)
 
         # Base: the operator's command, shaped (13)-(15), carried by the null space (10).
-        J_tool = cfg.jacobian_tool()  # (6, 9)
-        base_target = np.zeros(3) if stale else op.base_velocity
+        J_tool = cfg.J_tool  # (6, 9)
+        base_target = _ZERO3 if stale else op.base_velocity
         shaped = shape_base_command(
             base_target, state.base_cmd, J_tool[2, :3], p.base, dt, mode in _NEAR_SURFACE
         )
@@ -201,9 +209,8 @@ class SurfaceTracker:
         if shaped.acceleration_limited:
             flags.append("base_accel_limited")
 
-        rd = twist.copy()
         p_ref = None
-        if mode in IN_CONTACT:
+        if in_contact:
             correction, p_ref = odometry_correction(
                 state.p_ref if previous_mode in IN_CONTACT else None,
                 cfg.T_odom_contact[:3, 3],
@@ -213,49 +220,59 @@ class SurfaceTracker:
                 feedback.base_velocity - shaped.velocity,
                 p,
             )
-            rd[0:2] += correction
+            rd = np.array((v_x + correction[0], v_y + correction[1], v_z, w_x, w_y, 0.0))
+        else:
+            rd = np.array((v_x, v_y, v_z, w_x, w_y, 0.0))
 
-        w = self._w.copy()
         factors, near = limit_weights(
-            feedback.q_arm, state.qd_arm, self.robot.limits.lower, self.robot.limits.upper,
+            feedback.q_arm,
+            state.qd_arm,
+            self.robot.limits.lower,
+            self.robot.limits.upper,
             p.joint_limits,
         )
-        w[3:] *= factors
-        if near.any():
+        w = self._w
+        if factors is not None:
+            w = w.copy()
+            w[3:] *= factors
             flags.append("joint_near_limit")
-        sd = np.zeros(9)
-        sd[:3] = shaped.velocity
         if p.task_dims == 5:
+            sd = np.concatenate(
+                (shaped.velocity, p.manipulability_gain * manipulability_gradient(self.robot, feedback.q()))
+            )
             J_task, rd_task = J_tool[:5], rd[:5]
-            sd[3:] = p.manipulability_gain * manipulability_gradient(self.robot, feedback.q())
         else:
+            sd = np.concatenate((shaped.velocity, _ZERO6))
             J_task, rd_task = J_tool, rd
         problem = build_problem(J_task, w, rd_task, sd, p.damping, p.null_space_gain)
         qd = solve(problem)
         if problem.damped:
             flags.extend(("damping_active", "near_singularity"))
-        scale = speed_scale(qd[3:], self.robot.limits.velocity)
+        qd_arm = qd[3:]
+        scale = speed_scale(qd_arm, self.robot.limits.velocity)
         if scale < 1.0:
             flags.append("arm_speed_limited")
-        qd_arm = qd[3:] * scale
-        manip = abs(float(np.linalg.det(cfg.J_arm_tool)))
+            qd_arm = qd_arm * scale
+        manip = _manipulability(problem, J_tool)
         if manip < p.manipulability_warn:
             flags.append("workspace_edge")
         if modes.loss_since is not None:
             flags.append("contact_lost")
 
-        command = Command(qd_arm=qd_arm, base_velocity=qd[:3].copy())
-        new_state = replace(
-            state,
+        twist = np.array((v_x, v_y, v_z, w_x, w_y, 0.0))
+        command = Command(qd_arm=qd_arm, base_velocity=qd[:3])
+        new_state = TrackerState(
             modes=modes,
             z_dot=z_dot,
-            axial_speed=float(twist[2]),
-            torque_xy=torque_xy,
+            axial_speed=v_z,
+            torque_xy=(tau_x, tau_y),
             tool_xy=tool_xy,
             base_cmd=shaped.velocity,
             qd_arm=qd_arm,
+            bias=state.bias,
             operator=op,
             operator_refused=refused,
+            trajectory=traj,
             traj_time=traj_time,
             traj_rate=traj_rate,
             p_ref=p_ref,
@@ -330,6 +347,15 @@ def _accept_operator(
         and incoming.base_velocity.shape == (3,)
     )
     return (incoming, refused) if ok else (current, refused + 1)
+
+
+def _manipulability(problem, J_tool: np.ndarray) -> float:  # noqa: ANN001
+    """|det J_arm|: from the solve's eigenvalues when the base is blocked (free = arm), since
+    det(J_a W_a⁻¹ J_aᵀ) = det(J_a)² / Π w_a; otherwise directly."""
+    if isinstance(problem.free, slice) and problem.J.shape[0] == 6:
+        det_sq = math.prod(problem.eigvals.tolist()) * math.prod(problem.w[3:].tolist())
+        return math.sqrt(max(det_sq, 0.0))
+    return abs(float(np.linalg.det(J_tool[:, 3:])))
 
 
 def _tilt(wrench_contact: np.ndarray, press: float) -> float:

@@ -36,8 +36,16 @@ class ContactWrench:
 
 def tool_gravity_wrench(R_odom_flange: np.ndarray, tool: ToolInertial) -> np.ndarray:
     """The tool's weight as the sensor sees it at this orientation, [f, τ] in tool0, (6,)."""
-    f = tool.mass * (R_odom_flange.T @ GRAVITY_ODOM)
-    return np.concatenate((f, cross(tool.com_tool0, f)))
+    return np.array(_gravity(R_odom_flange, tool))
+
+
+def _gravity(R_odom_flange: np.ndarray, tool: ToolInertial) -> tuple[float, ...]:
+    # Rᵀ g with g = (0, 0, −9.81): −9.81 times the third row of R; τ = c × f.
+    mg = tool.mass * float(GRAVITY_ODOM[2])
+    r = R_odom_flange[2].tolist()
+    fx, fy, fz = mg * r[0], mg * r[1], mg * r[2]
+    cx, cy, cz = tool.com_tool0.tolist()
+    return (fx, fy, fz, cy * fz - cz * fy, cz * fx - cx * fz, cx * fy - cy * fx)
 
 
 def contact_wrench(
@@ -56,12 +64,17 @@ def contact_wrench(
         R_flange_contact: orientation of the contact frame in tool0 (3, 3).
         tool: the tool's mass, centre of mass and contact point (from the description).
     """
-    w = wrench_sensor - bias - tool_gravity_wrench(R_odom_flange, tool)
-    f, tau = w[:3], w[3:]
-    tau_at_contact = tau - cross(tool.contact_tool0, f)  # moment moved to the pad tip
-    R = R_flange_contact.T
-    out = np.concatenate((R @ f, R @ tau_at_contact))
-    return ContactWrench(wrench_contact=out, press_force=float(-out[2]))
+    g = _gravity(R_odom_flange, tool)
+    w = (wrench_sensor - bias).tolist()
+    fx, fy, fz = w[0] - g[0], w[1] - g[1], w[2] - g[2]
+    px, py, pz = tool.contact_tool0.tolist()
+    # The moment moved to the pad tip: τ_contact = τ − p × f.
+    tx = w[3] - g[3] - (py * fz - pz * fy)
+    ty = w[4] - g[4] - (pz * fx - px * fz)
+    tz = w[5] - g[5] - (px * fy - py * fx)
+    # Into contact-frame axes: Rᵀ f, Rᵀ τ.
+    out = np.array(((fx, fy, fz), (tx, ty, tz))) @ R_flange_contact
+    return ContactWrench(wrench_contact=out.reshape(6), press_force=-float(out[0, 2]))
 
 
 def tare(
