@@ -24,7 +24,7 @@ class AdmittanceParams:
 
     mass: float = 0.7
     damping: float = 70.0
-    max_speed: float = 0.1
+    max_speed: float = 0.05
 
     def __post_init__(self) -> None:
         if not 0.01 <= self.mass <= 100.0:

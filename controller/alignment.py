@@ -6,7 +6,8 @@ A dome pad pressed off-normal by θ feels a torque about its tip of about R·F·
 radius), and turning the tool with the sign of that torque brings it back to the normal, so K > 0.
 K is scheduled by the tangential speed (the paper's adaptive law): low when the tool creeps, where
 a high gain makes it wiggle, and high when it moves fast over curvature; bounded on both sides.
-The torque is low-pass filtered first: on raw torque the loop rings at the tool's own inertia.
+The torque is low-pass filtered first (two first-order stages): on raw torque the loop rings at
+the tool's own inertia and at a mode of the arm near 20 Hz.
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ class AlignmentParams:
     gain_ref: K at speed_ref [rad/s per N·m].
     speed_ref: tangential speed at which K = gain_ref [m/s].
     gain_min, gain_max: bounds of the scheduled K [rad/s per N·m].
-    torque_cutoff_hz: low-pass cut-off applied to τ_x, τ_y [Hz].
+    torque_cutoff_hz: cut-off of each of the two first-order low-pass stages on τ_x, τ_y [Hz].
     max_rate: bound on |φ̇_x|, |φ̇_y| [rad/s].
     """
 

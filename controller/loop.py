@@ -85,6 +85,8 @@ class ControlLoop:
         self._requests: list[Request] = []
         self._pending: list[Callable[[TrackerState, Feedback], TrackerState]] = []
         self._events: list[str] = []
+        self._tare_readings: list[Feedback] | None = None
+        self._tare_samples = 0
 
     # --- inputs, thread-safe ------------------------------------------------------------------
 
@@ -110,17 +112,29 @@ class ControlLoop:
         with self._lock:
             self._pending.append(apply)
 
-    def submit_tare(self) -> None:
-        def apply(s: TrackerState, fb: Feedback) -> TrackerState:
-            try:
-                s = self.tracker.tare(s, fb)
-                self._events.append("tare: sensor bias captured")
-            except TareRefused as exc:
-                self._events.append(str(exc))
-            return s
-
+    def submit_tare(self, samples: int = 100) -> None:
+        """Captures the F/T bias over the next ``samples`` ticks (0.2 s at 500 Hz)."""
         with self._lock:
-            self._pending.append(apply)
+            self._tare_readings = []
+            self._tare_samples = samples
+
+    def _collect_tare(self, state: TrackerState, feedback: Feedback) -> TrackerState:
+        readings = self._tare_readings
+        assert readings is not None
+        readings.append(feedback)
+        if len(readings) < self._tare_samples:
+            return state
+        self._tare_readings = None
+        try:
+            state = self.tracker.tare(state, readings)
+            bias = state.bias
+            self._events.append(
+                f"tare: sensor bias captured over {len(readings)} readings "
+                f"(force {bias[0]:+.2f} {bias[1]:+.2f} {bias[2]:+.2f} N)"
+            )
+        except TareRefused as exc:
+            self._events.append(str(exc))
+        return state
 
     # --- running ------------------------------------------------------------------------------
 
@@ -135,6 +149,8 @@ class ControlLoop:
         state = self.state
         for change in pending:
             state = change(state, feedback)
+        if self._tare_readings is not None:
+            state = self._collect_tare(state, feedback)
         state, result = self.tracker.step(state, feedback, operator, requests)
         self.robot.write(result.command)
         self.state = state

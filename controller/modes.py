@@ -53,6 +53,7 @@ class Request(StrEnum):
 class ContactParams:
     """Attributes:
     contact_force: pressing force that ends the approach [N].
+    contact_debounce: the force must stay above contact_force this long [s].
     loss_force: below this pressing force the contact counts as lost [N].
     contact_loss_timeout: a loss longer than this raises the contact-lost reaction [s].
     loss_reaction: "reapproach" or "hold".
@@ -64,6 +65,7 @@ class ContactParams:
     """
 
     contact_force: float = 5.0
+    contact_debounce: float = 0.01
     loss_force: float = 1.0
     contact_loss_timeout: float = 0.3
     loss_reaction: str = "reapproach"
@@ -76,6 +78,10 @@ class ContactParams:
     def __post_init__(self) -> None:
         if not 0.5 <= self.contact_force <= 50.0:
             raise ParameterError(f"contact.contact_force = {self.contact_force} N: allowed [0.5, 50]")
+        if not 0.0 <= self.contact_debounce <= 1.0:
+            raise ParameterError(
+                f"contact.contact_debounce = {self.contact_debounce} s: allowed [0, 1]"
+            )
         if not 0.0 <= self.loss_force < self.contact_force:
             raise ParameterError(
                 f"contact.loss_force = {self.loss_force} N: allowed [0, contact_force)"
@@ -110,6 +116,7 @@ class ModeState:
     contact_mode: TELEOP or AUTO, entered when contact is (re)established.
     travelled: tool travel along its axis since approach/retract began [m].
     loss_since: time the pressing force fell below loss_force [s], or None.
+    contact_since: time the pressing force rose above contact_force while approaching, or None.
     contact_losses: count of contact-lost reactions so far.
     """
 
@@ -118,6 +125,7 @@ class ModeState:
     contact_mode: Mode = Mode.TELEOP
     travelled: float = 0.0
     loss_since: float | None = None
+    contact_since: float | None = None
     contact_losses: int = 0
 
 
@@ -160,9 +168,17 @@ def advance(
     if mode is Mode.APPROACH:
         s = replace(s, travelled=s.travelled + axial_step)
         if press_force >= params.contact_force:
-            events.append(f"contact established at {press_force:.1f} N; mode {s.contact_mode}")
-            s = replace(s, mode=s.contact_mode, loss_since=None)
-        elif s.travelled > params.approach_max_distance:
+            since = t if s.contact_since is None else s.contact_since
+            if t - since >= params.contact_debounce - 1e-9:
+                events.append(
+                    f"contact established at {press_force:.1f} N; mode {s.contact_mode}"
+                )
+                s = replace(s, mode=s.contact_mode, loss_since=None, contact_since=None)
+            elif s.contact_since is None:
+                s = replace(s, contact_since=since)
+        elif s.contact_since is not None:
+            s = replace(s, contact_since=None)
+        if s.mode is Mode.APPROACH and s.travelled > params.approach_max_distance:
             events.append(
                 f"approach found no contact within {params.approach_max_distance:.2f} m; idle"
             )

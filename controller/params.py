@@ -42,6 +42,9 @@ class ControllerParams:
             [1/s]; 0 turns the feedback off.
         odometry_velocity_feedback: feed the measured base velocity error forward into the
             tangential rows of the primary task (the velocity form of eq. 7).
+        force_cutoff_hz: first-order low-pass on the pressing force before the admittance and
+            the mode machine [Hz]; the UR5e's sensor noise (σ ≈ 1.75 N) would otherwise fake
+            contacts and feed the admittance.
     """
 
     dt: float = 0.002
@@ -56,6 +59,7 @@ class ControllerParams:
     operator_timeout: float = 0.2
     odometry_gain: float = 2.0
     odometry_velocity_feedback: bool = True
+    force_cutoff_hz: float = 30.0
     damping: DampingParams = field(default_factory=DampingParams)
     admittance: AdmittanceParams = field(default_factory=AdmittanceParams)
     alignment: AlignmentParams = field(default_factory=AlignmentParams)
@@ -94,6 +98,7 @@ class ControllerParams:
             "tool_acceleration": (0.01, 10.0),
             "operator_timeout": (0.01, 5.0),
             "odometry_gain": (0.0, 50.0),
+            "force_cutoff_hz": (1.0, 250.0),
         }
         for name, (lo, hi) in checks.items():
             v = getattr(self, name)

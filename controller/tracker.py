@@ -10,6 +10,7 @@ command in the null space.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -42,8 +43,10 @@ class TrackerState:
 
     modes: ModeState = field(default_factory=ModeState)
     z_dot: float = 0.0  # admittance velocity along tool z [m/s]
+    press_filtered: float = 0.0  # low-passed pressing force [N]
     axial_speed: float = 0.0  # last commanded tool-z speed [m/s]
-    torque_xy: tuple[float, float] = (0.0, 0.0)  # filtered contact torques τ_x, τ_y [N·m]
+    # Contact torques τ_x, τ_y [N·m] after the first and the second low-pass stage.
+    torque_xy: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
     tool_xy: np.ndarray = field(default_factory=lambda: np.zeros(2))  # last tangential cmd [m/s]
     base_cmd: np.ndarray = field(default_factory=lambda: np.zeros(3))  # last shaped base cmd
     qd_arm: np.ndarray = field(default_factory=lambda: np.zeros(6))  # last arm command
@@ -93,6 +96,7 @@ class SurfaceTracker:
         self.robot = robot or RobotModel()
         self._w = np.asarray(self.params.weights, dtype=float)
         self._lowpass = lowpass_coefficient(self.params.alignment.torque_cutoff_hz, self.params.dt)
+        self._force_lowpass = lowpass_coefficient(self.params.force_cutoff_hz, self.params.dt)
 
     def with_params(self, params: ControllerParams) -> SurfaceTracker:
         return SurfaceTracker(params, self.robot)
@@ -103,12 +107,30 @@ class SurfaceTracker:
         """Chooses the automatic-mode trajectory; it starts from where the tool is on entry."""
         return replace(state, trajectory=trajectory, traj_time=0.0)
 
-    def tare(self, state: TrackerState, feedback: Feedback) -> TrackerState:
-        """Captures the F/T bias at the current orientation; refused in contact (TareRefused)."""
-        cfg = self.robot.configuration(feedback.q())
-        in_contact = state.modes.mode in IN_CONTACT or state.modes.mode is Mode.HOLD
-        bias = tare(feedback.wrench_sensor, cfg.R_odom_flange, self.robot.tool, in_contact)
-        return replace(state, bias=bias)
+    def tare(self, state: TrackerState, feedbacks: Sequence[Feedback]) -> TrackerState:
+        """Captures the F/T bias as the mean over readings (the sensor's noise would otherwise
+        land in the bias), each against the tool's weight at its own orientation.
+
+        Raises:
+            TareRefused: in contact, or with no reading.
+        """
+        if not feedbacks:
+            raise TareRefused("tare refused: no sensor reading to average")
+        in_contact = (
+            state.modes.mode in IN_CONTACT
+            or state.modes.mode in (Mode.HOLD, Mode.APPROACH)
+            or state.press_filtered > self.params.contact.contact_force
+        )
+        samples = [
+            tare(
+                fb.wrench_sensor,
+                self.robot.configuration(fb.q()).R_odom_flange,
+                self.robot.tool,
+                in_contact,
+            )
+            for fb in feedbacks
+        ]
+        return replace(state, bias=np.mean(samples, axis=0), press_filtered=0.0)
 
     # --- the tick -----------------------------------------------------------------------------
 
@@ -130,7 +152,7 @@ class SurfaceTracker:
             self.robot.R_flange_contact,
             self.robot.tool,
         )
-        press = cw.press_force
+        press = state.press_filtered + self._force_lowpass * (cw.press_force - state.press_filtered)
         events: list[str] = []
         flags: list[str] = []
 
@@ -139,11 +161,14 @@ class SurfaceTracker:
         if stale:
             flags.append("stale_input")
 
-        # Torque low-pass (3-vectors stay plain floats: numpy costs more than the arithmetic).
+        # Torque low-pass, two first-order stages (a critically damped second order): the arm and
+        # tool have a mode near 20 Hz that a single stage lets into the alignment loop.
         a = self._lowpass
-        tau_prev = state.torque_xy
-        tau_x = tau_prev[0] + a * (float(cw.wrench_contact[3]) - tau_prev[0])
-        tau_y = tau_prev[1] + a * (float(cw.wrench_contact[4]) - tau_prev[1])
+        x1, y1, tau_x, tau_y = state.torque_xy
+        x1 += a * (float(cw.wrench_contact[3]) - x1)
+        y1 += a * (float(cw.wrench_contact[4]) - y1)
+        tau_x += a * (x1 - tau_x)
+        tau_y += a * (y1 - tau_y)
         traj = state.trajectory
         traj_done = traj is not None and state.traj_time >= traj.duration
         modes, mode_events = advance(
@@ -164,7 +189,9 @@ class SurfaceTracker:
             flags.append("force_limit")
 
         if mode is Mode.STOPPED:
-            return self._stopped(state, modes, op, refused, cw, (tau_x, tau_y), events, flags)
+            return self._stopped(
+                state, modes, op, refused, cw, press, (x1, y1, tau_x, tau_y), events, flags
+            )
 
         # Hybrid force/position task, tool frame: [x, y, z, φx, φy, φz].
         in_contact = mode in IN_CONTACT
@@ -178,6 +205,9 @@ class SurfaceTracker:
             if previous_mode not in IN_CONTACT:
                 z_dot = state.axial_speed  # continue the approach speed: no jump at contact
             z_dot = admittance_step(z_dot, press, p.force_setpoint, p.admittance, dt)
+            if press < p.contact.loss_force:
+                # Nothing felt: come back in no faster than an approach, never at admittance speed.
+                z_dot = min(z_dot, p.contact.approach_speed)
             v_z = z_dot
             if mode is Mode.AUTO and traj is not None:
                 target_rate = 0.0 if stale else 1.0
@@ -264,8 +294,9 @@ class SurfaceTracker:
         new_state = TrackerState(
             modes=modes,
             z_dot=z_dot,
+            press_filtered=press,
             axial_speed=v_z,
-            torque_xy=(tau_x, tau_y),
+            torque_xy=(x1, y1, tau_x, tau_y),
             tool_xy=tool_xy,
             base_cmd=shaped.velocity,
             qd_arm=qd_arm,
@@ -295,12 +326,13 @@ class SurfaceTracker:
         )
         return new_state, StepResult(command, mode, modes.fault.value, tuple(events), diag)
 
-    def _stopped(self, state, modes, op, refused, cw, torque_xy, events, flags):  # noqa: ANN001
+    def _stopped(self, state, modes, op, refused, cw, press, torque_xy, events, flags):  # noqa: ANN001
         """Stopped (E-stop or after a fault): zero command at once, no ramp."""
         new_state = replace(
             state,
             modes=modes,
             z_dot=0.0,
+            press_filtered=press,
             axial_speed=0.0,
             torque_xy=torque_xy,
             tool_xy=np.zeros(2),
@@ -311,7 +343,6 @@ class SurfaceTracker:
             traj_rate=0.0,
             p_ref=None,
         )
-        press = cw.press_force
         diag = Diagnostics(
             press_force=press,
             force_error=self.params.force_setpoint - press,

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import typer
 
 app = typer.Typer(
@@ -23,6 +25,50 @@ def bench_controller(
     from bench.controller_tick import run
 
     typer.echo(json.dumps(run(ticks=ticks)))
+
+
+@app.command("run")
+def run(
+    scenario: Path = typer.Argument(..., exists=True, dir_okay=False, help="Scenario TOML file."),
+    out: Path = typer.Option(..., "--out", help="Output directory (created)."),
+    seed: int | None = typer.Option(None, "--seed", help="Disturbance seed (replaces the file's)."),
+    set_: list[str] = typer.Option([], "--set", help="Override a key: key=value (TOML value)."),
+) -> None:
+    """Runs a scenario headless in lockstep; writes metrics.json, plots and the log into OUT."""
+    import json
+
+    from sim.headless import run_scenario, write_outputs
+
+    sc = _load(scenario, set_, seed)
+    result = _run_with_progress(sc, run_scenario)
+    metrics = write_outputs(result, out)
+    typer.echo(json.dumps(metrics, indent=2))
+    typer.echo(f"wrote {out}/metrics.json, plots and log", err=True)
+
+
+def _load(path: Path, overrides: list[str], seed: int | None):  # noqa: ANN202
+    from sim.errors import SimError
+    from sim.scenario import load_scenario
+
+    try:
+        return load_scenario(path, overrides, seed)
+    except (SimError, ValueError) as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2) from None
+
+
+def _run_with_progress(sc, runner, label: str = ""):  # noqa: ANN001, ANN202
+    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+    with Progress(
+        TextColumn(f"[bold]{label or sc.name}"),
+        BarColumn(),
+        TextColumn("{task.completed:.1f}/{task.total:.1f} s simulated"),
+        TimeRemainingColumn(),
+        transient=False,
+    ) as progress:
+        task = progress.add_task("run", total=sc.duration)
+        return runner(sc, on_progress=lambda done, total: progress.update(task, completed=done))
 
 
 if __name__ == "__main__":

@@ -28,6 +28,15 @@ class DisturbanceError(SimError, ValueError):
     """A disturbance parameter is out of range."""
 
 
+def _check(owner: str, obj: object, ranges: dict[str, tuple[float, float]]) -> None:
+    for name, (lo, hi) in ranges.items():
+        v = getattr(obj, name)
+        if isinstance(v, bool) or not isinstance(v, int | float) or not (lo <= v <= hi):
+            raise DisturbanceError(
+                f"disturbances.{owner}.{name} = {v!r} is not allowed: must be in [{lo}, {hi}]"
+            )
+
+
 @dataclass(frozen=True, slots=True)
 class FtSensorProfile:
     """Attributes:
@@ -45,6 +54,9 @@ class FtSensorProfile:
     bias_torque: float = 0.3
     drift_force: float = 0.02
     bandwidth_hz: float = 100.0
+
+    def __post_init__(self) -> None:
+        _check("ft", self, {'noise_force': (0.0, 20.0), 'noise_torque': (0.0, 2.0), 'bias_force': (0.0, 20.0), 'bias_torque': (0.0, 2.0), 'drift_force': (0.0, 1.0), 'bandwidth_hz': (1.0, 1000.0)})
 
 
 @dataclass(frozen=True, slots=True)
@@ -67,6 +79,9 @@ class BaseProfile:
     slip_noise: float = 0.01
     floor_unevenness: float = 0.0
 
+    def __post_init__(self) -> None:
+        _check("base", self, {'lag': (0.0, 2.0), 'acceleration_limit': (0.01, 20.0), 'vibration': (0.0, 1.0), 'vibration_hz': (0.1, 200.0), 'slip': (0.0, 0.3), 'slip_noise': (0.0, 0.2), 'floor_unevenness': (0.0, 0.05)})
+
 
 @dataclass(frozen=True, slots=True)
 class ArmProfile:
@@ -75,6 +90,9 @@ class ArmProfile:
     """
 
     latency_ticks: int = 1
+
+    def __post_init__(self) -> None:
+        _check("arm", self, {'latency_ticks': (0, 50)})
 
 
 @dataclass(frozen=True, slots=True)
@@ -88,6 +106,9 @@ class ToolProfile:
     spin_rpm: float = 1500.0
     spin_friction: float = 0.01
     vibration: float = 0.04
+
+    def __post_init__(self) -> None:
+        _check("tool", self, {'spin_rpm': (0.0, 20000.0), 'spin_friction': (0.0, 0.2), 'vibration': (0.0, 1.0)})
 
 
 @dataclass(frozen=True, slots=True)

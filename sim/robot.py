@@ -43,6 +43,8 @@ class Truth:
         surface_index: which surface that is.
         tilt: angle between the tool axis and the inward normal [rad].
         tangential_speed: speed of the pad tip along the surface [m/s].
+        tangential_velocity_tool: velocity of the pad tip along the surface in tool-frame
+            x, y [m/s], (2,): the coordinates the hybrid task commands.
         base_velocity: true base twist in base_link (v_x, v_y, ω), (3,).
         base_pose: true base pose in the world (x, y, yaw), (3,).
     """
@@ -54,6 +56,7 @@ class Truth:
     surface_index: int
     tilt: float
     tangential_speed: float
+    tangential_velocity_tool: np.ndarray
     base_velocity: np.ndarray
     base_pose: np.ndarray
 
@@ -137,7 +140,8 @@ class SimRobot:
     def truth(self) -> Truth:
         m, d, w = self.model, self.data, self.world
         tip = d.site_xpos[w.contact_site_id].copy()
-        z_tool = d.site_xmat[w.contact_site_id].reshape(3, 3)[:, 2]
+        R_tool = d.site_xmat[w.contact_site_id].reshape(3, 3)
+        z_tool = R_tool[:, 2]
         f_pad = np.zeros(3)
         surface_index = -1
         force6 = np.zeros(6)
@@ -171,6 +175,7 @@ class SimRobot:
             surface_index=surface_index,
             tilt=math.acos(max(-1.0, min(1.0, -float(normal @ z_tool)))),
             tangential_speed=float(np.linalg.norm(v_tan)),
+            tangential_velocity_tool=(v_tan @ R_tool)[:2],
             base_velocity=base_v,
             base_pose=qpos.copy(),
         )

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import threading
 import time
 
@@ -37,12 +38,34 @@ def test_lockstep_loop_approaches_and_holds_the_setpoint(robot):
 def test_tare_is_refused_in_contact_and_reported_as_an_event(robot):
     world = SpringPlane(robot, np.array([-1.0, 0.0, 0.0]))
     loop = ControlLoop(SurfaceTracker(ControllerParams(), robot), world)
-    loop.submit_tare()
-    assert "tare: sensor bias captured" in loop.tick().events
+    loop.submit_tare(samples=10)
+    events = [e for _ in range(10) for e in loop.tick().events]
+    assert any(e.startswith("tare: sensor bias captured over 10 readings") for e in events)
     loop.submit_request(Request.APPROACH)
     loop.run_lockstep(1500)
-    loop.submit_tare()
-    assert any("tare refused" in e for e in loop.tick().events)
+    loop.submit_tare(samples=10)
+    events = [e for _ in range(10) for e in loop.tick().events]
+    assert any("tare refused" in e for e in events)
+
+
+def test_tare_averages_the_sensor_noise_out_of_the_bias(robot):
+    world = SpringPlane(robot, np.array([-1.0, 0.0, 0.0]), gap=0.05)
+    rng = np.random.default_rng(0)
+    bias = np.array([3.0, -2.0, 1.0, 0.2, -0.1, 0.05])
+    read = world.read
+
+    def noisy():
+        fb = read()
+        noise = np.concatenate((rng.normal(0, 1.75, 3), rng.normal(0, 0.1, 3)))
+        return dataclasses.replace(fb, wrench_sensor=fb.wrench_sensor + bias + noise)
+
+    world.read = noisy  # type: ignore[method-assign]
+    loop = ControlLoop(SurfaceTracker(ControllerParams(), robot), world)
+    loop.submit_tare(samples=400)
+    loop.run_lockstep(401)
+    error = loop.state.bias - bias
+    # σ/√400: 0.09 N and 0.005 N·m; a single reading would be off by 1.75 N and 0.1 N·m.
+    assert np.abs(error[:3]).max() < 0.35 and np.abs(error[3:]).max() < 0.02
 
 
 def test_realtime_loop_ticks_at_its_period_and_counts_overruns(robot):

@@ -19,8 +19,18 @@ def test_approach_ends_in_contact_when_the_force_crosses_the_threshold():
     assert s.mode is Mode.APPROACH and ev == ("approach",)
     s, _ = run(s, press=4.9, step=0.001)
     assert s.mode is Mode.APPROACH and s.travelled == pytest.approx(0.001)
-    s, ev = run(s, press=5.1)
+    s, ev = run(s, press=5.1, t=1.0)
+    assert s.mode is Mode.APPROACH and ev == ()  # debounced: one reading is not a contact
+    s, ev = run(s, press=5.2, t=1.0 + P.contact_debounce)
     assert s.mode is Mode.TELEOP and "contact established" in ev[0]
+
+
+def test_a_force_blip_shorter_than_the_debounce_is_not_a_contact():
+    s = ModeState(mode=Mode.APPROACH)
+    s, _ = run(s, press=8.0, t=1.0)
+    s, _ = run(s, press=2.0, t=1.0 + P.contact_debounce / 2)
+    s, _ = run(s, press=8.0, t=1.0 + P.contact_debounce)
+    assert s.mode is Mode.APPROACH
 
 
 def test_approach_gives_up_after_its_maximum_travel():
@@ -39,7 +49,8 @@ def test_teleop_and_auto_switch_either_way_in_contact():
 
 def test_auto_requested_before_contact_is_entered_on_contact():
     s, _ = run(ModeState(), requests=[Request.AUTO, Request.APPROACH])
-    s, _ = run(s, press=6.0)
+    s, _ = run(s, press=6.0, t=0.0)
+    s, _ = run(s, press=6.0, t=P.contact_debounce)
     assert s.mode is Mode.AUTO
 
 

@@ -106,6 +106,7 @@ def test_switching_teleop_and_auto_never_jumps_the_tool_command(robot):
     tracker = SurfaceTracker(params, robot)
     world = make_world(robot)
     state = approach(tracker, world, TrackerState())
+    state, _ = run(tracker, world, state, 0.5)  # settle after the impact
     state = tracker.set_trajectory(
         state, Raster(RasterParams(width=0.1, step_over=0.02, passes=3, speed=0.05))
     )

@@ -1,0 +1,143 @@
+"""Headless runs: a scenario in lockstep (deterministic for a seed), its log, metrics and plots."""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from controller.configuration import RobotModel
+from controller.loop import ControlLoop
+from controller.modes import Mode, Request
+from controller.params import with_overrides
+from controller.raster import Raster, RasterParams
+from controller.robot import OperatorInput
+from controller.spiral import Spiral, SpiralParams
+from controller.tracker import SurfaceTracker
+from controller.trajectory import Trajectory
+from sim.operator_script import OperatorScript
+from sim.robot import SimRobot
+from sim.run_log import AutoSegment, RunLog
+from sim.scenario import Scenario, TrajectorySpec
+from sim.world import build_world
+
+ProgressCallback = Callable[[float, float], None]  # (simulated seconds done, total)
+
+
+@dataclass
+class RunResult:
+    scenario: Scenario
+    log: RunLog
+    wall_seconds: float
+    tick_percentiles_us: dict[str, float]
+
+
+def make_trajectory(spec: TrajectorySpec) -> Trajectory:
+    if isinstance(spec, RasterParams):
+        return Raster(spec)
+    if isinstance(spec, SpiralParams):
+        return Spiral(spec)
+    raise TypeError(f"unknown trajectory {spec!r}")
+
+
+def run_scenario(
+    scenario: Scenario,
+    on_progress: ProgressCallback | None = None,
+    robot_model: RobotModel | None = None,
+) -> RunResult:
+    """Runs a scenario to its end in lockstep and returns the log."""
+    world = build_world(
+        scenario.surfaces,
+        timestep=scenario.timestep,
+        base_start=scenario.base_start,
+        arm_start=scenario.arm_start,
+    )
+    params = scenario.controller
+    robot = SimRobot(world, scenario.disturbances, control_dt=params.dt)
+    tracker = SurfaceTracker(params, robot_model or RobotModel())
+    loop = ControlLoop(tracker, robot, clock=lambda: robot.t)
+    script = OperatorScript(scenario.timeline)
+    ticks = int(round(scenario.duration / robot.control_dt))
+    log = RunLog(n=ticks)
+    trajectory_spec: TrajectorySpec | None = None
+    segment_start: float | None = None
+    report_every = max(1, ticks // 200)
+    start = time.perf_counter()
+    for i in range(ticks):
+        t = robot.t
+        op = script.tick(t)
+        for entry in op.fired:
+            if entry.set:
+                params = with_overrides(loop.tracker.params, dict(entry.set))
+                loop.submit_params(params)
+            if entry.trajectory is not None:
+                trajectory_spec = entry.trajectory
+                loop.submit_trajectory(make_trajectory(entry.trajectory))
+            for action in entry.actions:
+                if action == "tare":
+                    loop.submit_tare()
+                else:
+                    loop.submit_request(Request(action))
+        loop.submit_operator(OperatorInput(op.tool, op.base, t, i))
+        result = loop.tick()
+        feedback = loop.last_feedback
+        assert feedback is not None
+        log.record(feedback, result, robot.truth(), op.base, loop.tracker.params.force_setpoint)
+        if result.mode is Mode.AUTO and segment_start is None:
+            segment_start = feedback.stamp
+        elif result.mode is not Mode.AUTO and segment_start is not None:
+            log.segments.append(_segment(segment_start, feedback.stamp, trajectory_spec))
+            segment_start = None
+        if on_progress is not None and (i % report_every == 0 or i == ticks - 1):
+            on_progress(robot.t, scenario.duration)
+    if segment_start is not None:
+        log.segments.append(_segment(segment_start, robot.t, trajectory_spec))
+    wall = time.perf_counter() - start
+    return RunResult(scenario, log, wall, loop.stats.percentiles_us())
+
+
+def _segment(start: float, end: float, spec: TrajectorySpec | None) -> AutoSegment:
+    info: dict[str, Any] = {}
+    if spec is not None:
+        info = {"kind": "raster" if isinstance(spec, RasterParams) else "spiral"}
+        info.update(dataclasses.asdict(spec))
+    return AutoSegment(start=start, end=end, trajectory=info)
+
+
+def write_outputs(result: RunResult, out: Path) -> dict[str, float | int | list[str]]:
+    """Writes metrics.json, the log and the plots into ``out``; returns the metrics."""
+    import json
+
+    from sim.metrics import compute_metrics
+    from sim.plots import write_plots
+
+    out.mkdir(parents=True, exist_ok=True)
+    metrics = compute_metrics(
+        result.log,
+        coverage_radius=result.scenario.coverage_radius,
+        wall_seconds=result.wall_seconds,
+        tick_percentiles_us=result.tick_percentiles_us,
+    )
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    (out / "scenario.toml").write_text(result.scenario.source)
+    result.log.save(out)
+    write_plots(result.log, out, title=result.scenario.name)
+    return metrics
+
+
+def trace_positions(log: RunLog, start: float, end: float) -> np.ndarray:
+    """The pad tip's path in the trajectory's own coordinates between two times, (K, 2).
+
+    Integrates the true tangential velocity in tool-frame x, y: the coordinates in which the
+    trajectory commands the tool, so that the path compares with the trajectory's patch.
+    """
+    t = log["t"]
+    sel = (t >= start) & (t <= end)
+    v = log["tangential_velocity_true"][sel]
+    dt = np.diff(t[sel], prepend=t[sel][0])
+    return np.cumsum(v * dt[:, None], axis=0)

@@ -1,0 +1,163 @@
+"""Metrics of a headless run, measured from the simulator's truth over the in-contact phase.
+
+The in-contact phase is every tick the controller is in contact mode (teleop or auto), less the
+first ``SETTLE`` seconds after each contact is established (the approach impact, reported on its
+own as ``approach_peak_force_n``). Forces are the true contact force along the true surface
+normal; tilt is the angle between the tool axis and the true normal.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from controller.modes import Mode
+from sim.run_log import MODES, RunLog
+
+SETTLE = 0.5  # [s] after contact is established, excluded from the force figures
+
+
+def in_contact_phase(log: RunLog) -> np.ndarray:
+    """Mask of the ticks that count (see the module docstring)."""
+    mode = log["mode"].astype(int)
+    t = log["t"]
+    contact_codes = [MODES.index(Mode.TELEOP), MODES.index(Mode.AUTO)]
+    in_mode = np.isin(mode, contact_codes)
+    mask = in_mode.copy()
+    starts = np.flatnonzero(in_mode & ~np.concatenate(([False], in_mode[:-1])))
+    for s in starts:
+        mask &= ~((t >= t[s]) & (t < t[s] + SETTLE))
+    return mask
+
+
+def compute_metrics(
+    log: RunLog,
+    coverage_radius: float,
+    wall_seconds: float,
+    tick_percentiles_us: dict[str, float],
+) -> dict[str, float | int | list[str]]:
+    t = log["t"]
+    dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.002
+    phase = in_contact_phase(log)
+    force = log["press_true"]
+    error = force[phase] - log["setpoint"][phase]
+    abs_error = np.abs(error)
+    touching = log["in_contact_true"][phase] > 0.5
+    losses = int(np.count_nonzero(touching[:-1] & ~touching[1:])) if len(touching) > 1 else 0
+    tilt = np.degrees(log["tilt_true"][phase & (log["in_contact_true"] > 0.5)])
+    sim_seconds = float(t[-1] + dt) if len(t) else 0.0
+    approach = _approach_peak(log)
+    metrics: dict[str, float | int | list[str]] = {
+        "force_rmse_n": _rms(error),
+        "force_mean_abs_error_n": float(abs_error.mean()) if len(error) else math.nan,
+        "force_p99_abs_error_n": float(np.percentile(abs_error, 99)) if len(error) else math.nan,
+        "force_peak_abs_error_n": float(abs_error.max()) if len(error) else math.nan,
+        "force_mean_n": float(force[phase].mean()) if len(error) else math.nan,
+        "contact_losses": losses,
+        "time_in_contact_s": float(np.count_nonzero(touching) * dt),
+        "phase_seconds": float(np.count_nonzero(phase) * dt),
+        "tilt_rms_deg": _rms(tilt),
+        "tilt_max_deg": float(tilt.max()) if len(tilt) else math.nan,
+        "tangential_speed_rmse_pct": _speed_rmse_pct(log, phase),
+        "coverage_pct": coverage_pct(log, coverage_radius),
+        "base_cmd_tracking_rmse": _rms(log["base_operator"][:, :2] - log["base_true"][:, :2]),
+        "approach_peak_force_n": approach,
+        "sim_seconds": sim_seconds,
+        "wall_seconds": float(wall_seconds),
+        "real_time_factor": sim_seconds / wall_seconds if wall_seconds > 0 else math.inf,
+        "tick_p50_us": float(tick_percentiles_us.get("tick_p50_us", math.nan)),
+        "tick_p99_us": float(tick_percentiles_us.get("tick_p99_us", math.nan)),
+        "faults": [text for _, text in log.events if text.startswith(("fault", "E-STOP"))],
+    }
+    return {k: (round(v, 6) if isinstance(v, float) else v) for k, v in metrics.items()}
+
+
+def _rms(x: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(np.square(x)))) if x.size else math.nan
+
+
+def _approach_peak(log: RunLog) -> float:
+    """Largest true force in the settle windows (the impacts)."""
+    mode = log["mode"].astype(int)
+    contact_codes = [MODES.index(Mode.TELEOP), MODES.index(Mode.AUTO)]
+    settle = np.isin(mode, contact_codes) & ~in_contact_phase(log)
+    return float(log["press_true"][settle].max()) if settle.any() else 0.0
+
+
+def _speed_rmse_pct(log: RunLog, phase: np.ndarray) -> float:
+    """RMSE of the true tangential speed against the commanded one, in % of the commanded,
+    over the ticks of the phase where the command is at least 5 mm/s (automatic mode if any)."""
+    cmd = np.linalg.norm(log["tool_velocity_cmd"], axis=1)
+    true = log["tangential_speed_true"]
+    auto = log["mode"].astype(int) == MODES.index(Mode.AUTO)
+    sel = phase & (cmd >= 0.005)
+    if np.any(sel & auto):
+        sel &= auto
+    if not sel.any():
+        return math.nan
+    return float(100.0 * np.sqrt(np.mean(((true[sel] - cmd[sel]) / cmd[sel]) ** 2)))
+
+
+def coverage_pct(log: RunLog, radius: float, cell: float = 0.002) -> float:
+    """Share of the automatic trajectories' patches swept by the brush disc, in %.
+
+    The trace is the true tangential motion integrated in the trajectory's own coordinates; a
+    patch cell counts as covered when a trace point came within ``radius`` of it while the pad
+    touched the surface. NaN when the run had no automatic segment.
+    """
+    from controller.raster import Raster, RasterParams
+    from controller.spiral import Spiral, SpiralParams
+    from sim.headless import trace_positions
+
+    covered_total, cells_total = 0, 0
+    for seg in log.segments:
+        spec = dict(seg.trajectory)
+        kind = spec.pop("kind", None)
+        if kind == "raster":
+            patch = Raster(RasterParams(**spec)).patch_polygon()
+        elif kind == "spiral":
+            patch = Spiral(SpiralParams(**spec)).patch_polygon()
+        else:
+            continue
+        t = log["t"]
+        sel = (t >= seg.start) & (t <= seg.end)
+        path = trace_positions(log, seg.start, seg.end)
+        touching = log["in_contact_true"][sel] > 0.5
+        path = path[touching]
+        lo, hi = patch.min(axis=0), patch.max(axis=0)
+        xs = np.arange(lo[0] + cell / 2, hi[0], cell)
+        ys = np.arange(lo[1] + cell / 2, hi[1], cell)
+        if len(xs) == 0:
+            xs = np.array([(lo[0] + hi[0]) / 2])
+        if len(ys) == 0:
+            ys = np.array([(lo[1] + hi[1]) / 2])
+        gx, gy = np.meshgrid(xs, ys)
+        grid = np.column_stack((gx.ravel(), gy.ravel()))
+        grid = grid[_inside(grid, patch)]
+        covered = np.zeros(len(grid), dtype=bool)
+        for k in range(0, len(path), 5):  # 10 ms steps of the trace are plenty at 2 mm cells
+            p = path[k]
+            near = np.abs(grid[:, 0] - p[0]) <= radius
+            if near.any():
+                idx = np.flatnonzero(near)
+                d2 = (grid[idx, 0] - p[0]) ** 2 + (grid[idx, 1] - p[1]) ** 2
+                covered[idx[d2 <= radius * radius]] = True
+        covered_total += int(covered.sum())
+        cells_total += len(grid)
+    return 100.0 * covered_total / cells_total if cells_total else math.nan
+
+
+def _inside(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
+    """Even-odd rule point-in-polygon, vectorised over points."""
+    x, y = points[:, 0], points[:, 1]
+    inside = np.zeros(len(points), dtype=bool)
+    n = len(polygon)
+    for i in range(n):
+        x1, y1 = polygon[i]
+        x2, y2 = polygon[(i + 1) % n]
+        crosses = (y1 > y) != (y2 > y)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            x_at = x1 + (y - y1) * (x2 - x1) / (y2 - y1)
+        inside ^= crosses & (x < x_at)
+    return inside
