@@ -34,7 +34,7 @@ class AlignmentParams:
     speed_ref: float = 0.05
     gain_min: float = 1.2
     gain_max: float = 8.0
-    torque_cutoff_hz: float = 4.0
+    torque_cutoff_hz: float = 1.5
     max_rate: float = 0.5
 
     def __post_init__(self) -> None:

@@ -58,7 +58,7 @@ class ControllerParams:
     tool_acceleration: float = 0.5
     operator_timeout: float = 0.2
     odometry_gain: float = 2.0
-    odometry_velocity_feedback: bool = True
+    odometry_velocity_feedback: bool = False
     force_cutoff_hz: float = 30.0
     damping: DampingParams = field(default_factory=DampingParams)
     admittance: AdmittanceParams = field(default_factory=AdmittanceParams)

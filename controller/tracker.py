@@ -66,7 +66,7 @@ class Diagnostics:
     press_force: float  # measured pressing force [N]
     force_error: float  # setpoint − measured [N]
     wrench_contact: np.ndarray  # (6,) external wrench at the contact point, contact frame
-    tilt_estimate: float  # angle of the contact force from the tool axis [rad]
+    tilt_estimate: float  # tilt from the filtered contact torques (dome model) [rad]
     tool_twist: np.ndarray  # (6,) commanded contact twist in the tool frame
     lambda_: float  # DLS damping λ
     sigma_min: float
@@ -312,7 +312,7 @@ class SurfaceTracker:
             press_force=press,
             force_error=p.force_setpoint - press,
             wrench_contact=cw.wrench_contact,
-            tilt_estimate=_tilt(cw.wrench_contact, press),
+            tilt_estimate=self._tilt(tau_x, tau_y, press),
             tool_twist=twist,
             lambda_=math.sqrt(problem.lambda_sq),
             sigma_min=problem.sigma_min,
@@ -325,6 +325,14 @@ class SurfaceTracker:
             flags=frozenset(flags),
         )
         return new_state, StepResult(command, mode, modes.fault.value, tuple(events), diag)
+
+    def _tilt(self, tau_x: float, tau_y: float, press: float) -> float:
+        """Tilt estimate [rad] from the filtered contact torques: a dome of radius R pressed
+        with F at a tilt θ feels |τ| = R F sin θ about its contact point (0 when not pressing)."""
+        lever = self.robot.tool.pad_radius * press
+        if press <= self.params.contact.contact_force or lever <= 0.0:
+            return 0.0
+        return math.asin(min(1.0, math.hypot(tau_x, tau_y) / lever))
 
     def _stopped(self, state, modes, op, refused, cw, press, torque_xy, events, flags):  # noqa: ANN001
         """Stopped (E-stop or after a fault): zero command at once, no ramp."""
@@ -347,7 +355,7 @@ class SurfaceTracker:
             press_force=press,
             force_error=self.params.force_setpoint - press,
             wrench_contact=cw.wrench_contact,
-            tilt_estimate=_tilt(cw.wrench_contact, press),
+            tilt_estimate=self._tilt(torque_xy[2], torque_xy[3], press),
             tool_twist=np.zeros(6),
             lambda_=0.0,
             sigma_min=float("nan"),
@@ -387,10 +395,3 @@ def _manipulability(problem, J_tool: np.ndarray) -> float:  # noqa: ANN001
         det_sq = math.prod(problem.eigvals.tolist()) * math.prod(problem.w[3:].tolist())
         return math.sqrt(max(det_sq, 0.0))
     return abs(float(np.linalg.det(J_tool[:, 3:])))
-
-
-def _tilt(wrench_contact: np.ndarray, press: float) -> float:
-    """Angle between the contact force and the tool axis [rad] (0 when not pressing)."""
-    if press <= 0.5:
-        return 0.0
-    return math.atan2(math.hypot(wrench_contact[0], wrench_contact[1]), press)

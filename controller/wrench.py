@@ -62,12 +62,20 @@ def contact_wrench(
         bias: sensor bias captured by ``tare`` (6,), subtracted first.
         R_odom_flange: orientation of tool0 (3, 3), for the gravity of the tool.
         R_flange_contact: orientation of the contact frame in tool0 (3, 3).
-        tool: the tool's mass, centre of mass and contact point (from the description).
+        tool: the tool's mass, centre of mass, contact point and pad compliance (from the
+            description).
     """
     g = _gravity(R_odom_flange, tool)
     w = (wrench_sensor - bias).tolist()
     fx, fy, fz = w[0] - g[0], w[1] - g[1], w[2] - g[2]
     px, py, pz = tool.contact_tool0.tolist()
+    if tool.pad_stiffness > 0.0:
+        # A compliant pad touches the surface closer to the flange by its compression F/k:
+        # the moment is taken about where the pad really touches, so friction has no lever.
+        axis = R_flange_contact[:, 2].tolist()  # contact z in tool0
+        press = -(fx * axis[0] + fy * axis[1] + fz * axis[2])
+        depth = min(max(press / tool.pad_stiffness, 0.0), tool.pad_travel)
+        px, py, pz = px - depth * axis[0], py - depth * axis[1], pz - depth * axis[2]
     # The moment moved to the pad tip: τ_contact = τ − p × f.
     tx = w[3] - g[3] - (py * fz - pz * fy)
     ty = w[4] - g[4] - (pz * fx - px * fz)

@@ -46,12 +46,16 @@ class ToolInertial:
         com_tool0: centre of mass in the tool0 frame [m], shape (3,).
         contact_tool0: contact point (pad tip) in the tool0 frame [m], shape (3,).
         pad_radius: radius of the dome pad [m].
+        pad_stiffness: stiffness of the pad's compliance along the tool axis [N/m] (0: rigid).
+        pad_travel: how far the pad can compress [m].
     """
 
     mass: float
     com_tool0: np.ndarray
     contact_tool0: np.ndarray
     pad_radius: float
+    pad_stiffness: float = 0.0
+    pad_travel: float = 0.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -120,11 +124,16 @@ def tool_inertial(path: Path = MJCF_PATH) -> ToolInertial:
     walk(tool, np.zeros(3))
     contact = next(s for s in tool.iter("site") if s.get("name") == CONTACT_FRAME)
     pad = next(g for g in tool.iter("geom") if g.get("name") == PAD_GEOM)
+    joint = next((j for j in tool.iter("joint") if j.get("name") == PAD_JOINT), None)
+    stiffness = float(joint.get("stiffness", "0")) if joint is not None else 0.0
+    travel = -float(_floats(joint.get("range"))[0]) if joint is not None else 0.0
     return ToolInertial(
         mass=mass,
         com_tool0=moment / mass,
         contact_tool0=_floats(contact.get("pos")),
         pad_radius=float(_floats(pad.get("size"))[0]),
+        pad_stiffness=stiffness,
+        pad_travel=travel,
     )
 
 
