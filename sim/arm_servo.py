@@ -34,7 +34,7 @@ class SpeedjServo:
     def step(self, qd_target: np.ndarray, dt: float) -> np.ndarray:
         """Integrates the reference by dt toward ``qd_target``; returns the reference (6,)."""
         step = self.acceleration_limit * dt
-        v = np.clip(qd_target, self.velocity - step, self.velocity + step)
-        self.velocity = np.clip(v, -self.speed_limit, self.speed_limit)
+        v = np.minimum(np.maximum(qd_target, self.velocity - step), self.velocity + step)
+        self.velocity = np.minimum(np.maximum(v, -self.speed_limit), self.speed_limit)
         self.reference = self.reference + self.velocity * dt
         return self.reference

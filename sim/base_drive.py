@@ -39,24 +39,34 @@ class BaseDrive:
             self.wheel_velocity = command.copy()
             self.true_velocity = command.copy()
             return self.true_velocity
-        # Drive: first-order lag, then the drive's acceleration limit.
-        desired = self.wheel_velocity + (command - self.wheel_velocity) * (dt / (p.lag + dt))
+        # Drive: first-order lag, then the drive's acceleration limit (plain floats: 3 DOF).
+        k = dt / (p.lag + dt)
         step = p.acceleration_limit * dt
-        self.wheel_velocity = np.clip(desired, self.wheel_velocity - step, self.wheel_velocity + step)
+        wheel = self.wheel_velocity.tolist()
+        cmd = command.tolist()
+        for i in range(3):
+            desired = wheel[i] + (cmd[i] - wheel[i]) * k
+            wheel[i] = min(max(desired, wheel[i] - step), wheel[i] + step)
         # Slip: a slowly varying fraction of the wheel motion is lost.
         self._slip += (p.slip - self._slip) * dt + p.slip_noise * math.sqrt(dt) * self.rng.normal()
         self._slip = min(max(self._slip, 0.0), 0.3)
         # Roller vibration: band-limited noise around vibration_hz, σ proportional to speed.
-        speed = math.hypot(self.wheel_velocity[0], self.wheel_velocity[1])
+        speed = math.hypot(wheel[0], wheel[1])
         a = min(1.0, 2.0 * math.pi * p.vibration_hz * dt)
         self._vib += a * (self.rng.normal(0.0, 1.0, 3) - self._vib)
-        vib = self._vib * (p.vibration * speed * math.sqrt(2.0 / a))
-        vib[2] *= 0.5
-        self.slip_velocity = self.wheel_velocity * self._slip
-        true = self.wheel_velocity - self.slip_velocity + vib
+        gain = p.vibration * speed * math.sqrt(2.0 / a)
+        vib = self._vib.tolist()
+        slip = self._slip
+        self.wheel_velocity = np.array(wheel)
+        self.slip_velocity = self.wheel_velocity * slip
+        true = [
+            wheel[0] * (1.0 - slip) + vib[0] * gain,
+            wheel[1] * (1.0 - slip) + vib[1] * gain,
+            wheel[2] * (1.0 - slip) + vib[2] * gain * 0.5,
+        ]
         if p.floor_unevenness > 0.0:
             # Sway from an uneven floor: tilting about the wheels moves the deck sideways.
             phase = 2.0 * math.pi * self._t
             true[1] += p.floor_unevenness * speed * 2.0 * math.pi * math.cos(phase * 1.3)
-        self.true_velocity = true
-        return true
+        self.true_velocity = np.array(true)
+        return self.true_velocity

@@ -87,7 +87,7 @@ def run_scenario(
         result = loop.tick()
         feedback = loop.last_feedback
         assert feedback is not None
-        log.record(feedback, result, robot.truth(), op.base, loop.tracker.params.force_setpoint)
+        log.record(feedback, result, robot, op.base, loop.tracker.params.force_setpoint)
         if result.mode is Mode.AUTO and segment_start is None:
             segment_start = feedback.stamp
         elif result.mode is not Mode.AUTO and segment_start is not None:
@@ -97,6 +97,7 @@ def run_scenario(
             on_progress(robot.t, scenario.duration)
     if segment_start is not None:
         log.segments.append(_segment(segment_start, robot.t, trajectory_spec))
+    log.finalize(scenario.surfaces)
     wall = time.perf_counter() - start
     return RunResult(scenario, log, wall, loop.stats.percentiles_us())
 

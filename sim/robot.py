@@ -21,7 +21,6 @@ import numpy as np
 
 from controller.description import joint_limits
 from controller.robot import Command, Feedback
-from controller.spatial import rot_z
 from sim.arm_servo import SpeedjServo
 from sim.base_drive import BaseDrive
 from sim.disturbances import Disturbances
@@ -82,7 +81,7 @@ class SimRobot:
         rng_ft, rng_base, rng_tool = np.random.default_rng(self.disturbances.seed).spawn(3)
         self.rng_tool = rng_tool
         self.ft = FtSensor(self.disturbances.ft, rng_ft, self.control_dt)
-        self.drive = BaseDrive(self.disturbances.base, rng_base, physics_dt)
+        self.drive = BaseDrive(self.disturbances.base, rng_base, self.control_dt)
         limits = joint_limits()
         q0 = self.data.qpos[world.arm_qpos_adr].copy()
         self.servo = SpeedjServo(
@@ -95,6 +94,10 @@ class SimRobot:
         self._wall_start: float | None = None
         self._pad_body = self.model.body(PAD_BODY).id
         self._spin_phase = 0.0
+        self._force6 = np.zeros(6)
+        self.pad_force_world = np.zeros(3)
+        self.pad_normal_force = 0.0
+        self.pad_surface = -1
 
     # --- Robot protocol -----------------------------------------------------------------------
 
@@ -115,18 +118,25 @@ class SimRobot:
         self.base_command = np.asarray(command.base_velocity, dtype=float)
         self.servo.command(command.qd_arm)
         qd_arm = self.servo.next_command()
+        # The drive and the brush change slowly against the 2 ms period: one update per tick.
+        v = self.drive.step(self.base_command)
+        yaw = float(d.qpos[w.base_qpos_adr[2]])
+        c, s = math.cos(yaw), math.sin(yaw)
+        d.ctrl[w.base_actuator_ids] = (c * v[0] - s * v[1], s * v[0] + c * v[1], v[2])
+        self._apply_tool_disturbance()
+        arm_act = w.arm_actuator_ids
         for _ in range(self.substeps):
-            v = self.drive.step(self.base_command)
-            yaw = float(d.qpos[w.base_qpos_adr[2]])
-            c, s = math.cos(yaw), math.sin(yaw)
-            d.ctrl[w.base_actuator_ids] = (c * v[0] - s * v[1], s * v[0] + c * v[1], v[2])
-            d.ctrl[w.arm_actuator_ids] = self.servo.step(qd_arm, self.physics_dt)
-            self._apply_tool_disturbance()
+            d.ctrl[arm_act] = self.servo.step(qd_arm, self.physics_dt)
             mujoco.mj_step(m, d)
-            self.odom_velocity = self._chassis_velocity() + self.drive.slip_velocity
-            oy = float(self.odom_pose[2])
-            self.odom_pose[:2] += (rot_z(oy)[:2, :2] @ self.odom_velocity[:2]) * self.physics_dt
-            self.odom_pose[2] += self.odom_velocity[2] * self.physics_dt
+        self._update_contact()
+        self.odom_velocity = self.chassis_velocity() + self.drive.slip_velocity
+        oy = float(self.odom_pose[2])
+        co, so = math.cos(oy), math.sin(oy)
+        ov = self.odom_velocity
+        dt = self.control_dt
+        self.odom_pose[0] += (co * ov[0] - so * ov[1]) * dt
+        self.odom_pose[1] += (so * ov[0] + co * ov[1]) * dt
+        self.odom_pose[2] += ov[2] * dt
         self.t += self.control_dt
         if self.paced:
             if self._wall_start is None:
@@ -138,21 +148,12 @@ class SimRobot:
     # --- ground truth -------------------------------------------------------------------------
 
     def truth(self) -> Truth:
-        m, d, w = self.model, self.data, self.world
+        """Ground truth now (world frame); see ``Truth``."""
+        d, w = self.data, self.world
         tip = d.site_xpos[w.contact_site_id].copy()
         R_tool = d.site_xmat[w.contact_site_id].reshape(3, 3)
         z_tool = R_tool[:, 2]
-        f_pad = np.zeros(3)
-        surface_index = -1
-        force6 = np.zeros(6)
-        for i, k in w.pad_contacts():
-            if k is None:
-                continue
-            contact = d.contact[i]
-            mujoco.mj_contactForce(m, d, i, force6)
-            f_world = contact.frame.reshape(3, 3).T @ force6[:3]
-            f_pad += -f_world if contact.geom[0] == w.pad_geom_id else f_world
-            surface_index = k
+        surface_index = self.pad_surface
         in_contact = surface_index >= 0
         if not in_contact:
             surface_index = self._nearest_surface(tip)
@@ -160,13 +161,9 @@ class SimRobot:
             _, normal = w.surfaces[surface_index].normal_at(tip)
         else:
             normal = -z_tool
-        press = max(float(f_pad @ normal), 0.0) if in_contact else 0.0
-        vel = np.zeros(6)
-        mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_SITE, w.contact_site_id, vel, 0)
-        v_lin = vel[3:]
+        press = max(float(self.pad_force_world @ normal), 0.0) if in_contact else 0.0
+        v_lin = self.tip_velocity()
         v_tan = v_lin - normal * float(normal @ v_lin)
-        qpos = d.qpos[w.base_qpos_adr]
-        base_v = self._chassis_velocity()
         return Truth(
             press_force=press,
             in_contact=in_contact,
@@ -176,11 +173,40 @@ class SimRobot:
             tilt=math.acos(max(-1.0, min(1.0, -float(normal @ z_tool)))),
             tangential_speed=float(np.linalg.norm(v_tan)),
             tangential_velocity_tool=(v_tan @ R_tool)[:2],
-            base_velocity=base_v,
-            base_pose=qpos.copy(),
+            base_velocity=self.chassis_velocity(),
+            base_pose=d.qpos[w.base_qpos_adr].copy(),
         )
 
-    def _chassis_velocity(self) -> np.ndarray:
+    def tip_velocity(self) -> np.ndarray:
+        """Linear velocity of the pad tip (contact_point site) in the world [m/s], (3,)."""
+        vel = np.zeros(6)
+        mujoco.mj_objectVelocity(
+            self.model, self.data, mujoco.mjtObj.mjOBJ_SITE, self.world.contact_site_id, vel, 0
+        )
+        return vel[3:]
+
+    def _update_contact(self) -> None:
+        """The pad's contact with the working surfaces after this period's physics: total force
+        on the pad (world), its normal part, and which surface (−1 when none)."""
+        m, d, w = self.model, self.data, self.world
+        f_pad = np.zeros(3)
+        normal_sum = 0.0
+        surface = -1
+        force6 = self._force6
+        for i, k in w.pad_contacts():
+            if k is None:
+                continue
+            contact = d.contact[i]
+            mujoco.mj_contactForce(m, d, i, force6)
+            f_world = contact.frame.reshape(3, 3).T @ force6[:3]
+            f_pad += -f_world if contact.geom[0] == w.pad_geom_id else f_world
+            normal_sum += force6[0]
+            surface = k
+        self.pad_force_world = f_pad
+        self.pad_normal_force = normal_sum
+        self.pad_surface = surface
+
+    def chassis_velocity(self) -> np.ndarray:
         """The base's true twist in base_link (v_x, v_y, ω), from the world's state."""
         d, w = self.data, self.world
         qvel = d.qvel[w.base_qvel_adr]
@@ -199,21 +225,15 @@ class SimRobot:
 
     def _apply_tool_disturbance(self) -> None:
         """The spinning brush: friction torque about the tool axis and vibration, both
-        proportional to the pressing force (zero off contact)."""
+        proportional to the pressing force (zero off contact), held for one control period."""
         p = self.disturbances.tool
         xfrc = self.data.xfrc_applied[self._pad_body]
         if p is None or p.spin_rpm == 0.0:
             xfrc[:] = 0.0
             return
-        d, w = self.data, self.world
-        f_normal = 0.0
-        force6 = np.zeros(6)
-        for i, k in w.pad_contacts():
-            if k is not None:
-                mujoco.mj_contactForce(self.model, d, i, force6)
-                f_normal += force6[0]
-        self._spin_phase += 2.0 * math.pi * p.spin_rpm / 60.0 * self.physics_dt
-        R = d.xmat[self._pad_body].reshape(3, 3)
+        f_normal = self.pad_normal_force
+        self._spin_phase += 2.0 * math.pi * p.spin_rpm / 60.0 * self.control_dt
+        R = self.data.xmat[self._pad_body].reshape(3, 3)
         vib = p.vibration * f_normal * math.sin(self._spin_phase)
         lateral = p.vibration * f_normal * 0.5 * self.rng_tool.normal(0.0, 1.0, 2)
         xfrc[:3] = R @ np.array((lateral[0], lateral[1], vib))

@@ -7,6 +7,7 @@ events (mode changes, faults, refusals) and the automatic segments ride along.
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -15,7 +16,8 @@ import numpy as np
 from controller.modes import Mode
 from controller.robot import Feedback
 from controller.tracker import StepResult
-from sim.robot import Truth
+from sim.robot import SimRobot
+from sim.surfaces import Surface
 
 MODES = tuple(Mode)
 FLAGS = (
@@ -61,6 +63,11 @@ COLUMNS: dict[str, tuple[int, ...]] = {
     "sigma_min": (),
     "manipulability": (),
     "base_normal_scale": (),
+    # raw truth captured per tick, turned into the truth columns above by ``finalize``
+    "pad_force_world": (3,),
+    "pad_surface": (),
+    "R_tool": (9,),
+    "tip_velocity": (3,),
 }
 
 
@@ -92,15 +99,18 @@ class RunLog:
         self,
         feedback: Feedback,
         result: StepResult,
-        truth: Truth,
+        robot: SimRobot,
         base_operator: np.ndarray,
         setpoint: float,
     ) -> None:
+        """One tick: the controller's side, and the world's raw state (cheap copies only; the
+        truth is derived from it after the run by ``finalize``)."""
         i = self.rows
         if i >= self.n:
             return
         c = self.columns
         d = result.diagnostics
+        data, world = robot.data, robot.world
         c["t"][i] = feedback.stamp
         c["mode"][i] = MODES.index(result.mode)
         bits = 0
@@ -108,32 +118,63 @@ class RunLog:
             bits |= _FLAG_BIT.get(flag, 0)
         c["flags"][i] = bits
         c["setpoint"][i] = setpoint
-        c["press_true"][i] = truth.press_force
         c["press_measured"][i] = d.press_force
-        c["in_contact_true"][i] = truth.in_contact
-        c["tilt_true"][i] = truth.tilt
         c["tilt_estimate"][i] = d.tilt_estimate
-        c["tangential_speed_true"][i] = truth.tangential_speed
-        c["tangential_velocity_true"][i] = truth.tangential_velocity_tool
         c["tool_velocity_cmd"][i] = d.tool_twist[:2]
         c["tool_rate_cmd"][i] = d.tool_twist[3:5]
         c["torque_contact"][i] = d.wrench_contact[3:5]
         c["trajectory_progress"][i] = d.trajectory_progress
-        c["contact_point"][i] = truth.contact_point
-        c["surface_normal"][i] = truth.surface_normal
         c["base_operator"][i] = base_operator
         c["base_command"][i] = result.command.base_velocity
-        c["base_true"][i] = truth.base_velocity
         c["base_odometry"][i] = feedback.base_velocity
-        c["base_pose_true"][i] = truth.base_pose
         c["lambda"][i] = d.lambda_
         c["sigma_min"][i] = d.sigma_min
         c["manipulability"][i] = d.manipulability
         c["base_normal_scale"][i] = d.base_normal_scale
+        c["contact_point"][i] = data.site_xpos[world.contact_site_id]
+        c["R_tool"][i] = data.site_xmat[world.contact_site_id]
+        c["tip_velocity"][i] = robot.tip_velocity()
+        c["pad_force_world"][i] = robot.pad_force_world
+        c["pad_surface"][i] = robot.pad_surface
+        c["base_pose_true"][i] = data.qpos[world.base_qpos_adr]
+        c["base_true"][i] = robot.chassis_velocity()
         self.rows = i + 1
-        t = feedback.stamp
-        for e in result.events:
-            self.events.append((t, e))
+        if result.events:
+            t = feedback.stamp
+            for e in result.events:
+                self.events.append((t, e))
+
+    def finalize(self, surfaces: Sequence[Surface]) -> None:
+        """Derives the truth columns (press_true, in_contact_true, surface_normal, tilt_true,
+        tangential speed and velocity) from the raw ones, vectorised over the whole run."""
+        n = self.rows
+        if n == 0:
+            return
+        c = self.columns
+        tip = c["contact_point"][:n]
+        R = c["R_tool"][:n].reshape(n, 3, 3)
+        z_tool = R[:, :, 2]
+        index = c["pad_surface"][:n].astype(int)
+        in_contact = index >= 0
+        normals = -z_tool.copy()
+        if surfaces:
+            queries = [s.normal_at(tip) for s in surfaces]
+            points = np.stack([q[0] for q in queries])  # (S, n, 3)
+            normal_k = np.stack([q[1] for q in queries])  # (S, n, 3)
+            dist = np.linalg.norm(points - tip[None], axis=2)  # (S, n)
+            nearest = np.argmin(dist, axis=0)
+            use = np.where(in_contact, index, nearest)
+            normals = normal_k[use, np.arange(n)]
+        press = np.einsum("ij,ij->i", c["pad_force_world"][:n], normals)
+        c["press_true"][:n] = np.where(in_contact, np.maximum(press, 0.0), 0.0)
+        c["in_contact_true"][:n] = in_contact
+        c["surface_normal"][:n] = normals
+        cos_tilt = np.clip(-np.einsum("ij,ij->i", normals, z_tool), -1.0, 1.0)
+        c["tilt_true"][:n] = np.arccos(cos_tilt)
+        v = c["tip_velocity"][:n]
+        v_tan = v - normals * np.einsum("ij,ij->i", normals, v)[:, None]
+        c["tangential_speed_true"][:n] = np.linalg.norm(v_tan, axis=1)
+        c["tangential_velocity_true"][:n] = np.einsum("ij,ijk->ik", v_tan, R)[:, :2]
 
     def mode_names(self) -> list[str]:
         return [MODES[int(m)].value for m in self["mode"]]
