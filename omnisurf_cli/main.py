@@ -46,6 +46,30 @@ def run(
     typer.echo(f"wrote {out}/metrics.json, plots and log", err=True)
 
 
+@app.command("ablate")
+def ablate(
+    scenario: Path = typer.Argument(..., exists=True, dir_okay=False, help="Scenario TOML file."),
+    out: Path = typer.Option(..., "--out", help="Output directory (created)."),
+    seed: int | None = typer.Option(None, "--seed", help="Disturbance seed (replaces the file's)."),
+    set_: list[str] = typer.Option([], "--set", help="Override a key: key=value (TOML value)."),
+) -> None:
+    """Runs a scenario with and without the paper's base shaping and with W (12); writes
+    OUT/ablation.json and prints the table."""
+    from sim.ablation import ablate as run_ablation
+    from sim.ablation import format_table
+    from sim.headless import run_scenario
+
+    _load(scenario, set_, seed)  # refuse a bad file before any run
+    results = run_ablation(
+        scenario,
+        out,
+        lambda sc, name: _run_with_progress(sc, run_scenario, label=name),
+        set_,
+        seed,
+    )
+    typer.echo(format_table(results))
+
+
 def _load(path: Path, overrides: list[str], seed: int | None):  # noqa: ANN202
     from sim.errors import SimError
     from sim.scenario import load_scenario

@@ -36,7 +36,8 @@ def compute_metrics(
     coverage_radius: float,
     wall_seconds: float,
     tick_percentiles_us: dict[str, float],
-) -> dict[str, float | int | list[str]]:
+) -> dict[str, float | int | list[str] | None]:
+    """The run's figures (see the module docstring); None where a figure does not apply."""
     t = log["t"]
     dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.002
     phase = in_contact_phase(log)
@@ -70,7 +71,13 @@ def compute_metrics(
         "tick_p99_us": float(tick_percentiles_us.get("tick_p99_us", math.nan)),
         "faults": [text for _, text in log.events if text.startswith(("fault", "E-STOP"))],
     }
-    return {k: (round(v, 6) if isinstance(v, float) else v) for k, v in metrics.items()}
+    # Not applicable (no automatic segment, no timing) is null in JSON, never NaN.
+    return {
+        k: (None if isinstance(v, float) and not math.isfinite(v) else round(v, 6))
+        if isinstance(v, float)
+        else v
+        for k, v in metrics.items()
+    }
 
 
 def _rms(x: np.ndarray) -> float:

@@ -222,3 +222,57 @@ def test_five_dimensional_task_keeps_a_larger_manipulability_margin(angled_tool_
         forces = np.array([f for _, f, _ in log])
         assert np.abs(forces[250:] - 25.0).max() < 3.0
     assert margins[6] < 0.002 < 0.01 < margins[5], margins  # 6-D reaches a singularity
+
+
+class LaggingBase(SpringPlane):
+    """The ideal robot, except the base follows its command through a 0.15 s lag."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.lagged = np.zeros(3)
+
+    def write(self, command):
+        self.lagged = self.lagged + (command.base_velocity - self.lagged) * (0.002 / 0.152)
+        super().write(type(command)(qd_arm=command.qd_arm, base_velocity=self.lagged.copy()))
+
+
+@pytest.mark.parametrize(("gain", "expect_small"), [(0.0, False), (2.0, True)])
+def test_odometry_feedback_eq7_keeps_the_tool_still_while_the_base_lags(robot, gain, expect_small):
+    params = with_overrides(ControllerParams(), {"odometry_gain": gain})
+    tracker = SurfaceTracker(params, robot)
+    world = LaggingBase(robot, np.array([-1.0, 0.0, 0.0]))
+    state = approach(tracker, world, TrackerState())
+    state, _ = run(tracker, world, state, 0.5)
+    tip0 = robot.configuration(world.q).T_odom_contact[:3, 3].copy()
+
+    def operator(t, i):  # base sideways along the plane
+        return OperatorInput(np.zeros(2), np.array([0.0, 0.1, 0.0]), t, 10_000 + i)
+
+    run(tracker, world, state, 3.0, operator=operator)
+    drift = np.linalg.norm((robot.configuration(world.q).T_odom_contact[:3, 3] - tip0)[1:])
+    # Without feedback the lag's 15 mm (0.1 m/s x 0.15 s) stays as a tool offset.
+    assert (drift < 3e-3) if expect_small else (drift > 1e-2), drift
+
+
+def test_near_singularity_is_flagged_and_the_base_stays_the_operators(robot):
+    tracker = SurfaceTracker(ControllerParams(), robot)
+    world = make_world(robot)
+    # Drive the base along the plane until the arm cannot keep the tool where it is.
+    state = approach(tracker, world, TrackerState())
+
+    def operator(t, i):
+        return OperatorInput(np.zeros(2), np.array([0.0, 0.25, 0.0]), t, 10_000 + i)
+
+    log = []
+    run(tracker, world, state, 8.0, operator=operator, record=log)
+    flagged = [r for _, _, r in log if "near_singularity" in r.diagnostics.flags]
+    assert flagged, "the arm never came near its workspace edge"
+    for r in flagged:
+        assert r.diagnostics.lambda_ > 0.0
+        assert np.abs(r.command.qd_arm).max() <= np.pi + 1e-9  # bounded
+    # W (11): the arm blocks, the base stays the operator's (the paper's safety choice).
+    shaping = {"base_accel_limited", "base_scaled", "base_saturated"}
+    settled = [r for r in flagged if not shaping & r.diagnostics.flags]
+    assert settled
+    for r in settled:
+        np.testing.assert_allclose(r.command.base_velocity, [0.0, 0.25, 0.0], atol=1e-6)
