@@ -377,15 +377,14 @@ def _accept_operator(
     """Keeps the newest valid operator input; refuses old, repeated or non-finite ones."""
     if incoming is None or incoming is current:
         return current, refused
-    ok = (
-        incoming.seq > current.seq
-        and incoming.stamp >= current.stamp
-        and bool(np.isfinite(incoming.tool_velocity).all())
-        and bool(np.isfinite(incoming.base_velocity).all())
-        and incoming.tool_velocity.shape == (2,)
-        and incoming.base_velocity.shape == (3,)
-    )
-    return (incoming, refused) if ok else (current, refused + 1)
+    if incoming.seq <= current.seq or incoming.stamp < current.stamp:
+        return current, refused + 1
+    tool, base = incoming.tool_velocity, incoming.base_velocity
+    if tool.shape != (2,) or base.shape != (3,):
+        return current, refused + 1
+    if not all(map(math.isfinite, tool.tolist() + base.tolist())):
+        return current, refused + 1
+    return incoming, refused
 
 
 def _manipulability(problem, J_tool: np.ndarray) -> float:  # noqa: ANN001
