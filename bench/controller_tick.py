@@ -74,7 +74,9 @@ def run(ticks: int = 20_000, warmup: int = 2_000) -> dict[str, float]:
         "tick_p99_us": round(float(np.percentile(tick_us, 99)), 1),
         "tick_max_us": round(float(tick_us.max()), 1),
         "pinocchio_p50_us": round(float(np.percentile(pin_us, 50)), 2),
-        "pinocchio_share_p50": round(float(np.percentile(pin_us, 50) / np.percentile(tick_us, 50)), 3),
+        "pinocchio_share_p50": round(
+            float(np.percentile(pin_us, 50) / np.percentile(tick_us, 50)), 3
+        ),
         "target_p99_us": 200.0,
         "final_mode": str(result.mode),
     }

@@ -30,9 +30,7 @@ class AdmittanceParams:
         if not 0.01 <= self.mass <= 100.0:
             raise ParameterError(f"admittance.mass = {self.mass} kg must be in [0.01, 100]")
         if not 1.0 <= self.damping <= 10000.0:
-            raise ParameterError(
-                f"admittance.damping = {self.damping} N·s/m must be in [1, 10000]"
-            )
+            raise ParameterError(f"admittance.damping = {self.damping} N·s/m must be in [1, 10000]")
         if not 0.0 < self.max_speed <= 0.5:
             raise ParameterError(f"admittance.max_speed = {self.max_speed} m/s must be in (0, 0.5]")
 

@@ -64,7 +64,7 @@ def scheduled_gain(tangential_speed: float, params: AlignmentParams) -> float:
 
 
 def lowpass_coefficient(cutoff_hz: float, dt: float) -> float:
-    """Coefficient a of the first-order filter y += a (x − y) for a cut-off [Hz] at period dt [s]."""
+    """Coefficient a of the filter y += a (x − y) for a cut-off [Hz] at period dt [s]."""
     tau = 1.0 / (2.0 * math.pi * cutoff_hz)
     return dt / (dt + tau)
 

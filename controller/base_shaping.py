@@ -34,6 +34,11 @@ class BaseShapingParams:
     limit_acceleration: bool = True
 
     def __post_init__(self) -> None:
+        for name in ("max_velocity", "acceleration_limit"):
+            if len(getattr(self, name)) != 3:
+                raise ParameterError(
+                    f"base.{name} = {getattr(self, name)!r}: expected 3 values (x, y, yaw)"
+                )
         for i, v in enumerate(self.max_velocity):
             if not 0.0 <= v <= 1.5:
                 raise ParameterError(f"base.max_velocity[{i}] = {v} must be in [0, 1.5]")

@@ -29,9 +29,11 @@ class RobotModel:
         path = str(self.path)
         full = pin.buildModelFromMJCF(path)
         # The pad's compliance joint is physics, not kinematics: lock it at its rest position.
-        locked = [full.getJointId(description.PAD_JOINT)] if full.existJointName(
-            description.PAD_JOINT
-        ) else []
+        locked = (
+            [full.getJointId(description.PAD_JOINT)]
+            if full.existJointName(description.PAD_JOINT)
+            else []
+        )
         self.model = pin.buildReducedModel(full, locked, pin.neutral(full)) if locked else full
         if self.model.nq != description.NQ or self.model.nv != description.NQ:
             raise ValueError(

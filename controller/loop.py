@@ -194,6 +194,7 @@ class ControlLoop:
             period = self.tracker.params.dt
             deadline += period
 
+
 def _with_events(result: StepResult, extra: tuple[str, ...]) -> StepResult:
     return StepResult(
         command=result.command,

@@ -77,7 +77,9 @@ class ContactParams:
 
     def __post_init__(self) -> None:
         if not 0.5 <= self.contact_force <= 50.0:
-            raise ParameterError(f"contact.contact_force = {self.contact_force} N: allowed [0.5, 50]")
+            raise ParameterError(
+                f"contact.contact_force = {self.contact_force} N: allowed [0.5, 50]"
+            )
         if not 0.0 <= self.contact_debounce <= 1.0:
             raise ParameterError(
                 f"contact.contact_debounce = {self.contact_debounce} s: allowed [0, 1]"
@@ -170,9 +172,7 @@ def advance(
         if press_force >= params.contact_force:
             since = t if s.contact_since is None else s.contact_since
             if t - since >= params.contact_debounce - 1e-9:
-                events.append(
-                    f"contact established at {press_force:.1f} N; mode {s.contact_mode}"
-                )
+                events.append(f"contact established at {press_force:.1f} N; mode {s.contact_mode}")
                 s = replace(s, mode=s.contact_mode, loss_since=None, contact_since=None)
             elif s.contact_since is None:
                 s = replace(s, contact_since=since)
@@ -192,9 +192,7 @@ def advance(
             s = replace(s, loss_since=since)
             if t - since > params.contact_loss_timeout:
                 nxt = Mode.APPROACH if params.loss_reaction == "reapproach" else Mode.HOLD
-                events.append(
-                    f"contact lost for {t - since:.2f} s; {params.loss_reaction}"
-                )
+                events.append(f"contact lost for {t - since:.2f} s; {params.loss_reaction}")
                 s = replace(
                     s,
                     mode=nxt,
@@ -237,8 +235,10 @@ def _on_request(s: ModeState, request: Request, events: list[str]) -> ModeState:
         events.append(f"request approach ignored in mode {mode}")
         return s
     if request in (Request.RETRACT, Request.STOP):
-        if mode in IN_CONTACT or mode is Mode.HOLD or (
-            mode is Mode.APPROACH and request is Request.RETRACT
+        if (
+            mode in IN_CONTACT
+            or mode is Mode.HOLD
+            or (mode is Mode.APPROACH and request is Request.RETRACT)
         ):
             events.append("retract")
             return replace(s, mode=Mode.RETRACT, travelled=0.0, loss_since=None)

@@ -1,4 +1,4 @@
-"""Small spatial-algebra helpers, written out because numpy's general versions are slow on 3-vectors."""
+"""Small spatial algebra on 3-vectors, written out: numpy's general versions are slow at size 3."""
 
 from __future__ import annotations
 

@@ -19,6 +19,7 @@ from controller.admittance import admittance_step
 from controller.alignment import alignment_rates_xy, lowpass_coefficient, scheduled_gain
 from controller.base_shaping import shape_base_command
 from controller.configuration import RobotModel
+from controller.errors import TareRefused
 from controller.hybrid_task import odometry_correction, ramp_vector
 from controller.joint_limits import limit_weights, speed_scale
 from controller.manipulability import manipulability_gradient
@@ -268,7 +269,10 @@ class SurfaceTracker:
             flags.append("joint_near_limit")
         if p.task_dims == 5:
             sd = np.concatenate(
-                (shaped.velocity, p.manipulability_gain * manipulability_gradient(self.robot, feedback.q()))
+                (
+                    shaped.velocity,
+                    p.manipulability_gain * manipulability_gradient(self.robot, feedback.q()),
+                )
             )
             J_task, rd_task = J_tool[:5], rd[:5]
         else:

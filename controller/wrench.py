@@ -16,7 +16,6 @@ import numpy as np
 
 from controller.description import ToolInertial
 from controller.errors import TareRefused
-from controller.spatial import cross
 
 GRAVITY_ODOM = np.array([0.0, 0.0, -9.81])  # [m/s^2], REP-103 z up
 

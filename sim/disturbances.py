@@ -56,7 +56,18 @@ class FtSensorProfile:
     bandwidth_hz: float = 100.0
 
     def __post_init__(self) -> None:
-        _check("ft", self, {'noise_force': (0.0, 20.0), 'noise_torque': (0.0, 2.0), 'bias_force': (0.0, 20.0), 'bias_torque': (0.0, 2.0), 'drift_force': (0.0, 1.0), 'bandwidth_hz': (1.0, 1000.0)})
+        _check(
+            "ft",
+            self,
+            {
+                "noise_force": (0.0, 20.0),
+                "noise_torque": (0.0, 2.0),
+                "bias_force": (0.0, 20.0),
+                "bias_torque": (0.0, 2.0),
+                "drift_force": (0.0, 1.0),
+                "bandwidth_hz": (1.0, 1000.0),
+            },
+        )
 
 
 @dataclass(frozen=True, slots=True)
@@ -80,7 +91,19 @@ class BaseProfile:
     floor_unevenness: float = 0.0
 
     def __post_init__(self) -> None:
-        _check("base", self, {'lag': (0.0, 2.0), 'acceleration_limit': (0.01, 20.0), 'vibration': (0.0, 1.0), 'vibration_hz': (0.1, 200.0), 'slip': (0.0, 0.3), 'slip_noise': (0.0, 0.2), 'floor_unevenness': (0.0, 0.05)})
+        _check(
+            "base",
+            self,
+            {
+                "lag": (0.0, 2.0),
+                "acceleration_limit": (0.01, 20.0),
+                "vibration": (0.0, 1.0),
+                "vibration_hz": (0.1, 200.0),
+                "slip": (0.0, 0.3),
+                "slip_noise": (0.0, 0.2),
+                "floor_unevenness": (0.0, 0.05),
+            },
+        )
 
 
 @dataclass(frozen=True, slots=True)
@@ -92,7 +115,7 @@ class ArmProfile:
     latency_ticks: int = 1
 
     def __post_init__(self) -> None:
-        _check("arm", self, {'latency_ticks': (0, 50)})
+        _check("arm", self, {"latency_ticks": (0, 50)})
 
 
 @dataclass(frozen=True, slots=True)
@@ -108,7 +131,11 @@ class ToolProfile:
     vibration: float = 0.04
 
     def __post_init__(self) -> None:
-        _check("tool", self, {'spin_rpm': (0.0, 20000.0), 'spin_friction': (0.0, 0.2), 'vibration': (0.0, 1.0)})
+        _check(
+            "tool",
+            self,
+            {"spin_rpm": (0.0, 20000.0), "spin_friction": (0.0, 0.2), "vibration": (0.0, 1.0)},
+        )
 
 
 @dataclass(frozen=True, slots=True)
@@ -123,4 +150,6 @@ class Disturbances:
 
     @staticmethod
     def none(seed: int = 0) -> Disturbances:
-        return Disturbances(ft=None, base=None, arm=ArmProfile(latency_ticks=0), tool=None, seed=seed)
+        return Disturbances(
+            ft=None, base=None, arm=ArmProfile(latency_ticks=0), tool=None, seed=seed
+        )

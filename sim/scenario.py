@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from controller.errors import ParameterError
-from controller.params import ControllerParams, from_dict
+from controller.params import ControllerParams, from_dict, with_overrides
 from controller.raster import RasterParams
 from controller.spiral import SpiralParams
 from sim.disturbances import (
@@ -112,7 +112,7 @@ def load_scenario(
 
     Args:
         path: the TOML file.
-        overrides: ``key=value`` strings, dotted keys into the file (``controller.admittance.mass=1``,
+        overrides: ``key=value`` strings, dotted keys into the file (``controller.dt=0.002``,
             ``disturbances.base=false``); values are TOML (numbers, booleans, strings, lists).
         seed: replaces ``disturbances.seed``.
     """
@@ -158,6 +158,12 @@ def parse_scenario(table: dict[str, Any], base_dir: Path, source: str = "") -> S
         controller = from_dict(_table(table, "controller"))
     except ParameterError as exc:
         raise ScenarioError(f"controller.{exc}") from None
+    ratio = controller.dt / timestep
+    if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
+        raise ScenarioError(
+            f"world.timestep = {timestep} s must divide controller.dt = {controller.dt} s"
+            " into a whole number of physics steps"
+        )
     disturbances = _disturbances(table.get("disturbances", {}))
     timeline = _timeline(table.get("timeline", []), duration, controller)
     return Scenario(
@@ -262,7 +268,12 @@ def _timeline(raw: Any, duration: float, controller: ControllerParams) -> tuple[
         raise ScenarioError("timeline: expected a list of [[timeline]] tables")
     entries = []
     allowed = {"t", "tool", "base", "ramp", "action", "actions", "trajectory", "set"}
-    for i, item in enumerate(raw):
+    # Parameter changes accumulate in time order: each is checked against the ones before it.
+    order = sorted(
+        range(len(raw)), key=lambda i: raw[i].get("t", 0.0) if isinstance(raw[i], dict) else 0.0
+    )
+    for i in order:
+        item = raw[i]
         key = f"timeline[{i}]"
         if not isinstance(item, dict):
             raise ScenarioError(f"{key}: expected a table, got {item!r}")
@@ -293,9 +304,7 @@ def _timeline(raw: Any, duration: float, controller: ControllerParams) -> tuple[
             raise ScenarioError(f"{key}.set: expected a table of controller parameters")
         flat = _flatten(changes)
         try:
-            from controller.params import with_overrides
-
-            with_overrides(controller, flat)
+            controller = with_overrides(controller, flat)
         except ParameterError as exc:
             raise ScenarioError(f"{key}.set: {exc}") from None
         entries.append(
@@ -317,7 +326,9 @@ def _trajectory(raw: Any, key: str) -> TrajectorySpec:
         raise ScenarioError(f"{key}: expected a table")
     kind = raw.get("kind")
     if kind not in TRAJECTORY_KINDS:
-        raise ScenarioError(f"{key}.kind = {kind!r} is not allowed: one of {sorted(TRAJECTORY_KINDS)}")
+        raise ScenarioError(
+            f"{key}.kind = {kind!r} is not allowed: one of {sorted(TRAJECTORY_KINDS)}"
+        )
     cls = TRAJECTORY_KINDS[kind]
     fields = {f.name for f in dataclasses.fields(cls)}
     args = {k: v for k, v in raw.items() if k != "kind"}

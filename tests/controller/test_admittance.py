@@ -25,9 +25,12 @@ def simulate(params: AdmittanceParams, stiffness: float, setpoint: float, second
 
 
 @pytest.mark.parametrize(
-    ("mass", "damping", "stiffness"), [(0.7, 70.0, 8000.0), (2.0, 100.0, 8000.0), (0.5, 50.0, 20000.0)]
+    ("mass", "damping", "stiffness"),
+    [(0.7, 70.0, 8000.0), (2.0, 100.0, 8000.0), (0.5, 50.0, 20000.0)],
 )
-def test_admittance_converges_to_the_setpoint_within_the_predicted_overshoot(mass, damping, stiffness):
+def test_admittance_converges_to_the_setpoint_within_the_predicted_overshoot(
+    mass, damping, stiffness
+):
     params = AdmittanceParams(mass=mass, damping=damping)
     forces = simulate(params, stiffness, 25.0)
     assert forces[-1] == pytest.approx(25.0, abs=0.05)

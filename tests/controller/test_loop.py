@@ -15,8 +15,7 @@ from controller.modes import Mode, Request
 from controller.params import ControllerParams
 from controller.robot import OperatorInput
 from controller.tracker import SurfaceTracker
-
-from sim.ideal_plane import HOME_ARM, SpringPlane
+from sim.ideal_plane import SpringPlane
 
 
 @pytest.fixture(scope="module")

@@ -71,7 +71,9 @@ def test_force_above_limit_retracts_then_stops_latched_until_reset():
     assert s.mode is Mode.IDLE and s.fault is Fault.NONE
 
 
-@pytest.mark.parametrize(("reaction", "after"), [("reapproach", Mode.APPROACH), ("hold", Mode.HOLD)])
+@pytest.mark.parametrize(
+    ("reaction", "after"), [("reapproach", Mode.APPROACH), ("hold", Mode.HOLD)]
+)
 def test_contact_lost_longer_than_the_timeout_triggers_the_chosen_reaction(reaction, after):
     params = ContactParams(loss_reaction=reaction)
     s = ModeState(mode=Mode.TELEOP)

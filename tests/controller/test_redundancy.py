@@ -114,13 +114,18 @@ def test_blocked_base_solution_matches_the_literal_1e8_formula_where_well_condit
     Winv = np.diag(1.0 / w)
     J_sharp = Winv @ J.T @ np.linalg.inv(J @ Winv @ J.T)
     literal = J_sharp @ rd + (np.eye(9) - J_sharp @ J) @ sd
-    np.testing.assert_allclose(solve(build_problem(J, w, rd, sd, DampingParams())), literal, atol=1e-7)
+    np.testing.assert_allclose(
+        solve(build_problem(J, w, rd, sd, DampingParams())), literal, atol=1e-7
+    )
 
 
 def test_fast_eigendecomposition_equals_numpys_public_one(robot):
     from controller.redundancy import _eigh
 
-    M = robot.configuration(WORK_POSE).J_tool[:, 3:] @ robot.configuration(WORK_POSE).J_tool[:, 3:].T
+    M = (
+        robot.configuration(WORK_POSE).J_tool[:, 3:]
+        @ robot.configuration(WORK_POSE).J_tool[:, 3:].T
+    )
     values, vectors = _eigh(M)
     ref_values, _ = np.linalg.eigh(M)
     np.testing.assert_allclose(values, ref_values, atol=1e-12)

@@ -13,8 +13,7 @@ from controller.params import ControllerParams, with_overrides
 from controller.raster import Raster, RasterParams
 from controller.robot import OperatorInput
 from controller.tracker import SurfaceTracker, TrackerState
-
-from sim.ideal_plane import HOME_ARM, SpringPlane
+from sim.ideal_plane import SpringPlane
 
 
 @pytest.fixture(scope="module")
@@ -36,8 +35,12 @@ def run(tracker, world, state, seconds, operator=None, requests_at=None, record=
     result = None
     for i in range(n):
         fb = world.read()
-        op = operator(world.t, i) if operator else OperatorInput(
-            np.zeros(2), np.zeros(3), world.t, int(world.t / tracker.params.dt) + 1
+        op = (
+            operator(world.t, i)
+            if operator
+            else OperatorInput(
+                np.zeros(2), np.zeros(3), world.t, int(world.t / tracker.params.dt) + 1
+            )
         )
         state, result = tracker.step(state, fb, op, tuple(requests_at.get(i, ())))
         world.write(result.command)
@@ -116,8 +119,13 @@ def test_switching_teleop_and_auto_never_jumps_the_tool_command(robot):
 
     log = []
     state, _ = run(
-        tracker, world, state, 3.0, operator=operator,
-        requests_at={250: [Request.AUTO], 900: [Request.TELEOP], 1200: [Request.AUTO]}, record=log,
+        tracker,
+        world,
+        state,
+        3.0,
+        operator=operator,
+        requests_at={250: [Request.AUTO], 900: [Request.TELEOP], 1200: [Request.AUTO]},
+        record=log,
     )
     modes = [r.mode for _, _, r in log]
     assert Mode.AUTO in modes and modes[1000] is Mode.TELEOP
@@ -136,7 +144,9 @@ def test_stale_operator_input_ramps_tool_and_base_to_zero_within_the_limits(robo
 
     def operator(t, i):  # the last command arrives at i = 500 and then nothing
         j = min(i, 500)
-        return OperatorInput(np.array([0.0, 0.05]), np.array([0.0, 0.1, 0.0]), j * 0.002 + state_t0, 10_000 + j)
+        return OperatorInput(
+            np.array([0.0, 0.05]), np.array([0.0, 0.1, 0.0]), j * 0.002 + state_t0, 10_000 + j
+        )
 
     state_t0 = world.t
     log = []
@@ -146,7 +156,10 @@ def test_stale_operator_input_ramps_tool_and_base_to_zero_within_the_limits(robo
     stale = ["stale_input" in r.diagnostics.flags for _, _, r in log]
     first_stale = stale.index(True)
     assert first_stale == pytest.approx(500 + params.operator_timeout / params.dt, abs=2)
-    assert np.abs(np.diff(base, axis=0)).max(axis=0)[1] <= params.base.acceleration_limit[1] * params.dt + 1e-12
+    assert (
+        np.abs(np.diff(base, axis=0)).max(axis=0)[1]
+        <= params.base.acceleration_limit[1] * params.dt + 1e-12
+    )
     assert np.abs(base[-1]).max() < 1e-12 and np.abs(tool[-1]).max() < 1e-12
     assert np.abs(base[first_stale - 1, 1]) == pytest.approx(0.1)
 
@@ -161,7 +174,9 @@ def test_estop_zeroes_every_command_at_once(robot):
 
     state, before = run(tracker, world, state, 0.5, operator=operator)
     assert np.abs(before.command.base_velocity).max() > 0.05
-    state, after = run(tracker, world, state, 0.002, operator=operator, requests_at={0: [Request.ESTOP]})
+    state, after = run(
+        tracker, world, state, 0.002, operator=operator, requests_at={0: [Request.ESTOP]}
+    )
     assert after.mode is Mode.STOPPED
     assert not after.command.qd_arm.any() and not after.command.base_velocity.any()
 

@@ -60,10 +60,23 @@ def test_outputs_metrics_plots_log_and_scenario_are_written(pipe_short, tmp_path
     on_disk = json.loads((tmp_path / "metrics.json").read_text())
     assert on_disk == json.loads(json.dumps(metrics))
     for key in (
-        "force_rmse_n", "force_mean_abs_error_n", "force_p99_abs_error_n",
-        "force_peak_abs_error_n", "contact_losses", "time_in_contact_s", "tilt_rms_deg",
-        "tilt_max_deg", "tangential_speed_rmse_pct", "coverage_pct", "base_cmd_tracking_rmse",
-        "sim_seconds", "wall_seconds", "real_time_factor", "tick_p50_us", "tick_p99_us", "faults",
+        "force_rmse_n",
+        "force_mean_abs_error_n",
+        "force_p99_abs_error_n",
+        "force_peak_abs_error_n",
+        "contact_losses",
+        "time_in_contact_s",
+        "tilt_rms_deg",
+        "tilt_max_deg",
+        "tangential_speed_rmse_pct",
+        "coverage_pct",
+        "base_cmd_tracking_rmse",
+        "sim_seconds",
+        "wall_seconds",
+        "real_time_factor",
+        "tick_p50_us",
+        "tick_p99_us",
+        "faults",
     ):
         assert key in on_disk, key
     for png in ("force", "base_velocity", "trace", "tilt", "tangential_speed"):
@@ -72,9 +85,7 @@ def test_outputs_metrics_plots_log_and_scenario_are_written(pipe_short, tmp_path
     assert "pipe_brushing" in (tmp_path / "scenario.toml").read_text()
 
 
-@pytest.mark.parametrize(
-    "name", ["flat_panel", "dome", "wavy_panel", "pipe_spiral"]
-)
+@pytest.mark.parametrize("name", ["flat_panel", "dome", "wavy_panel", "pipe_spiral"])
 def test_other_surfaces_hold_contact_briefly(name):
     path = SCENARIOS / f"{name}.toml"
     if not path.exists():

@@ -139,7 +139,9 @@ def test_ids_resolve_to_the_named_objects() -> None:
     np.testing.assert_allclose(world.data.ctrl[world.arm_actuator_ids], ARM_HOME)
     gravcomp = {m.body(b).name: m.body_gravcomp[b] for b in range(m.nbody)}
     # arm links and the payload (tool + pad), as the UR compensates its configured payload
-    assert gravcomp["tool"] == 1.0 and gravcomp["pad_body"] == 1.0 and gravcomp["wrist_3_link"] == 1.0
+    assert (
+        gravcomp["tool"] == 1.0 and gravcomp["pad_body"] == 1.0 and gravcomp["wrist_3_link"] == 1.0
+    )
     assert sum(v == 1.0 for v in gravcomp.values()) == 8
     # surfaces collide only with the pad: no contact at the start
     assert world.data.ncon == 0
