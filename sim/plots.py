@@ -279,7 +279,8 @@ def _trace_figure(d: _Data) -> Figure:
     ax.set_xlabel(f"along surface, e1 = {_vec(vt[0])} [m]")
     ax.set_ylabel(f"along surface, e2 = {_vec(vt[1])} [m]")
     ax.set_title(f"Contact points (world), principal axes; centre {_vec(centre)} m")
-    ax.legend(loc="upper right")
+    if ax.get_legend_handles_labels()[0]:  # segment markers, when the run had automatic mode
+        ax.legend(loc="upper right")
     fig.colorbar(sc, ax=ax, label="force [N]", shrink=0.9)
 
     # Right: each automatic segment in the trajectory's own coordinates.
