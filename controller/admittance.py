@@ -23,7 +23,7 @@ class AdmittanceParams:
     """
 
     mass: float = 0.7
-    damping: float = 70.0
+    damping: float = 90.0
     max_speed: float = 0.05
 
     def __post_init__(self) -> None:

@@ -19,11 +19,10 @@ Gains are scaled by the joint-space inertia of the start pose (``kv = M_ii / tau
 controls are clamped to the description's limits: base velocity targets [m/s, rad/s] to its
 velocity limits, arm position targets [rad] to the joint ranges.
 
-The pad's contact is MuJoCo's soft constraint, whose reference acceleration is mass-normalised:
-at rest the normal force is ``f = K imp r / R`` (K from the pad's solref, imp from its solimp, R
-the constraint's regulariser, proportional to the inverse effective mass at the contact). At the
-home pose that is about 8e5 N/m of penetration, not the 8 kN/m a reading of solref="-8000 -120"
-as a spring suggests: the arm's servo stiffness, not the pad, sets the compliance of a press.
+The brush's compliance is the description's ``pad_compression`` slide joint (8 kN/m, 120 N s/m):
+MuJoCo's contact stiffness is normalised by the effective mass at the contact, so a pad spring
+written as contact ``solref`` would not be 8 kN/m. The pad's own contact (``solref`` 0.02 s,
+critically damped) is soft enough not to chatter when the pad slides at 1 ms steps.
 """
 
 from __future__ import annotations
@@ -51,7 +50,8 @@ from sim.errors import SimError, SurfaceError, WorldError
 from sim.surfaces import Surface, SurfaceGeoms
 
 ARM_HOME = (0.0, -math.pi / 2, math.pi / 2, -math.pi / 2, -math.pi / 2, 0.0)
-"""Default arm start [rad]: UR's home pose, tool pointing down in front of the base."""
+"""UR's home pose [rad], tool pointing down in front of the base (scenarios start elsewhere:
+``sim.scenario.DEFAULT_ARM_START``)."""
 
 ARM_KP = 15000.0
 """Stiffness of the arm's position servos [N m/rad]."""
