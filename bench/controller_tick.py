@@ -1,7 +1,10 @@
 """Times the surface tracker's full ``step()`` at 9 DOF, in contact, with the operator moving.
 
-Prints one JSON line: tick percentiles, the pinocchio-only part (forward kinematics and the
-contact Jacobian, the calls ``Configuration`` makes) and its share of the tick.
+Two measurements of the same ticks: ``closed_loop_*`` times ``step()`` while an ideal robot on a
+spring plane runs between ticks (its work evicts caches, as a real loop's I/O would);
+``tick_*`` replays the recorded feedback and operator inputs to the law back to back, the cost of
+the law alone. Also the pinocchio-only part (forward kinematics and the contact Jacobian, the
+calls ``Configuration`` makes) and its share of the tick. Prints one JSON line.
 """
 
 from __future__ import annotations
@@ -16,7 +19,7 @@ import pinocchio as pin
 from controller.configuration import RobotModel
 from controller.modes import Mode, Request
 from controller.params import ControllerParams
-from controller.robot import OperatorInput
+from controller.robot import Feedback, OperatorInput
 from controller.tracker import SurfaceTracker, TrackerState
 from sim.ideal_plane import SpringPlane
 
@@ -37,6 +40,8 @@ def run(ticks: int = 20_000, warmup: int = 2_000) -> dict[str, float]:
             break
     tick_s = np.empty(ticks)
     pin_s = np.empty(ticks)
+    recorded: list[tuple[Feedback, OperatorInput]] = []
+    start_state = state
     model, data, frame = robot.model, robot.data, robot.contact_frame
     gc.disable()
     try:
@@ -63,9 +68,20 @@ def run(ticks: int = 20_000, warmup: int = 2_000) -> dict[str, float]:
             if i >= warmup:
                 tick_s[i - warmup] = t1 - t0
                 pin_s[i - warmup] = t3 - t2
+            else:
+                start_state = state
+            if i >= warmup - 1:
+                recorded.append((fb, op))
+        # Replay: the same inputs, the law alone, back to back.
+        replay_s = np.empty(ticks)
+        state = start_state
+        for k, (fb, op) in enumerate(recorded[1 : ticks + 1]):
+            t0 = time.perf_counter()
+            state, result = tracker.step(state, fb, op)
+            replay_s[k] = time.perf_counter() - t0
     finally:
         gc.enable()
-    tick_us, pin_us = tick_s * 1e6, pin_s * 1e6
+    closed_us, tick_us, pin_us = tick_s * 1e6, replay_s * 1e6, pin_s * 1e6
     return {
         "benchmark": "controller_tick",
         "dof": 9,
@@ -73,6 +89,8 @@ def run(ticks: int = 20_000, warmup: int = 2_000) -> dict[str, float]:
         "tick_p50_us": round(float(np.percentile(tick_us, 50)), 1),
         "tick_p99_us": round(float(np.percentile(tick_us, 99)), 1),
         "tick_max_us": round(float(tick_us.max()), 1),
+        "closed_loop_tick_p50_us": round(float(np.percentile(closed_us, 50)), 1),
+        "closed_loop_tick_p99_us": round(float(np.percentile(closed_us, 99)), 1),
         "pinocchio_p50_us": round(float(np.percentile(pin_us, 50)), 2),
         "pinocchio_share_p50": round(
             float(np.percentile(pin_us, 50) / np.percentile(tick_us, 50)), 3

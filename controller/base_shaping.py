@@ -11,6 +11,7 @@ Each step reports whether it acted.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -51,8 +52,7 @@ class BaseShapingParams:
                 raise ParameterError(f"base.acceleration_limit[{i}] = {a} must be in (0, 3]")
 
 
-@dataclass(frozen=True, slots=True)
-class ShapedBase:
+class ShapedBase(NamedTuple):
     """The shaped base command and what acted on it.
 
     Attributes:

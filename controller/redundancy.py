@@ -15,6 +15,7 @@ eigendecomposition JW⁻¹Jᵀ = V diag(σ²) Vᵀ serves both: it gives σ_min,
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -56,8 +57,7 @@ def damping_squared(sigma_min: float, params: DampingParams) -> float:
     return (1.0 - sigma_min / params.epsilon) ** 2 * params.lambda_max**2
 
 
-@dataclass(frozen=True, slots=True)
-class RedundancyProblem:
+class RedundancyProblem(NamedTuple):
     """Equation (5) with everything it needs, built but not solved.
 
     Attributes:

@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
+from typing import NamedTuple
 
 import numpy as np
 
@@ -60,8 +61,7 @@ class TrackerState:
     p_ref: np.ndarray | None = None  # odometry-feedback reference of the contact point, odom
 
 
-@dataclass(frozen=True, slots=True)
-class Diagnostics:
+class Diagnostics(NamedTuple):
     """Why the command is what it is (paper quantities and the flags of every limit that acted)."""
 
     press_force: float  # measured pressing force [N]
@@ -80,8 +80,7 @@ class Diagnostics:
     flags: frozenset[str]
 
 
-@dataclass(frozen=True, slots=True)
-class StepResult:
+class StepResult(NamedTuple):
     command: Command
     mode: Mode
     fault: str

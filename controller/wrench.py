@@ -10,7 +10,7 @@ Sign convention (the one place it is stated; docs/conventions.md repeats it):
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -20,8 +20,7 @@ from controller.errors import TareRefused
 GRAVITY_ODOM = np.array([0.0, 0.0, -9.81])  # [m/s^2], REP-103 z up
 
 
-@dataclass(frozen=True, slots=True)
-class ContactWrench:
+class ContactWrench(NamedTuple):
     """The external wrench at the contact point.
 
     Attributes:
