@@ -12,6 +12,7 @@ import math
 import numpy as np
 
 from sim.disturbances import BaseProfile
+from sim.noise import NormalStream
 
 
 class BaseDrive:
@@ -23,6 +24,7 @@ class BaseDrive:
     def __init__(self, profile: BaseProfile | None, rng: np.random.Generator, dt: float):
         self.profile = profile
         self.rng = rng
+        self.normal = NormalStream(rng)
         self.dt = dt
         self.wheel_velocity = np.zeros(3)
         self.true_velocity = np.zeros(3)
@@ -48,12 +50,13 @@ class BaseDrive:
             desired = wheel[i] + (cmd[i] - wheel[i]) * k
             wheel[i] = min(max(desired, wheel[i] - step), wheel[i] + step)
         # Slip: a slowly varying fraction of the wheel motion is lost.
-        self._slip += (p.slip - self._slip) * dt + p.slip_noise * math.sqrt(dt) * self.rng.normal()
+        z = self.normal.take(4)
+        self._slip += (p.slip - self._slip) * dt + p.slip_noise * math.sqrt(dt) * float(z[3])
         self._slip = min(max(self._slip, 0.0), 0.3)
         # Roller vibration: band-limited noise around vibration_hz, σ proportional to speed.
         speed = math.hypot(wheel[0], wheel[1])
         a = min(1.0, 2.0 * math.pi * p.vibration_hz * dt)
-        self._vib += a * (self.rng.normal(0.0, 1.0, 3) - self._vib)
+        self._vib += a * (z[:3] - self._vib)
         gain = p.vibration * speed * math.sqrt(2.0 / a)
         vib = self._vib.tolist()
         slip = self._slip

@@ -12,6 +12,7 @@ import math
 import numpy as np
 
 from sim.disturbances import FtSensorProfile
+from sim.noise import NormalStream
 
 
 class FtSensor:
@@ -28,6 +29,8 @@ class FtSensor:
         else:
             bound = np.array([profile.bias_force] * 3 + [profile.bias_torque] * 3)
             self.bias = rng.uniform(-bound, bound)
+            self._noise_scale = np.array([profile.noise_force] * 3 + [profile.noise_torque] * 3)
+            self.normal = NormalStream(rng)
             tau = 1.0 / (2.0 * math.pi * profile.bandwidth_hz)
             self.alpha = dt / (dt + tau)
 
@@ -39,8 +42,6 @@ class FtSensor:
         p = self.profile
         if p is None:
             return self.state.copy()
-        self.bias[:3] += self.rng.normal(0.0, p.drift_force * math.sqrt(self.dt), 3)
-        noise = np.concatenate(
-            (self.rng.normal(0.0, p.noise_force, 3), self.rng.normal(0.0, p.noise_torque, 3))
-        )
-        return self.state + self.bias + noise
+        z = self.normal.take(9)
+        self.bias[:3] += z[6:] * (p.drift_force * math.sqrt(self.dt))
+        return self.state + self.bias + z[:6] * self._noise_scale

@@ -25,6 +25,7 @@ from sim.arm_servo import SpeedjServo
 from sim.base_drive import BaseDrive
 from sim.disturbances import Disturbances
 from sim.ft_sensor import FtSensor
+from sim.noise import NormalStream
 from sim.world import World
 
 PAD_BODY = "pad_body"
@@ -79,7 +80,7 @@ class SimRobot:
         self.physics_dt = physics_dt
         self.paced = paced
         rng_ft, rng_base, rng_tool = np.random.default_rng(self.disturbances.seed).spawn(3)
-        self.rng_tool = rng_tool
+        self.tool_noise = NormalStream(rng_tool)
         self.ft = FtSensor(self.disturbances.ft, rng_ft, self.control_dt)
         self.drive = BaseDrive(self.disturbances.base, rng_base, self.control_dt)
         limits = joint_limits()
@@ -95,6 +96,8 @@ class SimRobot:
         self._pad_body = self.model.body(PAD_BODY).id
         self._spin_phase = 0.0
         self._force6 = np.zeros(6)
+        self._pad_geom = world.pad_geom_id
+        self._surface_of_geom = {g: k for k, ids in enumerate(world.surface_geom_ids) for g in ids}
         self.pad_force_world = np.zeros(3)
         self.pad_normal_force = 0.0
         self.pad_surface = -1
@@ -188,20 +191,26 @@ class SimRobot:
     def _update_contact(self) -> None:
         """The pad's contact with the working surfaces after this period's physics: total force
         on the pad (world), its normal part, and which surface (−1 when none)."""
-        m, d, w = self.model, self.data, self.world
+        m, d = self.model, self.data
         f_pad = np.zeros(3)
         normal_sum = 0.0
         surface = -1
-        force6 = self._force6
-        for i, k in w.pad_contacts():
-            if k is None:
-                continue
-            contact = d.contact[i]
-            mujoco.mj_contactForce(m, d, i, force6)
-            f_world = contact.frame.reshape(3, 3).T @ force6[:3]
-            f_pad += -f_world if contact.geom[0] == w.pad_geom_id else f_world
-            normal_sum += force6[0]
-            surface = k
+        n = d.ncon
+        if n:
+            contact = d.contact
+            geoms = contact.geom[:n]
+            pad = self._pad_geom
+            for i in np.flatnonzero((geoms[:, 0] == pad) | (geoms[:, 1] == pad)).tolist():
+                g0, g1 = int(geoms[i, 0]), int(geoms[i, 1])
+                k = self._surface_of_geom.get(g1 if g0 == pad else g0)
+                if k is None:
+                    continue
+                force6 = self._force6
+                mujoco.mj_contactForce(m, d, i, force6)
+                f_world = contact.frame[i].reshape(3, 3).T @ force6[:3]
+                f_pad = f_pad - f_world if g0 == pad else f_pad + f_world
+                normal_sum += float(force6[0])
+                surface = k
         self.pad_force_world = f_pad
         self.pad_normal_force = normal_sum
         self.pad_surface = surface
@@ -235,6 +244,6 @@ class SimRobot:
         self._spin_phase += 2.0 * math.pi * p.spin_rpm / 60.0 * self.control_dt
         R = self.data.xmat[self._pad_body].reshape(3, 3)
         vib = p.vibration * f_normal * math.sin(self._spin_phase)
-        lateral = p.vibration * f_normal * 0.5 * self.rng_tool.normal(0.0, 1.0, 2)
+        lateral = p.vibration * f_normal * 0.5 * self.tool_noise.take(2)
         xfrc[:3] = R @ np.array((lateral[0], lateral[1], vib))
         xfrc[3:] = R @ np.array((0.0, 0.0, -p.spin_friction * f_normal))
