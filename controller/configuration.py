@@ -18,7 +18,7 @@ import pinocchio as pin
 from controller import description
 from controller.spatial import rot_z
 
-_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+_LOCAL = pin.ReferenceFrame.LOCAL
 
 
 class RobotModel:
@@ -66,7 +66,7 @@ class Configuration:
     law works in the tool frame, where the hybrid task is defined.
     """
 
-    __slots__ = ("q", "T_odom_flange", "T_odom_contact", "J_tool", "_J_odom")
+    __slots__ = ("q", "T_odom_flange", "T_odom_contact", "J_tool")
 
     def __init__(self, robot: RobotModel, q: np.ndarray) -> None:
         model, data = robot.model, robot.data
@@ -76,15 +76,13 @@ class Configuration:
         oMf = data.oMf
         self.T_odom_flange = oMf[robot.flange_frame].homogeneous
         self.T_odom_contact = oMf[robot.contact_frame].homogeneous
-        J = pin.getFrameJacobian(model, data, robot.contact_frame, _LWA)  # (6, 9) odom axes
+        # The contact twist in the contact frame's own axes (LOCAL): the tool-frame rows directly.
+        J = pin.getFrameJacobian(model, data, robot.contact_frame, _LOCAL)  # (6, 9)
         # Base velocity columns: pinocchio's base_x/base_y are odom-frame rates; ours are
         # base_link rates, (x_dot, y_dot) = R_odom_base[:2, :2] (v_x, v_y).
         c, s = math.cos(q[2]), math.sin(q[2])
         J[:, :2] = J[:, :2] @ np.array(((c, -s), (s, c)))
-        self._J_odom = J
-        # Rows into the tool frame: [R_odom_contactᵀ v; R_odom_contactᵀ ω].
-        Rt = self.T_odom_contact[:3, :3].T
-        self.J_tool = np.matmul(Rt, J.reshape(2, 3, 9)).reshape(6, 9)  # (6, 9)
+        self.J_tool = J  # (6, 9) contact twist in tool axes per qd
 
     @property
     def R_odom_contact(self) -> np.ndarray:
@@ -101,7 +99,7 @@ class Configuration:
     @property
     def J_base(self) -> np.ndarray:
         """The contact twist Jacobian with rows in base_link axes (paper eq. 1), (6, 9)."""
-        return np.matmul(self.R_odom_base.T, self._J_odom.reshape(2, 3, 9)).reshape(6, 9)
+        return np.matmul(self.R_base_contact, self.J_tool.reshape(2, 3, 9)).reshape(6, 9)
 
     @property
     def J_arm_tool(self) -> np.ndarray:

@@ -104,7 +104,7 @@ except (ImportError, AttributeError):  # pragma: no cover - other numpy builds
         return np.linalg.eigh(M)
 
 
-def _free_columns(w: np.ndarray) -> slice | np.ndarray:
+def free_columns(w: np.ndarray) -> slice | np.ndarray:
     """Columns taking part in the primary solve: a slice in the usual case (base blocked)."""
     mask = w < BLOCKED_WEIGHT
     if mask.tolist() == _BASE_BLOCKED:
@@ -119,9 +119,14 @@ def build_problem(
     sd: np.ndarray,
     damping: DampingParams,
     alpha: float = 1.0,
+    free: slice | np.ndarray | None = None,
 ) -> RedundancyProblem:
-    """Computes σ_min of the weighted Jacobian and the damping; does not solve."""
-    free = _free_columns(w)
+    """Computes σ_min of the weighted Jacobian and the damping; does not solve.
+
+    ``free`` may pass the columns below BLOCKED_WEIGHT when the caller already knows them.
+    """
+    if free is None:
+        free = free_columns(w)
     J_free = J[:, free]
     eigvals, eigvecs = _eigh((J_free / w[free]) @ J_free.T)  # σ² of J W^(-1/2)
     eigvals = np.maximum(eigvals, 0.0)

@@ -26,7 +26,7 @@ from controller.joint_limits import limit_weights, speed_scale
 from controller.manipulability import manipulability_gradient
 from controller.modes import IN_CONTACT, Fault, Mode, ModeState, Request, advance
 from controller.params import ControllerParams
-from controller.redundancy import build_problem, solve
+from controller.redundancy import build_problem, free_columns, solve
 from controller.robot import Command, Feedback, OperatorInput
 from controller.trajectory import Trajectory
 from controller.wrench import contact_wrench, tare
@@ -95,6 +95,7 @@ class SurfaceTracker:
         self.params = params or ControllerParams()
         self.robot = robot or RobotModel()
         self._w = np.asarray(self.params.weights, dtype=float)
+        self._free = free_columns(self._w)
         self._lowpass = lowpass_coefficient(self.params.alignment.torque_cutoff_hz, self.params.dt)
         self._force_lowpass = lowpass_coefficient(self.params.force_cutoff_hz, self.params.dt)
 
@@ -261,10 +262,11 @@ class SurfaceTracker:
             self.robot.limits.upper,
             p.joint_limits,
         )
-        w = self._w
+        w, free = self._w, self._free
         if factors is not None:
             w = w.copy()
             w[3:] *= factors
+            free = None  # a raised weight may block a joint: let the solver look
             flags.append("joint_near_limit")
         if p.task_dims == 5:
             sd = np.concatenate(
@@ -277,7 +279,7 @@ class SurfaceTracker:
         else:
             sd = np.concatenate((shaped.velocity, _ZERO6))
             J_task, rd_task = J_tool, rd
-        problem = build_problem(J_task, w, rd_task, sd, p.damping, p.null_space_gain)
+        problem = build_problem(J_task, w, rd_task, sd, p.damping, p.null_space_gain, free)
         qd = solve(problem)
         if problem.damped:
             flags.extend(("damping_active", "near_singularity"))
