@@ -24,7 +24,7 @@ from controller.tracker import SurfaceTracker, TrackerState
 from sim.ideal_plane import SpringPlane
 
 
-def run(ticks: int = 20_000, warmup: int = 2_000) -> dict[str, float]:
+def run(ticks: int = 20_000, warmup: int = 2_000) -> dict[str, object]:
     robot = RobotModel()
     tracker = SurfaceTracker(ControllerParams(), robot)
     world = SpringPlane(robot, np.array([-1.0, 0.0, 0.0]))

@@ -144,7 +144,7 @@ def _coerce(key: str, value: Any, hint: Any) -> Any:
     if dataclasses.is_dataclass(hint):
         if not isinstance(value, dict):
             raise ParameterError(f"{key}: expected a table of sub-parameters, got {value!r}")
-        return with_overrides(hint(), value, f"{key}.")
+        return with_overrides(typing.cast(Any, hint)(), value, f"{key}.")
     if origin is tuple:
         if not isinstance(value, list | tuple) or not all(
             isinstance(v, int | float) and not isinstance(v, bool) for v in value

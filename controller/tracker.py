@@ -262,7 +262,8 @@ class SurfaceTracker:
             self.robot.limits.upper,
             p.joint_limits,
         )
-        w, free = self._w, self._free
+        w = self._w
+        free: slice | np.ndarray | None = self._free
         if factors is not None:
             w = w.copy()
             w[3:] *= factors

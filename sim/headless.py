@@ -110,7 +110,7 @@ def _segment(start: float, end: float, spec: TrajectorySpec | None) -> AutoSegme
     return AutoSegment(start=start, end=end, trajectory=info)
 
 
-def write_outputs(result: RunResult, out: Path) -> dict[str, float | int | list[str]]:
+def write_outputs(result: RunResult, out: Path) -> dict[str, float | int | list[str] | None]:
     """Writes metrics.json, the log and the plots into ``out``; returns the metrics."""
     import json
 

@@ -9,6 +9,7 @@ normal; tilt is the angle between the tool axis and the true normal.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -119,7 +120,7 @@ def coverage_pct(log: RunLog, radius: float, cell: float = 0.002) -> float:
 
     covered_total, cells_total = 0, 0
     for seg in log.segments:
-        spec = dict(seg.trajectory)
+        spec: dict[str, Any] = dict(seg.trajectory)
         kind = spec.pop("kind", None)
         if kind == "raster":
             patch = Raster(RasterParams(**spec)).patch_polygon()

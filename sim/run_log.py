@@ -10,6 +10,7 @@ import json
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -185,7 +186,8 @@ class RunLog:
     def save(self, directory: Path) -> Path:
         directory.mkdir(parents=True, exist_ok=True)
         path = directory / "log.npz"
-        np.savez_compressed(path, **{k: self[k] for k in self.columns})
+        arrays: dict[str, Any] = {k: self[k] for k in self.columns}
+        np.savez_compressed(path, **arrays)
         (directory / "events.json").write_text(
             json.dumps(
                 {
