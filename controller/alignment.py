@@ -30,10 +30,10 @@ class AlignmentParams:
     max_rate: bound on |φ̇_x|, |φ̇_y| [rad/s].
     """
 
-    gain_ref: float = 2.0
+    gain_ref: float = 4.0
     speed_ref: float = 0.05
-    gain_min: float = 0.8
-    gain_max: float = 6.0
+    gain_min: float = 1.2
+    gain_max: float = 8.0
     torque_cutoff_hz: float = 1.5
     max_rate: float = 0.5
 
