@@ -70,6 +70,87 @@ def ablate(
     typer.echo(format_table(results))
 
 
+@app.command("controller")
+def controller(
+    target: str = typer.Option("sim", "--target", help="Robot to drive: sim (MuJoCo world)."),
+    scenario: Path | None = typer.Option(
+        None,
+        "--scenario",
+        exists=True,
+        dir_okay=False,
+        help="Scenario TOML of the simulated world (default: scenarios/pipe_brushing.toml).",
+    ),
+    robot: str = typer.Option("sim", "--robot", help="Robot name of the keys omnisurf/<NAME>/."),
+    listen: list[str] = typer.Option(
+        [],
+        "--listen",
+        help="Zenoh endpoint to listen on, repeatable (default, with no --connect or "
+        "--zenoh-config: tcp/127.0.0.1:7447).",
+    ),
+    connect: list[str] = typer.Option([], "--connect", help="Zenoh endpoint to connect to."),
+    zenoh_config: Path | None = typer.Option(
+        None, "--zenoh-config", exists=True, dir_okay=False, help="Zenoh JSON5 config file."
+    ),
+    config: Path | None = typer.Option(
+        None, "--config", exists=True, dir_okay=False, help="Controller parameters TOML."
+    ),
+) -> None:
+    """Runs the controller service: the 500 Hz control loop served over Zenoh until SIGINT or
+    SIGTERM (then it retracts if in contact, stops and exits 0)."""
+    import logging
+    import signal
+    import sys
+    import threading
+
+    from controller.errors import ParameterError
+    from sim.errors import SimError
+    from transport.errors import TransportError
+    from transport.keys import check_name
+    from transport.service import ControllerService
+    from transport.session import open_session
+    from transport.sim_target import DEFAULT_SCENARIO, build_sim_target
+
+    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    if target != "sim":
+        typer.echo(f"error: --target {target!r}: allowed sim (ros is not available yet)", err=True)
+        raise typer.Exit(2)
+    if not (listen or connect or zenoh_config):
+        listen = ["tcp/127.0.0.1:7447"]
+    try:
+        check_name("robot name", robot)
+        sim = build_sim_target(scenario or DEFAULT_SCENARIO, config)
+        session = open_session(listen=listen, connect=connect, config_file=zenoh_config)
+    except (SimError, ParameterError, TransportError, ValueError) as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2) from None
+    stop = threading.Event()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.set())
+    # The loop thread shares the GIL with Zenoh callbacks and the publishers: hand it over
+    # sooner than the default 5 ms so a waiting 2 ms tick is not held up by another thread.
+    sys.setswitchinterval(0.0005)
+    service = ControllerService(
+        sim.loop, session, robot, mjcf=sim.mjcf, scenario_toml=sim.scenario_toml, target="sim"
+    )
+    try:
+        service.start()
+        typer.echo(
+            f"omnisurf controller {service.controller_id}: robot {robot!r}, target sim, "
+            f"listen {listen}, connect {connect}; SIGINT or SIGTERM stops it",
+            err=True,
+        )
+        while not stop.wait(0.1) and not service.failed.is_set():
+            pass
+        service.stop()
+    finally:
+        session.close()
+    if service.failed.is_set():
+        typer.echo(f"error: the control loop stopped: {service.loop_error}", err=True)
+        raise typer.Exit(1)
+    stats = sim.loop.stats
+    typer.echo(f"stopped after {stats.ticks} ticks, {stats.overruns} overruns", err=True)
+
+
 def _load(path: Path, overrides: list[str], seed: int | None):  # noqa: ANN202
     from sim.errors import SimError
     from sim.scenario import load_scenario

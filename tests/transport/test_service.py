@@ -1,0 +1,430 @@
+"""The controller service over real Zenoh sessions on loopback, against the real MuJoCo world
+(scenarios/pipe_brushing.toml, in wall-clock time), plus its lease and operator gate alone."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+import tomllib
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import zenoh
+
+from controller.params import ControllerParams, from_dict
+from controller.raster import RasterParams
+from transport import codec, keys, qos
+from transport import msgtypes as t
+from transport.lease import Lease
+from transport.operator_gate import OperatorGate
+from transport.params_toml import params_to_toml
+from transport.service import ControllerService
+from transport.session import free_tcp_endpoint, open_session
+from transport.sim_target import DEFAULT_SCENARIO, SimTarget, build_sim_target
+
+ROBOT = "svc"
+REPO = Path(__file__).resolve().parents[2]
+
+
+def _wait(predicate: Callable[[], bool], timeout: float) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        time.sleep(0.005)
+    return predicate()
+
+
+class Console:
+    """A test console: queries, a 50 Hz operator stream and subscriptions to what comes back."""
+
+    def __init__(self, session: zenoh.Session, console_id: str) -> None:
+        self.session, self.id = session, console_id
+        self.states: list[tuple[float, Any]] = []
+        self.status: list[Any] = []
+        self.events: list[str] = []
+        self.seq = 0
+        self.base = (0.0, 0.0, 0.0)
+        self.last_put = 0.0
+        self._stream: threading.Thread | None = None
+        self._halt = threading.Event()
+        s = session
+        s.declare_subscriber(keys.state(ROBOT), lambda x: self._got(x, t.CONTROLLER_STATE))
+        s.declare_subscriber(keys.status(ROBOT), lambda x: self._got(x, t.CONTROLLER_STATUS))
+        s.declare_subscriber(keys.events(ROBOT), lambda x: self._got(x, t.CONTROLLER_EVENT))
+        self.pub = s.declare_publisher(
+            keys.operator(ROBOT),
+            encoding=codec.encoding_of(t.OPERATOR_COMMAND),
+            **qos.OPERATOR.publisher_options(),
+        )
+
+    def _got(self, sample: Any, type_name: str) -> None:
+        msg, reason = codec.decode_sample(sample, type_name)
+        assert msg is not None, reason
+        if type_name == t.CONTROLLER_STATE:
+            self.states.append((time.monotonic(), msg))
+        elif type_name == t.CONTROLLER_STATUS:
+            self.status.append(msg)
+        else:
+            self.events.append(msg.text)
+
+    def ready(self) -> bool:
+        """Waits until state and status arrive and the controller hears the operator key."""
+        return _wait(
+            lambda: bool(self.states and self.status and self.pub.matching_status.matching), 5.0
+        )
+
+    def state(self) -> Any:
+        return self.states[-1][1] if self.states else None
+
+    def query(self, key: str, msg: Any, reply_type: str) -> Any:
+        for _ in range(100):  # a queryable's declaration may still be on its way
+            replies = list(
+                self.session.get(
+                    key,
+                    payload=codec.encode(msg),
+                    encoding=codec.encoding_of(msg.__msgtype__),
+                    timeout=2.0,
+                )
+            )
+            if replies:
+                reply, reason = codec.decode_sample(replies[0].ok, reply_type)
+                assert reply is not None, reason
+                return reply
+            time.sleep(0.02)
+        raise AssertionError(f"no reply on {key}")
+
+    def lease(self, action: str) -> Any:
+        msg = codec.lease_request_to_msg(action, stamp=time.monotonic(), seq=0, console_id=self.id)
+        return self.query(keys.lease(ROBOT), msg, t.LEASE_REPLY)
+
+    def mode(self, request: str) -> Any:
+        self.seq += 1
+        msg = codec.mode_request_to_msg(
+            request, stamp=time.monotonic(), seq=self.seq, console_id=self.id
+        )
+        return self.query(keys.mode(ROBOT), msg, t.MODE_REPLY)
+
+    def params(self, overrides: dict[str, Any]) -> Any:
+        msg = codec.parameter_change_to_msg(
+            overrides, stamp=time.monotonic(), seq=0, console_id=self.id
+        )
+        return self.query(keys.params(ROBOT), msg, t.PARAMETER_REPLY)
+
+    def description(self) -> Any:
+        for _ in range(100):
+            replies = list(self.session.get(keys.description(ROBOT), timeout=2.0))
+            if replies:
+                return codec.decode_sample(replies[0].ok, t.ROBOT_DESCRIPTION)[0]
+            time.sleep(0.02)
+        raise AssertionError("no description reply")
+
+    def trajectory(self) -> None:
+        params = RasterParams(width=0.2, step_over=0.03, passes=4, speed=0.05)
+        msg = codec.trajectory_request_to_msg(
+            params, stamp=time.monotonic(), seq=0, console_id=self.id
+        )
+        self.session.put(
+            keys.trajectory(ROBOT),
+            codec.encode(msg),
+            encoding=codec.encoding_of(t.TRAJECTORY_REQUEST),
+            **qos.TRAJECTORY.put_options(),
+        )
+
+    def send(self, base: tuple[float, float, float]) -> None:
+        self.seq += 1
+        self.last_put = time.monotonic()
+        msg = codec.operator_command_to_msg(
+            (0.0, 0.0), base, stamp=self.last_put, seq=self.seq, console_id=self.id
+        )
+        self.pub.put(codec.encode(msg))
+
+    def stream(self, base: tuple[float, float, float]) -> None:
+        """Sends ``base`` at 50 Hz from now on (until ``stop_stream``)."""
+        self.base = base
+        if self._stream is None:
+            self._halt.clear()
+            self._stream = threading.Thread(target=self._run, daemon=True)
+            self._stream.start()
+
+    def _run(self) -> None:
+        while not self._halt.wait(0.02):
+            self.send(self.base)
+
+    def stop_stream(self) -> float:
+        """Stops the stream; returns when its last command was put."""
+        self._halt.set()
+        if self._stream is not None:
+            self._stream.join()
+            self._stream = None
+        return self.last_put
+
+
+@dataclass
+class Rig:
+    target: SimTarget
+    service: ControllerService
+    console: Console
+    endpoint: str
+    sessions: list[zenoh.Session] = field(default_factory=list)
+    consoles: list[Console] = field(default_factory=list)
+
+    def open_console(self, console_id: str) -> Console:
+        session = open_session(connect=[self.endpoint])
+        self.sessions.append(session)
+        console = Console(session, console_id)
+        self.consoles.append(console)
+        assert console.ready()
+        return console
+
+
+@pytest.fixture
+def rig() -> Iterator[Rig]:
+    endpoint = free_tcp_endpoint()
+    target = build_sim_target(DEFAULT_SCENARIO)
+    sessions = [open_session(listen=[endpoint])]
+    service = None
+    consoles: list[Console] = []
+    try:
+        sessions.append(open_session(connect=[endpoint]))
+        service = ControllerService(
+            target.loop,
+            sessions[0],
+            ROBOT,
+            mjcf=target.mjcf,
+            scenario_toml=target.scenario_toml,
+        )
+        service.start()
+        console = Console(sessions[1], "c1")
+        consoles.append(console)
+        rig = Rig(target, service, console, endpoint, sessions, consoles)
+        assert console.ready()
+        yield rig
+    finally:
+        for c in consoles:
+            c.stop_stream()
+        if service is not None:
+            service.stop(retract_timeout=0.0)
+        for s in reversed(sessions):
+            s.close()
+
+
+def _into_contact(c: Console) -> float:
+    """Lease, tare, approach; returns the seconds from the approach request to teleop."""
+    assert c.lease("acquire").accepted
+    assert c.mode("tare").accepted
+    c.stream((0.0, 0.0, 0.0))  # keeps the lease while the tare averages (0.2 s)
+    time.sleep(0.35)
+    reply = c.mode("approach")
+    assert reply.accepted and reply.reason == "" and reply.mode == "idle"
+    start = time.monotonic()
+    assert _wait(lambda: c.state().mode == "teleop", 4.0), c.events
+    return time.monotonic() - start
+
+
+def test_description_and_publication_rates(rig: Rig) -> None:
+    c = rig.console
+    d = c.description()
+    assert d.robot == ROBOT and "<mujoco" in d.mjcf
+    assert d.scenario_toml == rig.target.scenario_toml and "pipe" in d.scenario_toml
+    assert from_dict(tomllib.loads(d.params_toml)) == rig.target.loop.tracker.params
+    assert _wait(lambda: len(c.status) > 0, 2.0)
+    n_state, n_status = len(c.states), len(c.status)
+    time.sleep(2.0)
+    state_hz, status_hz = (len(c.states) - n_state) / 2.0, (len(c.status) - n_status) / 2.0
+    print(f"state {state_hz:.1f} Hz, status {status_hz:.1f} Hz")
+    assert state_hz >= 40.0
+    assert 7.0 <= status_hz <= 13.0
+    s, st = c.state(), c.status[-1]
+    assert s.mode == "idle" and s.header.frame_id == "odom" and len(s.joint_positions) == 9
+    assert s.tick % 10 == 0
+    assert st.robot == ROBOT and st.target == "sim" and st.ticks > 500
+    assert st.loop_rate_hz > 300.0 and st.tick_p99_us >= st.tick_p50_us > 0.0
+    assert st.controller_id == rig.service.controller_id and st.lease_holder == ""
+
+
+def test_approach_teleop_base_following_and_deadman(rig: Rig) -> None:
+    c = rig.console
+    c.stream((0.0, 0.05, 0.0))  # along the pipe, streamed before and through the approach
+    seconds = _into_contact(c)
+    c.stream((0.0, 0.05, 0.0))
+    modes = [m.mode for _, m in c.states]
+    assert "approach" in modes and modes.index("approach") < modes.index("teleop")
+    assert seconds < 3.0 and any("contact established" in e for e in c.events)
+    assert _wait(lambda: abs(c.state().base_command.linear.y - 0.05) < 0.003, 1.5)
+    s = c.state()
+    assert s.operator_base_command.linear.y == pytest.approx(0.05) and s.press_force > 5.0
+    assert "stale_input" not in s.flags
+
+    last_put = c.stop_stream()  # the deadman: no more input
+    assert _wait(lambda: abs(c.state().base_command.linear.y) < 1e-3, 1.0)
+    arrival, s = c.states[-1]
+    print(f"base command zero {arrival - last_put:.3f} s after the last operator command")
+    assert arrival - last_put < 0.6
+    assert "stale_input" in s.flags and s.mode == "teleop"
+    assert np.allclose(s.joint_velocity_command[:3], 0.0, atol=1e-3)
+
+
+def test_stop_retracts_from_contact(rig: Rig) -> None:
+    c = rig.console
+    _into_contact(c)
+    start = time.monotonic()
+    rig.service.stop()
+    elapsed = time.monotonic() - start
+    assert elapsed < 3.5
+    assert not rig.target.sim.truth().in_contact
+    assert _wait(lambda: any("retracted; idle" in e for e in c.events), 1.0), c.events
+    assert any(e.startswith("shutting down: retracting") for e in c.events)
+
+
+def test_console_without_the_lease_is_refused_but_may_estop(rig: Rig) -> None:
+    c1 = rig.console
+    assert c1.lease("acquire").accepted
+    c1.stream((0.0, 0.0, 0.0))
+    c2 = rig.open_console("c2")
+    reply = c2.lease("acquire")
+    assert not reply.accepted and reply.holder == "c1" and "'c1'" in reply.reason
+    for reply in (c2.mode("approach"), c2.params({"force_setpoint": 20.0})):
+        assert not reply.accepted and "held by console 'c1'" in reply.reason
+    for _ in range(5):
+        c2.send((0.1, 0.0, 0.0))
+    assert _wait(lambda: rig.service.gate.refusals.get("lease", 0) >= 5, 2.0)
+    assert _wait(lambda: c1.status[-1].operator_refused >= 5, 1.0)
+    assert c1.status[-1].lease_holder == "c1"
+    c2.trajectory()
+    c1.trajectory()
+    assert _wait(lambda: any("trajectory set by console 'c1'" in e for e in c1.events), 1.0)
+    assert any(e.startswith("trajectory refused: console 'c2'") for e in c1.events)
+
+    reply = c2.mode("estop")
+    assert reply.accepted and reply.reason == ""
+    assert _wait(lambda: c1.state().mode == "stopped", 1.0)
+    assert c1.state().fault == "estop"
+    assert _wait(lambda: any(e.startswith("E-STOP") for e in c2.events), 1.0)
+
+
+def test_parameter_changes_are_all_or_nothing(rig: Rig) -> None:
+    c = rig.console
+    assert c.lease("acquire").accepted
+    before = c.description().params_toml
+    reply = c.params({"admittance.damping": 70.0, "force_setpoint": 80.0})
+    assert not reply.accepted and "force_setpoint = 80.0" in reply.reason
+    for bad, words in (({"no_such": 1.0}, "unknown parameter"), ({"dt": 0.001}, "dt")):
+        reply = c.params(bad)
+        assert not reply.accepted and words in reply.reason
+    assert c.description().params_toml == before
+    assert rig.target.loop.tracker.params == ControllerParams()  # the scenario sets 25 N
+
+    reply = c.params({"admittance.damping": 70.0, "force_setpoint": 20.0})
+    assert reply.accepted and reply.reason == ""
+    table = tomllib.loads(c.description().params_toml)
+    assert table["admittance"]["damping"] == 70.0 and table["force_setpoint"] == 20.0
+    assert _wait(lambda: c.state().force_setpoint == 20.0, 1.0)
+    assert rig.target.loop.tracker.params.admittance.damping == 70.0
+
+
+def test_random_bytes_on_the_operator_key_are_counted(rig: Rig) -> None:
+    c = rig.console
+    rng = np.random.default_rng(7)
+    raw = c.session.declare_publisher(keys.operator(ROBOT))
+    for i in range(20):
+        junk = rng.integers(0, 256, int(rng.integers(0, 600)), dtype=np.uint8).tobytes()
+        raw.put(b"\x07" + junk if i % 2 else junk[:3])
+    c.session.put(keys.operator(ROBOT), b"\x00\x01\x00\x00", encoding="text/plain")
+    assert _wait(lambda: rig.service.gate.refusals.get("decode", 0) == 21, 2.0)
+    assert _wait(lambda: c.status[-1].operator_refused == 21, 1.0)
+    assert _wait(lambda: any("refused (decode)" in e for e in c.events), 2.0)
+    ticks, n_states = c.status[-1].ticks, len(c.states)
+    time.sleep(0.3)
+    assert c.status[-1].ticks > ticks + 100 and len(c.states) > n_states + 10
+    raw.undeclare()
+
+
+def test_lease_expires_after_a_second_of_silence() -> None:
+    changes: list[str] = []
+    lease = Lease(1.0, clock=lambda: 0.0, on_change=changes.append)
+    assert lease.request("acquire", "a", now=0.0).accepted
+    assert lease.use("a", now=0.9) == ""  # heard from: renewed
+    refused = lease.request("acquire", "b", now=1.5)
+    assert not refused.accepted and "held by console 'a'" in refused.reason
+    assert "nobody holds it" in lease.use("a", now=2.0)  # 1.1 s of silence
+    assert lease.request("acquire", "b", now=2.0).accepted
+    assert not lease.request("release", "a", now=2.1).accepted
+    assert lease.request("release", "b", now=2.2).holder == ""
+    assert [x.split(" by ")[0].split(" of ")[0] for x in changes] == [
+        "lease acquired",
+        "lease",
+        "lease acquired",
+        "lease released",
+    ]
+
+
+def _command(seq: int, stamp: float, console: str = "a") -> Any:
+    return codec.operator_command_to_msg(
+        (0.0, 0.0), (0.1, 0.0, 0.0), stamp=stamp, seq=seq, console_id=console
+    )
+
+
+def test_gate_maps_stamps_by_the_fastest_delivery_and_refuses_replays() -> None:
+    gate = OperatorGate()
+    # Console clock 100 s behind; deliveries of 2 ms, 1 ms, then one held up for 150 ms.
+    first, _ = gate.admit(_command(1, 0.0), arrival=100.002)
+    second, _ = gate.admit(_command(2, 0.02), arrival=100.021)
+    late, _ = gate.admit(_command(3, 0.04), arrival=100.19)
+    assert first is not None and second is not None and late is not None
+    assert first.stamp == pytest.approx(100.002) and second.stamp == pytest.approx(100.021)
+    assert late.stamp == pytest.approx(100.041)  # 149 ms old on arrival: the deadman sees it
+    replay, reason = gate.admit(_command(2, 0.06), arrival=100.2)
+    assert replay is None and "not after 3" in reason and gate.refusals == {"sequence": 1}
+    # Another console (its own clock and numbering): the loop's seq and stamps keep increasing.
+    other, _ = gate.admit(_command(1, 5.0, "b"), arrival=100.3)
+    assert other is not None and other.seq > late.seq and other.stamp == pytest.approx(100.3)
+    gate.forget("a")
+    again, _ = gate.admit(_command(1, 0.5), arrival=100.4)
+    assert again is not None and again.seq > other.seq
+
+
+def test_parameters_toml_reads_back() -> None:
+    params = ControllerParams(force_setpoint=20.0, weights=(1.0,) * 9)
+    assert from_dict(tomllib.loads(params_to_toml(params))) == params
+
+
+def test_the_cli_exits_0_on_sigint() -> None:
+    endpoint = free_tcp_endpoint()
+    exe = Path(sys.executable).with_name("omnisurf")
+    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "omnisurf_cli.main"]
+    console = open_session(connect=[endpoint])  # a peer: connects once the controller listens
+    proc = None
+    try:
+        alive = threading.Event()
+        console.liveliness().declare_subscriber(
+            keys.alive("sim"),
+            lambda s: alive.set() if s.kind == zenoh.SampleKind.PUT else None,
+            history=True,
+        )
+        proc = subprocess.Popen(
+            [*cmd, "controller", "--target", "sim", "--listen", endpoint],
+            cwd=REPO,
+            env={**os.environ, "PYTHONUNBUFFERED": "1"},
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        assert alive.wait(20.0), "no liveliness token from the controller"
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=5.0)
+        assert proc.returncode == 0, err
+        assert "stopped after" in err
+    finally:
+        if proc is not None and proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        console.close()
