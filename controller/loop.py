@@ -112,8 +112,10 @@ class ControlLoop:
         with self._lock:
             self._pending.append(apply)
 
-    def submit_tare(self, samples: int = 100) -> None:
-        """Captures the F/T bias over the next ``samples`` ticks (0.2 s at 500 Hz)."""
+    def submit_tare(self, samples: int = 250) -> None:
+        """Captures the F/T bias over the next ``samples`` ticks (0.5 s at 500 Hz): each force
+        axis then keeps σ/√250 ≈ 0.11 N of the UR5e's noise in the bias, 0.02 N·m through the
+        tool's 0.16 m lever."""
         with self._lock:
             self._tare_readings = []
             self._tare_samples = samples

@@ -38,7 +38,7 @@ def test_pipe_contact_is_held_near_the_setpoint_without_fault(pipe_short):
 
 def test_the_sensor_tare_and_the_approach_happen_as_scripted(pipe_short):
     texts = [text for _, text in pipe_short.log.events]
-    assert any(t.startswith("tare: sensor bias captured over 100 readings") for t in texts)
+    assert any(t.startswith("tare: sensor bias captured over 250 readings") for t in texts)
     assert any(t.startswith("contact established") for t in texts)
 
 
