@@ -35,12 +35,14 @@ class LoopStats:
     Attributes:
         ticks: ticks run.
         overruns: ticks that ended after their deadline (wall-clock mode).
+        missed_periods: periods skipped after overruns (the loop never bursts to catch up).
         worst_lateness: largest overrun [s].
         tick_seconds: compute time of the recent ticks [s] (a ring of the last 10 000).
     """
 
     ticks: int = 0
     overruns: int = 0
+    missed_periods: int = 0
     worst_lateness: float = 0.0
     tick_seconds: np.ndarray = field(default_factory=lambda: np.zeros(10_000))
 
@@ -191,7 +193,9 @@ class ControlLoop:
             if now > deadline:
                 self.stats.overruns += 1
                 self.stats.worst_lateness = max(self.stats.worst_lateness, now - deadline)
-                deadline += period * (int((now - deadline) / period) + 1)
+                skipped = int((now - deadline) / period) + 1
+                self.stats.missed_periods += skipped
+                deadline += period * skipped
             sleep(max(deadline - self.clock(), 0.0))
             period = self.tracker.params.dt
             deadline += period

@@ -11,8 +11,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field, replace
-from typing import NamedTuple
+from dataclasses import replace
 
 import numpy as np
 
@@ -24,10 +23,12 @@ from controller.errors import TareRefused
 from controller.hybrid_task import odometry_correction, ramp_vector
 from controller.joint_limits import limit_weights, speed_scale
 from controller.manipulability import manipulability_gradient
-from controller.modes import IN_CONTACT, Fault, Mode, ModeState, Request, advance
+from controller.modes import IN_CONTACT, Fault, Mode, Request, advance
+from controller.operator_input import accept_operator
 from controller.params import ControllerParams
 from controller.redundancy import build_problem, free_columns, solve
 from controller.robot import Command, Feedback, OperatorInput
+from controller.tracker_state import Diagnostics, StepResult, TrackerState
 from controller.trajectory import Trajectory
 from controller.wrench import contact_wrench, tare
 
@@ -37,55 +38,6 @@ _ZERO3 = np.zeros(3)
 _ZERO6 = np.zeros(6)
 for _a in (_ZERO2, _ZERO3, _ZERO6):
     _a.flags.writeable = False
-
-
-@dataclass(frozen=True, slots=True)
-class TrackerState:
-    """Everything the law carries from one tick to the next."""
-
-    modes: ModeState = field(default_factory=ModeState)
-    z_dot: float = 0.0  # admittance velocity along tool z [m/s]
-    press_filtered: float = 0.0  # low-passed pressing force [N]
-    axial_speed: float = 0.0  # last commanded tool-z speed [m/s]
-    # Contact torques τ_x, τ_y [N·m] after the first and the second low-pass stage.
-    torque_xy: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
-    tool_xy: np.ndarray = field(default_factory=lambda: np.zeros(2))  # last tangential cmd [m/s]
-    base_cmd: np.ndarray = field(default_factory=lambda: np.zeros(3))  # last shaped base cmd
-    qd_arm: np.ndarray = field(default_factory=lambda: np.zeros(6))  # last arm command
-    bias: np.ndarray = field(default_factory=lambda: np.zeros(6))  # F/T bias from tare
-    operator: OperatorInput = field(default_factory=OperatorInput.neutral)
-    operator_refused: int = 0
-    trajectory: Trajectory | None = None
-    traj_time: float = 0.0  # trajectory time [s]
-    traj_rate: float = 0.0  # 0..1, trajectory time per real time (ramps for pauses)
-    p_ref: np.ndarray | None = None  # odometry-feedback reference of the contact point, odom
-
-
-class Diagnostics(NamedTuple):
-    """Why the command is what it is (paper quantities and the flags of every limit that acted)."""
-
-    press_force: float  # measured pressing force [N]
-    force_error: float  # setpoint − measured [N]
-    wrench_contact: np.ndarray  # (6,) external wrench at the contact point, contact frame
-    tilt_estimate: float  # tilt from the filtered contact torques (dome model) [rad]
-    tool_twist: np.ndarray  # (6,) commanded contact twist in the tool frame
-    lambda_: float  # DLS damping λ
-    sigma_min: float
-    manipulability: float  # |det J_arm|
-    base_normal_scale: float  # factor of eqs. (13)-(14)
-    induced_normal_speed: float  # ż the operator's base command would induce [m/s]
-    arm_speed_scale: float
-    alignment_gain: float
-    trajectory_progress: float
-    flags: frozenset[str]
-
-
-class StepResult(NamedTuple):
-    command: Command
-    mode: Mode
-    fault: str
-    events: tuple[str, ...]
-    diagnostics: Diagnostics
 
 
 class SurfaceTracker:
@@ -157,7 +109,7 @@ class SurfaceTracker:
         events: list[str] = []
         flags: list[str] = []
 
-        op, refused = _accept_operator(state.operator, operator, state.operator_refused)
+        op, refused = accept_operator(state.operator, operator, state.operator_refused)
         stale = t - op.stamp > p.operator_timeout
         if stale:
             flags.append("stale_input")
@@ -377,22 +329,6 @@ class SurfaceTracker:
         return new_state, result
 
 
-def _accept_operator(
-    current: OperatorInput, incoming: OperatorInput | None, refused: int
-) -> tuple[OperatorInput, int]:
-    """Keeps the newest valid operator input; refuses old, repeated or non-finite ones."""
-    if incoming is None or incoming is current:
-        return current, refused
-    if incoming.seq <= current.seq or incoming.stamp < current.stamp:
-        return current, refused + 1
-    tool, base = incoming.tool_velocity, incoming.base_velocity
-    if tool.shape != (2,) or base.shape != (3,):
-        return current, refused + 1
-    if not all(map(math.isfinite, tool.tolist() + base.tolist())):
-        return current, refused + 1
-    return incoming, refused
-
-
 def _manipulability(problem, J_tool: np.ndarray) -> float:  # noqa: ANN001
     """|det J_arm|: from the solve's eigenvalues when the base is blocked (free = arm), since
     det(J_a W_a⁻¹ J_aᵀ) = det(J_a)² / Π w_a; otherwise directly."""
@@ -400,3 +336,6 @@ def _manipulability(problem, J_tool: np.ndarray) -> float:  # noqa: ANN001
         det_sq = math.prod(problem.eigvals.tolist()) * math.prod(problem.w[3:].tolist())
         return math.sqrt(max(det_sq, 0.0))
     return abs(float(np.linalg.det(J_tool[:, 3:])))
+
+
+__all__ = ["Diagnostics", "StepResult", "SurfaceTracker", "TrackerState"]

@@ -81,6 +81,9 @@ def test_realtime_loop_ticks_at_its_period_and_counts_overruns(robot):
     thread.join(timeout=2.0)
     elapsed = time.monotonic() - start
     expected = elapsed / 0.002
-    # 500 Hz against absolute deadlines: the count tracks wall time whatever the overruns.
-    assert 0.8 * expected <= loop.stats.ticks <= expected + 2
-    assert loop.stats.overruns >= 0 and loop.stats.overruns < loop.stats.ticks
+    # 500 Hz against absolute deadlines: ticks plus the periods skipped after overruns account
+    # for the wall time, whatever the machine's load; the loop never runs ahead.
+    periods = loop.stats.ticks + loop.stats.missed_periods
+    assert 0.9 * expected <= periods <= expected + 2
+    assert loop.stats.ticks <= expected + 2
+    assert loop.stats.overruns <= loop.stats.missed_periods

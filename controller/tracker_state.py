@@ -1,0 +1,61 @@
+"""What the surface tracker carries from tick to tick, and what one tick returns."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import numpy as np
+
+from controller.modes import Mode, ModeState
+from controller.robot import Command, OperatorInput
+from controller.trajectory import Trajectory
+
+
+@dataclass(frozen=True, slots=True)
+class TrackerState:
+    """Everything the law carries from one tick to the next."""
+
+    modes: ModeState = field(default_factory=ModeState)
+    z_dot: float = 0.0  # admittance velocity along tool z [m/s]
+    press_filtered: float = 0.0  # low-passed pressing force [N]
+    axial_speed: float = 0.0  # last commanded tool-z speed [m/s]
+    # Contact torques τ_x, τ_y [N·m] after the first and the second low-pass stage.
+    torque_xy: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+    tool_xy: np.ndarray = field(default_factory=lambda: np.zeros(2))  # last tangential cmd [m/s]
+    base_cmd: np.ndarray = field(default_factory=lambda: np.zeros(3))  # last shaped base cmd
+    qd_arm: np.ndarray = field(default_factory=lambda: np.zeros(6))  # last arm command
+    bias: np.ndarray = field(default_factory=lambda: np.zeros(6))  # F/T bias from tare
+    operator: OperatorInput = field(default_factory=OperatorInput.neutral)
+    operator_refused: int = 0
+    trajectory: Trajectory | None = None
+    traj_time: float = 0.0  # trajectory time [s]
+    traj_rate: float = 0.0  # 0..1, trajectory time per real time (ramps for pauses)
+    p_ref: np.ndarray | None = None  # odometry-feedback reference of the contact point, odom
+
+
+class Diagnostics(NamedTuple):
+    """Why the command is what it is (paper quantities and the flags of every limit that acted)."""
+
+    press_force: float  # measured pressing force [N]
+    force_error: float  # setpoint − measured [N]
+    wrench_contact: np.ndarray  # (6,) external wrench at the contact point, contact frame
+    tilt_estimate: float  # tilt from the filtered contact torques (dome model) [rad]
+    tool_twist: np.ndarray  # (6,) commanded contact twist in the tool frame
+    lambda_: float  # DLS damping λ
+    sigma_min: float
+    manipulability: float  # |det J_arm|
+    base_normal_scale: float  # factor of eqs. (13)-(14)
+    induced_normal_speed: float  # ż the operator's base command would induce [m/s]
+    arm_speed_scale: float
+    alignment_gain: float
+    trajectory_progress: float
+    flags: frozenset[str]
+
+
+class StepResult(NamedTuple):
+    command: Command
+    mode: Mode
+    fault: str
+    events: tuple[str, ...]
+    diagnostics: Diagnostics
