@@ -26,7 +26,15 @@ from sim.disturbances import (
     FtSensorProfile,
     ToolProfile,
 )
-from sim.errors import SimError
+from sim.scenario_fields import (
+    ScenarioError,
+    apply_override,
+    flatten,
+    number,
+    only,
+    subtable,
+    vector,
+)
 from sim.surfaces import Cylinder, MeshSurface, Pipe, Plane, Sphere, Surface, WavyPanel
 
 SURFACE_KINDS: dict[str, type] = {
@@ -41,10 +49,6 @@ ACTIONS = ("tare", "approach", "retract", "stop", "teleop", "auto", "estop", "re
 TRAJECTORY_KINDS = {"raster": RasterParams, "spiral": SpiralParams}
 DEFAULT_ARM_START = (-0.4291, -1.6712, 2.2232, -0.552, 1.1417, -1.5708)
 """Tool level and pointing forward (+x of base_link) 0.58 m ahead of the arm, at 0.95 m."""
-
-
-class ScenarioError(SimError, ValueError):
-    """A scenario file or override is not valid; the message names the key."""
 
 
 TrajectorySpec = RasterParams | SpiralParams
@@ -126,7 +130,7 @@ def load_scenario(
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
     for item in overrides or []:
-        _apply_override(table, item)
+        apply_override(table, item)
     if seed is not None:
         table.setdefault("disturbances", {})
         if not isinstance(table["disturbances"], dict):
@@ -137,25 +141,25 @@ def load_scenario(
 
 def parse_scenario(table: dict[str, Any], base_dir: Path, source: str = "") -> Scenario:
     """Validates a parsed TOML table into a Scenario."""
-    _only(table, "", {"scenario", "world", "robot", "controller", "disturbances", "timeline"})
-    head = _table(table, "scenario")
-    _only(head, "scenario.", {"name", "description", "duration", "coverage_radius"})
-    duration = _number(head, "scenario.duration", "duration", 30.0, 0.1, 3600.0, "s")
-    world = _table(table, "world")
-    _only(world, "world.", {"timestep", "surfaces"})
-    timestep = _number(world, "world.timestep", "timestep", 0.001, 0.0002, 0.002, "s")
+    only(table, "", {"scenario", "world", "robot", "controller", "disturbances", "timeline"})
+    head = subtable(table, "scenario")
+    only(head, "scenario.", {"name", "description", "duration", "coverage_radius"})
+    duration = number(head, "scenario.duration", "duration", 30.0, 0.1, 3600.0, "s")
+    world = subtable(table, "world")
+    only(world, "world.", {"timestep", "surfaces"})
+    timestep = number(world, "world.timestep", "timestep", 0.001, 0.0002, 0.002, "s")
     surfaces_raw = world.get("surfaces", [])
     if not isinstance(surfaces_raw, list) or not surfaces_raw:
         raise ScenarioError("world.surfaces: need at least one [[world.surfaces]] table")
     surfaces = tuple(
         _surface(s, f"world.surfaces[{i}]", base_dir) for i, s in enumerate(surfaces_raw)
     )
-    robot = _table(table, "robot")
-    _only(robot, "robot.", {"base_start", "arm_start"})
-    base_start = _vector(robot, "robot.base_start", "base_start", (0.0, 0.0, 0.0), 3, 100.0)
-    arm_start = _vector(robot, "robot.arm_start", "arm_start", DEFAULT_ARM_START, 6, 2 * math.pi)
+    robot = subtable(table, "robot")
+    only(robot, "robot.", {"base_start", "arm_start"})
+    base_start = vector(robot, "robot.base_start", "base_start", (0.0, 0.0, 0.0), 3, 100.0)
+    arm_start = vector(robot, "robot.arm_start", "arm_start", DEFAULT_ARM_START, 6, 2 * math.pi)
     try:
-        controller = from_dict(_table(table, "controller"))
+        controller = from_dict(subtable(table, "controller"))
     except ParameterError as exc:
         raise ScenarioError(f"controller.{exc}") from None
     ratio = controller.dt / timestep
@@ -177,7 +181,7 @@ def parse_scenario(table: dict[str, Any], base_dir: Path, source: str = "") -> S
         controller=controller,
         disturbances=disturbances,
         timeline=timeline,
-        coverage_radius=_number(
+        coverage_radius=number(
             head, "scenario.coverage_radius", "coverage_radius", 0.02, 0.001, 0.2, "m"
         ),
         source=source,
@@ -229,7 +233,7 @@ def _disturbances(raw: Any) -> Disturbances:
         return Disturbances.none()
     if not isinstance(raw, dict):
         raise ScenarioError(f"disturbances = {raw!r}: expected a table or false")
-    _only(raw, "disturbances.", set(_PROFILES) | {"seed"})
+    only(raw, "disturbances.", set(_PROFILES) | {"seed"})
     seed = raw.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
         raise ScenarioError(f"disturbances.seed = {seed!r}: expected an integer >= 0")
@@ -277,17 +281,17 @@ def _timeline(raw: Any, duration: float, controller: ControllerParams) -> tuple[
         key = f"timeline[{i}]"
         if not isinstance(item, dict):
             raise ScenarioError(f"{key}: expected a table, got {item!r}")
-        _only(item, f"{key}.", allowed)
+        only(item, f"{key}.", allowed)
         if "t" not in item:
             raise ScenarioError(f"{key}.t: missing (time of the entry [s])")
-        t = _number(item, f"{key}.t", "t", 0.0, 0.0, 3600.0, "s")  # later than the end: never fires
+        t = number(item, f"{key}.t", "t", 0.0, 0.0, 3600.0, "s")  # later than the end: never fires
         tool = item.get("tool")
         if tool is not None:
-            tool = _vector(item, f"{key}.tool", "tool", (0.0, 0.0), 2, 0.5)
+            tool = vector(item, f"{key}.tool", "tool", (0.0, 0.0), 2, 0.5)
         base = item.get("base")
         if base is not None:
-            base = _vector(item, f"{key}.base", "base", (0.0, 0.0, 0.0), 3, 1.5)
-        ramp = _number(item, f"{key}.ramp", "ramp", 0.0, 0.0, 60.0, "s")
+            base = vector(item, f"{key}.base", "base", (0.0, 0.0, 0.0), 3, 1.5)
+        ramp = number(item, f"{key}.ramp", "ramp", 0.0, 0.0, 60.0, "s")
         actions = item.get("actions", [])
         if "action" in item:
             actions = [item["action"], *actions]
@@ -302,7 +306,7 @@ def _timeline(raw: Any, duration: float, controller: ControllerParams) -> tuple[
         changes = item.get("set", {})
         if not isinstance(changes, dict):
             raise ScenarioError(f"{key}.set: expected a table of controller parameters")
-        flat = _flatten(changes)
+        flat = flatten(changes)
         try:
             controller = with_overrides(controller, flat)
         except ParameterError as exc:
@@ -339,73 +343,6 @@ def _trajectory(raw: Any, key: str) -> TrajectorySpec:
         return cls(**args)
     except (TypeError, ValueError) as exc:
         raise ScenarioError(f"{key}: {exc}") from None
-
-
-def _flatten(t: dict[str, Any], prefix: str = "") -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for k, v in t.items():
-        if isinstance(v, dict):
-            out.update(_flatten(v, f"{prefix}{k}."))
-        else:
-            out[f"{prefix}{k}"] = v
-    return out
-
-
-def _table(t: dict[str, Any], name: str) -> dict[str, Any]:
-    value = t.get(name, {})
-    if not isinstance(value, dict):
-        raise ScenarioError(f"{name}: expected a table, got {value!r}")
-    return value
-
-
-def _only(t: dict[str, Any], prefix: str, allowed: set[str]) -> None:
-    for k in t:
-        if k not in allowed:
-            raise ScenarioError(f"{prefix}{k}: unknown key; allowed {sorted(allowed)}")
-
-
-def _number(
-    t: dict[str, Any], key: str, name: str, default: float, lo: float, hi: float, unit: str
-) -> float:
-    v = t.get(name, default)
-    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-        raise ScenarioError(f"{key} = {v!r}: expected a number [{unit}]")
-    if not lo <= v <= hi:
-        raise ScenarioError(f"{key} = {v} {unit} is not allowed: must be in [{lo}, {hi}]")
-    return float(v)
-
-
-def _vector(
-    t: dict[str, Any], key: str, name: str, default: tuple[float, ...], n: int, bound: float
-) -> tuple[float, ...]:
-    v = t.get(name, default)
-    if (
-        not isinstance(v, list | tuple)
-        or len(v) != n
-        or not all(isinstance(x, int | float) and not isinstance(x, bool) for x in v)
-    ):
-        raise ScenarioError(f"{key} = {v!r}: expected a list of {n} numbers")
-    if not all(math.isfinite(x) and abs(x) <= bound for x in v):
-        raise ScenarioError(f"{key} = {v!r} is not allowed: each within ±{bound}")
-    return tuple(float(x) for x in v)
-
-
-def _apply_override(table: dict[str, Any], item: str) -> None:
-    key, sep, raw = item.partition("=")
-    if not sep or not key.strip():
-        raise ScenarioError(f"--set {item!r}: expected key=value")
-    try:
-        value = tomllib.loads(f"v = {raw.strip()}")["v"]
-    except tomllib.TOMLDecodeError:
-        value = raw.strip()
-    parts = key.strip().split(".")
-    node = table
-    for part in parts[:-1]:
-        nxt = node.setdefault(part, {})
-        if not isinstance(nxt, dict):
-            raise ScenarioError(f"--set {key}: {part} is not a table")
-        node = nxt
-    node[parts[-1]] = value
 
 
 def _dump_source(text: str, overrides: list[str] | None, seed: int | None) -> str:
