@@ -9,7 +9,8 @@ import pytest
 from matplotlib.image import imread
 
 from controller.modes import Mode
-from sim.plots import _minmax_index, _peak_index, write_plots
+from sim.plot_style import minmax_index, peak_index
+from sim.plots import write_plots
 from sim.run_log import MODES, AutoSegment, RunLog
 
 NAMES = ("force.png", "base_velocity.png", "trace.png", "tilt.png", "tangential_speed.png")
@@ -144,7 +145,7 @@ def test_minmax_decimation_keeps_peaks_and_gaps() -> None:
     y[12_345] = 9.0
     y[40_000] = -7.0
     y[20_000:30_000] = np.nan
-    idx = _minmax_index(y, 4000)
+    idx = minmax_index(y, 4000)
     assert idx.size <= 4000
     assert np.all(np.diff(idx) >= 0)
     kept = y[idx]
@@ -155,6 +156,6 @@ def test_minmax_decimation_keeps_peaks_and_gaps() -> None:
 @pytest.mark.parametrize("n", [0, 1, 10, 4000, 4001, 60_000])
 def test_decimation_sizes(n: int) -> None:
     y = np.arange(n, dtype=float)
-    for idx in (_minmax_index(y, 4000), _peak_index(y, 4000)):
+    for idx in (minmax_index(y, 4000), peak_index(y, 4000)):
         assert idx.size <= 4000
         assert n == 0 or (idx.min() >= 0 and idx.max() <= n - 1)
