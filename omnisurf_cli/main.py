@@ -107,6 +107,22 @@ def controller(
         "--wrench-is-reaction",
         help="--target ros: the driver's wrench is what the tool applies (negate it).",
     ),
+    stale_after: float = typer.Option(
+        0.010,
+        "--stale-after",
+        min=0.001,
+        help="--target ros: joint states or wrench older than this [s] and --stale-ticks "
+        "ticks are a fault.",
+    ),
+    stale_ticks: int = typer.Option(
+        5, "--stale-ticks", min=1, help="--target ros: see --stale-after."
+    ),
+    odom_stale_after: float = typer.Option(
+        0.1,
+        "--odom-stale-after",
+        min=0.01,
+        help="--target ros: odometry older than this [s] is a fault.",
+    ),
 ) -> None:
     """Runs the controller service: the 500 Hz control loop served over Zenoh until SIGINT or
     SIGTERM (then it retracts if in contact, stops and exits 0)."""
@@ -134,6 +150,9 @@ def controller(
             namespace,
             joint_prefix,
             wrench_is_reaction,
+            stale_after,
+            stale_ticks,
+            odom_stale_after,
         )
         return
     if target != "sim":
@@ -185,6 +204,9 @@ def _controller_ros(
     namespace: str,
     joint_prefix: str,
     wrench_is_reaction: bool,
+    stale_after: float,
+    stale_ticks: int,
+    odom_stale_after: float,
 ) -> None:
     """``controller --target ros``: the service on ``RosRobot``, one Zenoh session for the
     bridge side and the console side."""
@@ -233,7 +255,12 @@ def _controller_ros(
             holder["service"].emit(f"{text}; reset to continue", "info")
 
     cfg = RosRobotConfig(
-        topics=topics, joint_prefix=joint_prefix, wrench_is_reaction=wrench_is_reaction
+        topics=topics,
+        joint_prefix=joint_prefix,
+        wrench_is_reaction=wrench_is_reaction,
+        stale_after=stale_after,
+        stale_ticks=stale_ticks,
+        odom_stale_after=odom_stale_after,
     )
     ros = RosRobot(session, cfg, clock=clock, on_fault=on_fault, on_clear=on_clear)
     model = RobotModel()

@@ -1,0 +1,311 @@
+"""The real robot's gateway: ``omnisurf sim-gateway`` (the MuJoCo world behind the keys
+zenoh-bridge-ros2dds shows) and ``omnisurf controller --target ros`` as two processes over real
+Zenoh on loopback, driven from this process as a console; plus ``RosRobot``'s staleness fault
+against a fake publisher."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import zenoh
+
+from controller.description import ARM_JOINTS
+from controller.robot import Command
+from transport import codec, keys, qos
+from transport import msgtypes as t
+from transport.keys import RosTopics
+from transport.ros import safety_mode_msg
+from transport.ros_robot import RosRobot, RosRobotConfig
+from transport.session import free_tcp_endpoint, open_session
+
+REPO = Path(__file__).resolve().parents[2]
+ROBOT = "rosgw"
+# Three Python processes on this 2-core VM (shared with other work: load average up to 8): the
+# simulated robot's 500 Hz stream showed gaps of 10-20 ms about once a second, and over 40 ms
+# under load (odometry: over 100 ms), so the end-to-end run allows 250 ms / 100 ticks (1 s
+# for odometry); the unit test below checks the
+# 10 ms / 5 ticks default.
+STALE = ("--stale-after", "0.25", "--stale-ticks", "100", "--odom-stale-after", "1.0")
+
+
+def _wait(predicate: Callable[[], bool], timeout: float, step: float = 0.005) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        time.sleep(step)
+    return predicate()
+
+
+def _omnisurf(*args: str) -> subprocess.Popen[bytes]:
+    exe = Path(sys.executable).with_name("omnisurf")
+    return subprocess.Popen(
+        [str(exe), *args],
+        cwd=REPO,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        env={**os.environ, "PYTHONUNBUFFERED": "1"},
+    )
+
+
+class _Console:
+    """Lease, mode queries, a 50 Hz operator stream, and the state and events that come back."""
+
+    def __init__(self, session: zenoh.Session) -> None:
+        self.session, self.id, self.seq = session, "gwtest", 0
+        self.states: list[tuple[float, Any]] = []
+        self.events: list[str] = []
+        self.base = (0.0, 0.0, 0.0)
+        self._halt = threading.Event()
+        self._thread: threading.Thread | None = None
+        session.declare_subscriber(keys.state(ROBOT), self._on_state)
+        session.declare_subscriber(keys.events(ROBOT), self._on_event)
+        self.pub = session.declare_publisher(
+            keys.operator(ROBOT),
+            encoding=codec.encoding_of(t.OPERATOR_COMMAND),
+            **qos.OPERATOR.publisher_options(),
+        )
+
+    def _on_state(self, sample: Any) -> None:
+        msg, reason = codec.decode_sample(sample, t.CONTROLLER_STATE)
+        assert msg is not None, reason
+        self.states.append((time.monotonic(), msg))
+
+    def _on_event(self, sample: Any) -> None:
+        msg, _ = codec.decode_sample(sample, t.CONTROLLER_EVENT)
+        if msg is not None:
+            self.events.append(f"{msg.level}: {msg.text}")
+
+    def state(self) -> Any:
+        return self.states[-1][1] if self.states else None
+
+    def query(self, key: str, msg: Any, reply_type: str) -> Any:
+        for _ in range(100):
+            replies = list(
+                self.session.get(
+                    key,
+                    payload=codec.encode(msg),
+                    encoding=codec.encoding_of(msg.__msgtype__),
+                    timeout=2.0,
+                )
+            )
+            if replies and replies[0].ok is not None:
+                reply, reason = codec.decode_sample(replies[0].ok, reply_type)
+                assert reply is not None, reason
+                return reply
+            time.sleep(0.05)
+        raise AssertionError(f"no reply on {key}")
+
+    def lease(self) -> Any:
+        msg = codec.lease_request_to_msg(
+            "acquire", stamp=time.monotonic(), seq=0, console_id=self.id
+        )
+        return self.query(keys.lease(ROBOT), msg, t.LEASE_REPLY)
+
+    def mode(self, request: str) -> Any:
+        self.seq += 1
+        msg = codec.mode_request_to_msg(
+            request, stamp=time.monotonic(), seq=self.seq, console_id=self.id
+        )
+        return self.query(keys.mode(ROBOT), msg, t.MODE_REPLY)
+
+    def stream(self) -> None:
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        while not self._halt.wait(0.02):
+            self.seq += 1
+            msg = codec.operator_command_to_msg(
+                (0.0, 0.0), self.base, stamp=time.monotonic(), seq=self.seq, console_id=self.id
+            )
+            self.pub.put(codec.encode(msg))
+
+    def stop(self) -> None:
+        self._halt.set()
+        if self._thread is not None:
+            self._thread.join()
+
+
+class _Odom:
+    """The gateway's odometry, as the bridge would show it."""
+
+    def __init__(self, session: zenoh.Session) -> None:
+        self.twists: list[tuple[float, np.ndarray]] = []
+        session.declare_subscriber(RosTopics().key("odometry"), self._on)
+
+    def _on(self, sample: Any) -> None:
+        msg, reason = codec.decode_safe(sample.payload, t.ODOMETRY, sample.encoding)
+        assert msg is not None, reason
+        self.twists.append((time.monotonic(), codec.read_odometry(msg)[1]))
+
+    def speed_since(self, start: float) -> float:
+        recent = [np.abs(v).max() for when, v in self.twists if when >= start]
+        return max(recent) if recent else float("nan")
+
+
+def test_gateway_and_controller_processes_press_25_n_and_base_watchdog() -> None:
+    gw_ep, ctl_ep = free_tcp_endpoint(), free_tcp_endpoint()
+    gateway = _omnisurf("sim-gateway", "--listen", gw_ep)
+    controller = _omnisurf(
+        "controller",
+        "--target",
+        "ros",
+        "--robot",
+        ROBOT,
+        "--connect",
+        gw_ep,
+        "--listen",
+        ctl_ep,
+        *STALE,
+    )
+    sessions: list[zenoh.Session] = []
+    console: _Console | None = None
+    try:
+        sessions.append(open_session(connect=[ctl_ep]))
+        sessions.append(open_session(connect=[gw_ep]))
+        console = _Console(sessions[0])
+        odom = _Odom(sessions[1])
+        t0 = time.monotonic()
+        assert _wait(lambda: console.state() is not None, 20.0), "no controller state"
+        assert console.pub.matching_status.matching or _wait(
+            lambda: console.pub.matching_status.matching, 2.0
+        )
+        startup = time.monotonic() - t0
+        assert console.lease().accepted
+        console.stream()
+        assert console.mode("tare").accepted
+        # zero_ftsensor on the gateway, then the loop averages the tool weight
+        assert _wait(lambda: any("tare: sensor bias" in e for e in console.events), 3.0)
+        assert console.mode("approach").accepted
+        t_approach = time.monotonic()
+        assert _wait(lambda: console.state().mode == "teleop", 8.0), console.events
+        t_contact = time.monotonic() - t_approach
+        assert any("zero_ftsensor: done" in e for e in console.events), console.events
+        time.sleep(1.0)  # settle
+        start = time.monotonic()
+        time.sleep(1.0)
+        forces = [s.press_force for when, s in console.states if when >= start]
+        mean = float(np.mean(forces))
+        print(
+            f"startup {startup:.2f} s, contact {t_contact:.2f} s after approach, "
+            f"force {mean:.2f} N mean, {np.std(forces):.2f} N sd over {len(forces)} states"
+        )
+        assert abs(mean - 25.0) <= 3.0, (mean, console.events)
+        assert console.state().mode == "teleop"
+        assert not any(e.startswith("fault") for e in console.events), console.events
+        # Drive the base along the pipe, then kill the controller: the base watchdog stops it.
+        console.base = (0.0, 0.06, 0.0)
+        assert _wait(lambda: odom.speed_since(time.monotonic() - 0.1) > 0.03, 3.0)
+        controller.send_signal(signal.SIGKILL)
+        controller.wait(timeout=5.0)
+        killed = time.monotonic()
+        assert _wait(lambda: odom.speed_since(time.monotonic() - 0.05) < 0.005, 1.5)
+        stopped = time.monotonic() - killed
+        print(f"base stopped {stopped:.2f} s after the controller was killed")
+        assert stopped >= 0.4  # it was the 0.5 s watchdog, not something earlier
+    finally:
+        if console is not None:
+            console.stop()
+        for s in sessions:
+            s.close()
+        for proc in (controller, gateway):
+            if proc.poll() is None:
+                proc.kill()
+            _, err = proc.communicate(timeout=5.0)
+            if err:
+                print(err.decode(errors="replace")[-2000:])
+
+
+def test_ros_robot_staleness_fault_with_a_fake_publisher() -> None:
+    ep = free_tcp_endpoint()
+    robot_side = open_session(listen=[ep])
+    ctl_side = open_session(connect=[ep])
+    faults: list[str] = []
+    clears: list[str] = []
+    arm: list[np.ndarray] = []
+    topics = RosTopics(namespace="ns1")
+    try:
+        k = topics.keys()
+        assert k["joint_states"] == "ns1/joint_states"
+        robot_side.declare_subscriber(
+            k["arm_command"],
+            lambda s: arm.append(
+                codec.read_float64_multi_array(
+                    codec.decode_safe(s.payload, t.FLOAT64_MULTI_ARRAY)[0]
+                )
+            ),
+        )
+        safety = codec.encode(safety_mode_msg(1))
+        robot_side.declare_queryable(k["safety_mode"], lambda q: q.reply(k["safety_mode"], safety))
+        robot = RosRobot(
+            ctl_side,
+            RosRobotConfig(topics=topics, joint_prefix="arm_"),
+            on_fault=faults.append,
+            on_clear=clears.append,
+        )
+        names = ["arm_" + n for n in reversed(ARM_JOINTS)]  # any order, prefixed
+
+        def publish() -> None:
+            stamp = time.time()
+            q = np.arange(6.0)[::-1].copy()  # the builder needs a contiguous array
+            robot_side.put(
+                k["joint_states"],
+                codec.encode(codec.joint_state_msg(names, q, np.zeros(6), stamp=stamp)),
+            )
+            w = (1.0, 2.0, -3.0, 0.1, 0.2, 0.3)
+            robot_side.put(k["wrench"], codec.encode(codec.wrench_stamped_msg(w, stamp=stamp)))
+            odom = codec.odometry_msg((1.0, 2.0, 0.5), (0.1, 0.0, 0.0), stamp=stamp)
+            robot_side.put(k["odometry"], codec.encode(odom))
+
+        command = Command(qd_arm=np.full(6, 0.1), base_velocity=np.zeros(3))
+        deadline = time.monotonic() + 5.0
+        while not robot.ready and time.monotonic() < deadline:
+            publish()
+            robot.read()
+            robot.write(command)
+            time.sleep(0.002)
+        assert robot.ready and robot.safety_mode == (1, "NORMAL")
+        fb = robot.read()
+        np.testing.assert_allclose(fb.q_arm, np.arange(6.0))  # reordered to the UR names
+        np.testing.assert_allclose(fb.wrench_sensor, (1.0, 2.0, -3.0, 0.1, 0.2, 0.3))
+        np.testing.assert_allclose(fb.base_pose, (1.0, 2.0, 0.5), atol=1e-12)
+        robot.write(command)
+        assert _wait(lambda: bool(arm) and arm[-1][0] == 0.1, 1.0)
+        # The publisher goes silent: a fault after ~10 ms / 5 ticks, commands zero.
+        silent = time.monotonic()
+        while robot.fault is None and time.monotonic() - silent < 1.0:
+            robot.read()
+            robot.write(command)
+            time.sleep(0.002)
+        after = time.monotonic() - silent
+        assert robot.fault is not None and "stale" in robot.fault, robot.fault
+        assert 0.009 <= after <= 0.1, after
+        assert faults == [robot.fault]
+        robot.write(command)
+        assert _wait(lambda: arm[-1].tolist() == [0.0] * 6, 1.0)
+        # Fresh feedback alone does not clear it while the loop still commands motion ...
+        for _ in range(10):
+            publish()
+            time.sleep(0.002)
+            robot.read()
+            robot.write(command)
+        assert robot.fault is not None and not clears
+        # ... a zero command from the loop (after its E-stop) does.
+        publish()
+        robot.read()
+        robot.write(Command.zero())
+        assert robot.fault is None and len(clears) == 1
+        robot.close()
+    finally:
+        ctl_side.close()
+        robot_side.close()

@@ -1,0 +1,440 @@
+"""``RosRobot``: the ``controller.robot.Robot`` protocol on the real robot, through
+zenoh-bridge-ros2dds.
+
+What goes over the wire is exactly what the bridge exposes (docs/protocol.md, "Robot bridge
+keys"): ROS topic ``/a/b`` is key ``a/b`` (``ns/a/b`` with the bridge's ``namespace``
+option), payloads are DDS CDR bytes with the 4-byte encapsulation header, and the bridge sets no
+Zenoh encoding, so each payload is decoded as the type its key carries and our own puts carry
+no encoding either. A ROS service is a Zenoh queryable on the same mapping.
+
+Reading (``read``) never blocks: Zenoh callbacks decode each sample and keep the newest one
+with its arrival time; ``read`` returns the newest values, stamped with the controller's clock.
+
+Writing (``write``) puts the six joint speeds on ``forward_velocity_controller/commands`` on
+every call and the base twist on ``robotnik_base_control/cmd_vel`` every ``base_decimation``
+calls (and at once when the command becomes zero). While the robot is not ready or faulted,
+the values put are explicit zeros.
+
+Faults: joint states or the wrench older than ``stale_after`` (10 ms: 5 ticks at 500 Hz),
+odometry older than ``odom_stale_after``, a safety mode other than NORMAL, or (with
+``require_safety_mode``) no safety mode at all, once the robot has been ready. A fault zeroes
+every command, sets ``fault`` and calls ``on_fault`` once (the CLI turns it into a fault event
+and an E-stop of the loop). It clears only when the feedback is fresh again, the safety mode is
+NORMAL and the loop itself has commanded zero (after the E-stop), so motion never resumes by
+itself; ``on_clear`` reports it.
+
+Wrench sign (``controller.wrench``: a wrench is what the outside applies to the tool): the UR
+ROS 2 driver's ``force_torque_sensor_broadcaster/wrench`` (frame ``tool0_controller``) is
+*assumed* to follow the same convention (the controller's TCP force, i.e. the external wrench
+acting on the tool, expressed in the TCP frame about the TCP), with the pendant's TCP set to the
+flange so that ``tool0_controller`` coincides with ``tool0``. This has not been checked on the
+robot. If the driver reports the reaction (what the tool applies to the outside), set
+``wrench_is_reaction=True``: the reading is then negated. If a payload is configured on the
+pendant, the reading already excludes the tool's weight; zero the sensor (``zero_ftsensor``)
+with the tool in the air and tare before contact.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import zenoh
+
+from controller.loop import ControlLoop
+from controller.robot import Command, Feedback
+from transport import codec, qos
+from transport import msgtypes as t
+from transport.errors import CodecError
+from transport.geometry import planar_twist
+from transport.keys import RosTopics
+
+log = logging.getLogger(__name__)
+
+SAFETY_NORMAL = 1
+ROBOT_RUNNING = 7
+
+
+@dataclass(frozen=True, slots=True)
+class RosRobotConfig:
+    """How ``RosRobot`` talks to the bridge.
+
+    Attributes:
+        topics: topic names and the bridge's namespace.
+        joint_prefix: prefix of the arm joint names in joint_states (RB-Kairos: e.g. ``arm_``).
+        wrench_is_reaction: the driver reports what the tool applies to the outside (negate);
+            False (the assumption, see the module docstring): it reports what the outside
+            applies to the tool, as ``controller.wrench`` does.
+        base_stamped: base command as TwistStamped (``cmd_vel``); False: Twist (set
+            ``topics.base_command`` to ``cmd_vel_unstamped`` too).
+        base_decimation: put the base command every this many writes (5: 100 Hz at 500 Hz).
+        stale_after: joint states or wrench older than this are a fault [s] (5 ticks)...
+        stale_ticks: ...once also this many consecutive reads saw no new sample of them (so a
+            late loop thread alone, which still finds a new sample, is no fault).
+        odom_stale_after: odometry older than this is a fault [s] (odom comes at ~100 Hz).
+        require_safety_mode: no safety mode received yet counts as not NORMAL.
+        speed_scaling_percent: speed scaling published in percent (ROS 2 driver) or 0..1.
+    """
+
+    topics: RosTopics = field(default_factory=RosTopics)
+    joint_prefix: str = ""
+    wrench_is_reaction: bool = False
+    base_stamped: bool = True
+    base_decimation: int = 5
+    stale_after: float = 0.010
+    stale_ticks: int = 5
+    odom_stale_after: float = 0.100
+    require_safety_mode: bool = True
+    speed_scaling_percent: bool = True
+
+
+class _Latest:
+    """The newest value of one stream and when it arrived (controller clock)."""
+
+    __slots__ = ("value", "arrived", "count", "seen", "idle_reads")
+
+    def __init__(self) -> None:
+        self.value: Any = None
+        self.arrived = -float("inf")
+        self.count = 0
+        self.seen = 0  # count at the last read
+        self.idle_reads = 0  # consecutive reads without a new sample
+
+    def tick(self) -> None:
+        """One read: counts reads that found no new sample."""
+        self.idle_reads = 0 if self.count != self.seen else self.idle_reads + 1
+        self.seen = self.count
+
+
+class RosRobot:
+    """The real robot over zenoh-bridge-ros2dds (see the module docstring).
+
+    Args:
+        session: an open Zenoh session reaching the bridge; the caller closes it after
+            ``close``.
+        config: topics, sign and staleness settings.
+        clock: the controller's monotonic clock [s] (feedback stamps, staleness).
+        on_fault: called once with the reason when a fault appears (from the loop thread).
+        on_clear: called once when a fault clears.
+
+    Attributes:
+        fault: why the commands are held at zero, or None.
+        robot_mode: (mode, name) of the last RobotMode, or None.
+        safety_mode: (mode, name) of the last SafetyMode, or None.
+        speed_scaling: the last speed scaling as a fraction, or None.
+        refused: decode failures per stream name.
+    """
+
+    def __init__(
+        self,
+        session: zenoh.Session,
+        config: RosRobotConfig | None = None,
+        *,
+        clock: Callable[[], float] = time.monotonic,
+        on_fault: Callable[[str], None] | None = None,
+        on_clear: Callable[[str], None] | None = None,
+    ) -> None:
+        self.session = session
+        self.config = config or RosRobotConfig()
+        self.clock = clock
+        self.on_fault = on_fault
+        self.on_clear = on_clear
+        self.fault: str | None = None
+        self.robot_mode: tuple[int, str] | None = None
+        self.safety_mode: tuple[int, str] | None = None
+        self.speed_scaling: float | None = None
+        self.refused: dict[str, int] = {}
+        self._lock = threading.Lock()
+        self._joints = _Latest()
+        self._wrench = _Latest()
+        self._odom = _Latest()
+        self._ready = False
+        self._writes = 0
+        self._last_base = np.zeros(3)
+        self._closed = False
+        self._problem_now: str | None = "waiting for feedback"
+        topics = self.config.topics
+        self.keys = topics.keys()
+        base_type = t.TWIST_STAMPED if self.config.base_stamped else t.TWIST
+        self._base_type = base_type
+        # No encoding: the bridge neither sets nor reads one.
+        self._arm_pub = session.declare_publisher(
+            self.keys["arm_command"], **qos.ROBOT_COMMAND.publisher_options()
+        )
+        self._base_pub = session.declare_publisher(
+            self.keys["base_command"], **qos.ROBOT_COMMAND.publisher_options()
+        )
+        sub = session.declare_subscriber
+        self._subs = [
+            sub(self.keys["joint_states"], self._guard("joint_states", self._on_joints)),
+            sub(self.keys["wrench"], self._guard("wrench", self._on_wrench)),
+            sub(self.keys["odometry"], self._guard("odometry", self._on_odom)),
+            sub(self.keys["safety_mode"], self._guard("safety_mode", self._on_safety)),
+            sub(self.keys["robot_mode"], self._guard("robot_mode", self._on_robot_mode)),
+            sub(self.keys["speed_scaling"], self._guard("speed_scaling", self._on_scaling)),
+        ]
+        # Latched topics: ask the bridge's publication cache for the last sample, until seen.
+        self._latched_thread = threading.Thread(
+            target=self._fetch_latched, name="ros-robot-latched", daemon=True
+        )
+        self._latched_thread.start()
+
+    # --- Zenoh callbacks (Zenoh threads) ------------------------------------------------------
+
+    def _guard(self, name: str, handle: Callable[[Any], None]) -> Callable[[Any], None]:
+        type_name = {
+            "joint_states": t.JOINT_STATE,
+            "wrench": t.WRENCH_STAMPED,
+            "odometry": t.ODOMETRY,
+            "safety_mode": t.SAFETY_MODE,
+            "robot_mode": t.ROBOT_MODE,
+            "speed_scaling": t.FLOAT64,
+        }[name]
+
+        def run(sample: Any) -> None:
+            msg, reason = codec.decode_safe(sample.payload, type_name)
+            if msg is None:
+                self._refuse(name, reason)
+                return
+            try:
+                handle(msg)
+            except CodecError as exc:
+                self._refuse(name, str(exc))
+            except Exception:
+                log.exception("ros robot: %s callback failed", name)
+
+        return run
+
+    def _refuse(self, name: str, reason: str) -> None:
+        n = self.refused[name] = self.refused.get(name, 0) + 1
+        if n == 1 or n % 1000 == 0:
+            log.warning("ros robot: %s refused (%d so far): %s", name, n, reason)
+
+    def _store(self, slot: _Latest, value: Any) -> None:
+        now = self.clock()
+        with self._lock:
+            slot.value, slot.arrived = value, now
+            slot.count += 1
+
+    def _on_joints(self, msg: Any) -> None:
+        self._store(self._joints, codec.read_joint_state(msg, prefix=self.config.joint_prefix))
+
+    def _on_wrench(self, msg: Any) -> None:
+        w = codec.read_wrench_stamped(msg)
+        self._store(self._wrench, -w if self.config.wrench_is_reaction else w)
+
+    def _on_odom(self, msg: Any) -> None:
+        self._store(self._odom, codec.read_odometry(msg))
+
+    def _on_safety(self, msg: Any) -> None:
+        self.safety_mode = codec.read_safety_mode(msg)
+
+    def _on_robot_mode(self, msg: Any) -> None:
+        self.robot_mode = codec.read_robot_mode(msg)
+
+    def _on_scaling(self, msg: Any) -> None:
+        self.speed_scaling = codec.read_speed_scaling(
+            msg, percent=self.config.speed_scaling_percent
+        )
+
+    def _fetch_latched(self) -> None:
+        wanted = {"safety_mode": (t.SAFETY_MODE, self._on_safety)}
+        wanted["robot_mode"] = (t.ROBOT_MODE, self._on_robot_mode)
+        while wanted and not self._closed:
+            for name in list(wanted):
+                if (self.safety_mode if name == "safety_mode" else self.robot_mode) is not None:
+                    del wanted[name]
+                    continue
+                type_name, handle = wanted[name]
+                try:
+                    for reply in self.session.get(self.keys[name], timeout=0.5):
+                        if reply.ok is not None:
+                            msg, _ = codec.decode_safe(reply.ok.payload, type_name)
+                            if msg is not None:
+                                handle(msg)
+                except Exception as exc:  # session closing
+                    log.debug("ros robot: latched %s query failed: %s", name, exc)
+                    return
+            time.sleep(0.2)
+
+    # --- Robot protocol (loop thread) ---------------------------------------------------------
+
+    @property
+    def ready(self) -> bool:
+        """Fresh joint states, wrench and odometry and (when required) a NORMAL safety mode
+        have been seen by ``read``; commands are zero until then."""
+        return self._ready
+
+    def _safety_problem(self) -> str | None:
+        mode = self.safety_mode
+        if mode is None:
+            return "no safety mode received" if self.config.require_safety_mode else None
+        if mode[0] != SAFETY_NORMAL:
+            return f"safety mode {mode[1]} ({mode[0]})"
+        return None
+
+    def _problem(self, now: float) -> str | None:
+        cfg = self.config
+        streams = (
+            ("joint states", self._joints, cfg.stale_after, cfg.stale_ticks),
+            ("wrench", self._wrench, cfg.stale_after, cfg.stale_ticks),
+            ("odometry", self._odom, cfg.odom_stale_after, 0),
+        )
+        for name, slot, limit, ticks in streams:
+            slot.tick()
+            age = now - slot.arrived
+            if age > limit and slot.idle_reads >= ticks:
+                return (
+                    f"{name} stale: none for {age * 1e3:.1f} ms and {slot.idle_reads} ticks "
+                    f"(allowed {limit * 1e3:.0f} ms, {ticks} ticks)"
+                )
+        return self._safety_problem()
+
+    def read(self) -> Feedback:
+        """The newest feedback, stamped now on the controller clock; never blocks. Zeros for
+        what has not arrived yet (commands stay zero until ``ready``)."""
+        now = self.clock()
+        with self._lock:
+            joints, wrench, odom = self._joints.value, self._wrench.value, self._odom.value
+            seen = self._all_seen()
+            problem = self._problem(now) if seen else "waiting for feedback"
+        if not self._ready and problem is None:
+            self._ready = True
+        if self._ready and problem is not None and self.fault is None:
+            self.fault = f"robot fault: {problem}; commands zeroed"
+            log.warning("ros robot: %s", self.fault)
+            if self.on_fault is not None:
+                self.on_fault(self.fault)
+        self._problem_now = problem
+        q, qd = joints if joints is not None else (np.zeros(6), np.zeros(6))
+        pose, twist = odom if odom is not None else (np.zeros(3), np.zeros(3))
+        return Feedback(
+            stamp=now,
+            q_arm=q,
+            qd_arm=qd,
+            base_pose=pose,
+            base_velocity=twist,
+            wrench_sensor=wrench if wrench is not None else np.zeros(6),
+        )
+
+    def _all_seen(self) -> bool:
+        return bool(self._joints.count and self._wrench.count and self._odom.count)
+
+    def write(self, command: Command) -> None:
+        """Puts the arm command, and the base command every ``base_decimation`` calls; zeros
+        while not ready or faulted. A fault clears here once the feedback is fine again and
+        ``command`` is zero."""
+        qd = np.asarray(command.qd_arm, dtype=float)
+        vb = np.asarray(command.base_velocity, dtype=float)
+        is_zero = not (qd.any() or vb.any())
+        if self.fault is not None and is_zero and self._problem_now is None:
+            cleared, self.fault = self.fault, None
+            log.warning("ros robot: fault cleared (%s)", cleared)
+            if self.on_clear is not None:
+                self.on_clear(f"robot fault cleared: feedback fresh and safety NORMAL ({cleared})")
+        if self.fault is not None or not self._ready:
+            qd, vb = np.zeros(6), np.zeros(3)
+        self._put(qd, vb)
+
+    def _put(self, qd: np.ndarray, vb: np.ndarray) -> None:
+        self._arm_pub.put(codec.encode(codec.float64_multi_array_msg(qd)))
+        self._writes += 1
+        base_now = self._writes % max(1, self.config.base_decimation) == 0 or (
+            not vb.any() and self._last_base.any()
+        )
+        if base_now:
+            self._last_base = vb
+            self._base_pub.put(codec.encode(self._base_msg(vb)))
+
+    def _base_msg(self, vb: np.ndarray) -> Any:
+        if self._base_type == t.TWIST_STAMPED:
+            return codec.twist_stamped_msg(vb, stamp=time.time())
+        return planar_twist(vb)
+
+    # --- services and lifecycle ---------------------------------------------------------------
+
+    def zero_ftsensor(self, timeout: float = 2.0) -> tuple[bool, str]:
+        """Calls ``io_and_status_controller/zero_ftsensor`` (std_srvs/Trigger) as a Zenoh
+        query; blocks up to ``timeout`` [s]. Returns (success, message)."""
+        request = codec.encode(codec.trigger_request())
+        try:
+            replies = list(
+                self.session.get(
+                    self.keys["zero_ftsensor"],
+                    payload=request,
+                    timeout=timeout,
+                    **qos.ROBOT_SERVICE.put_options(),
+                )
+            )
+        except Exception as exc:
+            return False, f"zero_ftsensor query failed: {exc}"
+        for reply in replies:
+            if reply.ok is None:
+                continue
+            msg, reason = codec.decode_safe(reply.ok.payload, t.TRIGGER_RESPONSE)
+            if msg is None:
+                return False, f"zero_ftsensor reply refused: {reason}"
+            return codec.read_trigger_response(msg)
+        return False, f"zero_ftsensor: no reply within {timeout:.1f} s"
+
+    def wait_ready(self, timeout: float, period: float = 0.02) -> bool:
+        """Sends zero commands every ``period`` [s] until ``ready`` (or ``timeout`` [s])."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            self.read()
+            self.write(Command.zero())
+            if self._ready:
+                return True
+            time.sleep(period)
+        return self._ready
+
+    def close(self) -> None:
+        """Sends zero commands and undeclares everything (the session stays open)."""
+        self._closed = True
+        try:
+            self._put(np.zeros(6), np.zeros(3))
+            self._base_pub.put(codec.encode(self._base_msg(np.zeros(3))))
+        except Exception as exc:
+            log.debug("ros robot: final zero failed: %s", exc)
+        for entity in [*self._subs, self._arm_pub, self._base_pub]:
+            try:
+                entity.undeclare()
+            except Exception as exc:
+                log.debug("ros robot: undeclare failed: %s", exc)
+
+
+class RosControlLoop(ControlLoop):
+    """A ``ControlLoop`` whose tare first zeroes the UR's F/T sensor through the driver's
+    ``zero_ftsensor`` service, then captures the software bias (tool weight) as usual.
+
+    Attributes:
+        on_event: called with (text, level) for the outcome of the sensor zeroing.
+    """
+
+    on_event: Callable[[str, str], None] | None = None
+
+    def submit_tare(self, samples: int | None = None) -> None:
+        """Zeroes the sensor on the robot (in a thread), then tares over ``samples`` ticks
+        (None: ``ControlLoop.submit_tare``'s default)."""
+        robot = self.robot
+        args = () if samples is None else (samples,)
+        if not isinstance(robot, RosRobot):
+            super().submit_tare(*args)
+            return
+
+        def run() -> None:
+            ok, message = robot.zero_ftsensor()
+            if self.on_event is not None:
+                text = f"zero_ftsensor: {'done' if ok else 'failed'}" + (
+                    f" ({message})" if message else ""
+                )
+                self.on_event(text, "info" if ok else "warn")
+            time.sleep(0.02)  # let a zeroed reading arrive
+            ControlLoop.submit_tare(self, *args)
+
+        threading.Thread(target=run, name="ros-zero-ftsensor", daemon=True).start()
