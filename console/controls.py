@@ -1,0 +1,158 @@
+"""The console's GUI controls: lease, mode buttons, E-stop, the hold-to-run joystick sliders and
+the status text.
+
+Joystick. Five sliders (tool x, y [m/s]; base x, y [m/s], yaw rate [rad/s]) and an
+"Enable (hold)" button: while it is held, ``on_hold`` fires at ``HOLD_HZ`` and each call puts one
+OperatorCommand with the slider values and ``enable`` set. Nothing streams while it is not held.
+When the calls stop (release, tab closed, browser gone), ``watch_release`` puts a single
+``enable = False`` command (so the controller stops at once instead of waiting for its staleness
+timeout) and snaps the sliders back to 0.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from typing import Any
+
+import viser
+
+from console.link import ControllerLink
+
+log = logging.getLogger(__name__)
+
+HOLD_HZ = 20.0  # command rate while Enable is held [Hz]
+RELEASE_AFTER = 0.2  # no hold callback for this long counts as released [s]
+TOOL_MAX = 0.1  # tool speed slider range [m/s]
+BASE_MAX = 0.2  # base speed slider range [m/s]
+YAW_MAX = 0.3  # yaw rate slider range [rad/s]
+RASTER = {"width": 0.3, "step_over": 0.03, "passes": 8, "speed": 0.05}
+
+
+class Controls:
+    """Builds the GUI panel and wires it to a ControllerLink.
+
+    Args:
+        server: the viser server.
+        link: the controller link commands go through.
+    """
+
+    def __init__(self, server: viser.ViserServer, link: ControllerLink) -> None:
+        self.link = link
+        self.last_result = ""
+        self._hold_lock = threading.Lock()
+        self._last_hold: float | None = None
+        gui = server.gui
+        self.estop = gui.add_button("E-STOP", color="red", icon=viser.Icon.ALERT_OCTAGON)
+        self.connection = gui.add_markdown("**Connection:** starting")
+        self.lease_button = gui.add_button("Take control", color="blue")
+        with gui.add_folder("Mode"):
+            self.approach = gui.add_button("Approach")
+            self.retract = gui.add_button("Retract")
+            self.stop = gui.add_button("Stop")
+            self.teleop_auto = gui.add_button("Teleop/Auto")
+            self.reset = gui.add_button("Reset")
+        with gui.add_folder("Joystick"):
+            self.tool_x = gui.add_slider("Tool x [m/s]", -TOOL_MAX, TOOL_MAX, 0.005, 0.0)
+            self.tool_y = gui.add_slider("Tool y [m/s]", -TOOL_MAX, TOOL_MAX, 0.005, 0.0)
+            self.base_x = gui.add_slider("Base x [m/s]", -BASE_MAX, BASE_MAX, 0.01, 0.0)
+            self.base_y = gui.add_slider("Base y [m/s]", -BASE_MAX, BASE_MAX, 0.01, 0.0)
+            self.base_yaw = gui.add_slider("Base yaw [rad/s]", -YAW_MAX, YAW_MAX, 0.01, 0.0)
+            self.enable = gui.add_button("Enable (hold)", color="green")
+        with gui.add_folder("Status"):
+            self.status = gui.add_markdown("waiting for the controller")
+        self.estop.on_click(lambda _: self._mode("estop"))
+        self.lease_button.on_click(lambda _: self._toggle_lease())
+        self.approach.on_click(lambda _: self._mode("approach"))
+        self.retract.on_click(lambda _: self._mode("retract"))
+        self.stop.on_click(lambda _: self._mode("stop"))
+        self.reset.on_click(lambda _: self._mode("reset"))
+        self.teleop_auto.on_click(lambda _: self._toggle_auto())
+        self.enable.on_hold(lambda _: self._on_hold(), callback_hz=HOLD_HZ)
+
+    @property
+    def sliders(self) -> list[Any]:
+        """The five joystick sliders: tool x, y, base x, y, yaw."""
+        return [self.tool_x, self.tool_y, self.base_x, self.base_y, self.base_yaw]
+
+    # --- callbacks (viser's thread pool) ------------------------------------------------------
+
+    def _mode(self, request: str) -> None:
+        reply = self.link.mode(request)
+        verdict = "accepted" if reply.ok else f"refused: {reply.reason}"
+        self.last_result = f"{request}: {verdict} ({reply.rtt * 1e3:.1f} ms)"
+
+    def _toggle_lease(self) -> None:
+        action = "release" if self.link.holding else "acquire"
+        reply = self.link.lease(action)
+        verdict = "accepted" if reply.ok else f"refused: {reply.reason}"
+        self.last_result = f"lease {action}: {verdict}"
+        self._set_lease_label()
+
+    def _set_lease_label(self) -> None:
+        label = "Release" if self.link.holding else "Take control"
+        if self.lease_button.label != label:  # every assignment is a message to each browser
+            self.lease_button.label = label
+
+    def _toggle_auto(self) -> None:
+        state = self.link.state
+        if state is not None and state.mode == "auto":
+            self._mode("teleop")
+            return
+        self.link.send_raster(**RASTER)
+        self._mode("auto")
+
+    def _on_hold(self) -> None:
+        with self._hold_lock:
+            self._last_hold = time.monotonic()
+        self.link.send_operator(
+            (float(self.tool_x.value), float(self.tool_y.value)),
+            (float(self.base_x.value), float(self.base_y.value), float(self.base_yaw.value)),
+            enable=True,
+        )
+
+    # --- the app's loop -----------------------------------------------------------------------
+
+    def watch_release(self) -> None:
+        """Notices the end of a hold: one ``enable = False`` command, sliders back to 0."""
+        with self._hold_lock:
+            last = self._last_hold
+            released = last is not None and time.monotonic() - last > RELEASE_AFTER
+            if released:
+                self._last_hold = None
+        if released:
+            self.link.send_operator((0.0, 0.0), (0.0, 0.0, 0.0), enable=False)
+            for slider in self.sliders:
+                slider.value = 0.0
+
+    def refresh(self) -> None:
+        """Updates the connection and status texts and the lease button."""
+        link = self.link
+        _set(self.connection, f"**Connection:** {link.connection()}")
+        self._set_lease_label()
+        s, st = link.state, link.status
+        lines = []
+        if s is not None:
+            flags = ", ".join(s.flags) or "none"
+            lines += [
+                f"**Mode:** {s.mode} &nbsp; **Fault:** {s.fault}",
+                f"**Force:** {s.press_force:.1f} N / setpoint {s.force_setpoint:.1f} N",
+                f"**Flags:** {flags}",
+            ]
+        holder = st.lease_holder if st is not None else "?"
+        mine = " (this console)" if link.holding else ""
+        lines.append(f"**Lease holder:** {holder or 'nobody'}{mine}")
+        rtt = f"{link.last_rtt * 1e3:.2f} ms" if link.last_rtt is not None else "-"
+        lines.append(f"**Mode query round trip:** {rtt}")
+        if self.last_result:
+            lines.append(f"**Last:** {self.last_result}")
+        if link.events:
+            lines.append(f"**Event:** {link.events[-1]}")
+        _set(self.status, "  \n".join(lines))
+
+
+def _set(markdown: Any, content: str) -> None:
+    """Assigns a markdown's content only when it changed (each assignment is sent)."""
+    if markdown.content != content:
+        markdown.content = content

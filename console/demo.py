@@ -1,0 +1,81 @@
+"""``omnisurf demo``: a simulated controller in a child process and a console joined to it.
+
+The controller (``omnisurf controller --target sim``) listens on a free loopback port; the
+console connects to it. SIGINT or SIGTERM stops the console, then sends SIGINT to the child
+(which retracts and exits) and waits for it.
+"""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+import threading
+import webbrowser
+
+from transport.session import free_tcp_endpoint
+
+CHILD_STOP_TIMEOUT = 10.0  # [s] for the controller to retract and exit before it is killed
+
+
+def controller_command(endpoint: str, robot: str = "sim") -> list[str]:
+    """The command line of the simulated controller listening on ``endpoint``."""
+    return [
+        sys.executable,
+        "-m",
+        "omnisurf_cli.main",
+        "controller",
+        "--target",
+        "sim",
+        "--robot",
+        robot,
+        "--listen",
+        endpoint,
+    ]
+
+
+def stop_child(child: subprocess.Popen[bytes], timeout: float = CHILD_STOP_TIMEOUT) -> int:
+    """SIGINT to the child, wait ``timeout`` [s], then kill it; returns its exit code."""
+    if child.poll() is None:
+        child.send_signal(signal.SIGINT)
+        try:
+            return child.wait(timeout)
+        except subprocess.TimeoutExpired:
+            child.kill()
+    return child.wait()
+
+
+def run_demo(port: int = 8080, host: str = "127.0.0.1", open_browser: bool = True) -> int:
+    """Runs the demo until SIGINT or SIGTERM; returns the exit code (0 on a clean stop).
+
+    Args:
+        port: the console's web port.
+        host: the console's web address.
+        open_browser: open the console in the default browser.
+    """
+    from console.app import ConsoleApp
+
+    endpoint = free_tcp_endpoint()
+    child = subprocess.Popen(controller_command(endpoint))
+    stop = threading.Event()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.set())
+    try:
+        app = ConsoleApp([endpoint], "sim", host, port)
+        print(
+            f"omnisurf demo: console at {app.url} (controller on {endpoint}); Ctrl-C stops",
+            flush=True,
+        )
+        if open_browser:
+            webbrowser.open(app.url)
+        watcher = threading.Thread(
+            target=lambda: (child.wait(), stop.set()), name="demo-child", daemon=True
+        )
+        watcher.start()
+        app.run(stop)
+    finally:
+        code = stop_child(child)
+    if code not in (0, -signal.SIGINT):
+        print(f"omnisurf demo: the controller exited with {code}", file=sys.stderr)
+        return 1
+    return 0

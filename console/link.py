@@ -1,0 +1,300 @@
+"""The console's Zenoh side: one session to the controller, its keys and the lease.
+
+The console only speaks ``transport`` messages (docs/protocol.md): it subscribes to ``state``,
+``status`` and ``events``, queries ``description``, ``cmd/lease`` and ``cmd/mode``, and puts
+``cmd/operator`` and ``cmd/trajectory``. It never touches controller or simulator objects.
+
+Connection state comes from the freshness of the state stream (50 Hz): ``connected`` while a
+sample arrived within ``STALE_AFTER``, ``controller absent`` before the first one, ``lost``
+after a silence.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import secrets
+import threading
+import time
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from transport import codec, keys, qos
+from transport import msgtypes as t
+from transport.geometry import header
+from transport.msgtypes import msg_class
+from transport.session import open_session
+
+log = logging.getLogger(__name__)
+
+STALE_AFTER = 0.5  # state silence after which the link counts as lost [s]
+QUERY_TIMEOUT = 2.0  # answer time of a query [s]
+RENEW_PERIOD = 0.3  # lease renewal while holding and not streaming commands [s]
+
+CONNECTED, ABSENT, LOST = "connected", "controller absent", "lost"
+
+
+@dataclass(frozen=True, slots=True)
+class Reply:
+    """The outcome of a query.
+
+    Attributes:
+        ok: the controller answered and accepted.
+        reason: why not (refusal text, timeout, decode error); empty when accepted.
+        message: the decoded reply, or None.
+        rtt: round-trip time of the query [s].
+    """
+
+    ok: bool
+    reason: str
+    message: Any
+    rtt: float
+
+
+class ControllerLink:
+    """A console's connection to one controller.
+
+    Args:
+        robot: the robot name of the keys ``omnisurf/<robot>/``.
+        connect: Zenoh endpoints to connect to, e.g. ``["tcp/127.0.0.1:7447"]``.
+        console_id: this console's id (default: ``console-<pid>-<random>``).
+        on_state: called on a Zenoh thread with each decoded ControllerState.
+    """
+
+    def __init__(
+        self,
+        robot: str,
+        connect: list[str],
+        console_id: str | None = None,
+        on_state: Callable[[Any], None] | None = None,
+    ) -> None:
+        self.robot = keys.check_name("robot name", robot)
+        self.connect = list(connect)
+        self.console_id = keys.check_name(
+            "console id", console_id or f"console-{os.getpid()}-{secrets.token_hex(2)}"
+        )
+        self.on_state = on_state
+        self.state: Any = None  # newest ControllerState
+        self.status: Any = None  # newest ControllerStatus
+        self.events: deque[str] = deque(maxlen=20)
+        self.description: Any = None
+        self.holding = False  # this console believes it holds the lease
+        self.last_rtt: float | None = None  # round trip of the last mode query [s]
+        self._state_arrival: float | None = None
+        self._seq = 0
+        self._seq_lock = threading.Lock()
+        self._last_sent = 0.0
+        self._session: Any = None
+        self._declared: list[Any] = []
+        self._operator_pub: Any = None
+        self._stop = threading.Event()
+        self._renewer = threading.Thread(target=self._renew_loop, name="console-lease", daemon=True)
+
+    # --- lifecycle ----------------------------------------------------------------------------
+
+    def open(self) -> None:
+        """Opens the session (peer, connecting to the controller) and declares every key."""
+        s = self._session = open_session(connect=self.connect)
+        r = self.robot
+        self._declared += [
+            s.declare_subscriber(keys.state(r), self._on_state),
+            s.declare_subscriber(keys.status(r), self._on_status),
+            s.declare_subscriber(keys.events(r), self._on_event),
+        ]
+        self._operator_pub = s.declare_publisher(
+            keys.operator(r),
+            encoding=codec.encoding_of(t.OPERATOR_COMMAND),
+            **qos.OPERATOR.publisher_options(),
+        )
+        self._declared.append(self._operator_pub)
+        self._declared.append(s.liveliness().declare_token(keys.console_alive(r, self.console_id)))
+        self._renewer.start()
+
+    def close(self) -> None:
+        """Releases the lease if held, undeclares everything and closes the session."""
+        self._stop.set()
+        if self._session is None:
+            return
+        if self.holding:
+            self.lease("release", timeout=0.5)
+        for entity in reversed(self._declared):
+            try:
+                entity.undeclare()
+            except Exception as exc:  # gone with the session already
+                log.debug("console link: undeclare failed: %s", exc)
+        self._session.close()
+        self._session = None
+
+    # --- what the controller says -------------------------------------------------------------
+
+    def connection(self, now: float | None = None) -> str:
+        """``connected``, ``controller absent`` (no state yet) or ``lost`` (state went silent)."""
+        if self._state_arrival is None:
+            return ABSENT
+        age = (time.monotonic() if now is None else now) - self._state_arrival
+        return CONNECTED if age < STALE_AFTER else LOST
+
+    def fetch_description(self, timeout: float = QUERY_TIMEOUT) -> Any:
+        """Queries ``description``; returns the RobotDescription (also kept) or None."""
+        reply = self._query(
+            keys.description(self.robot), b"", None, t.ROBOT_DESCRIPTION, qos.DESCRIPTION, timeout
+        )
+        if reply.message is not None:
+            self.description = reply.message
+        return reply.message
+
+    # --- commands -----------------------------------------------------------------------------
+
+    def lease(self, action: str, timeout: float = QUERY_TIMEOUT) -> Reply:
+        """Asks for (``acquire``), renews or gives back (``release``) the operator lease."""
+        msg = codec.lease_request_to_msg(
+            action, stamp=time.monotonic(), seq=self._next_seq(), console_id=self.console_id
+        )
+        reply = self._query(
+            keys.lease(self.robot),
+            codec.encode(msg),
+            t.LEASE_REQUEST,
+            t.LEASE_REPLY,
+            qos.LEASE,
+            timeout,
+        )
+        if reply.message is not None:
+            self.holding = reply.message.holder == self.console_id
+        return reply
+
+    def mode(self, request: str, timeout: float = QUERY_TIMEOUT) -> Reply:
+        """Sends a ModeRequest (approach, retract, stop, teleop, auto, estop, reset, tare)."""
+        msg = codec.mode_request_to_msg(
+            request, stamp=time.monotonic(), seq=self._next_seq(), console_id=self.console_id
+        )
+        reply = self._query(
+            keys.mode(self.robot),
+            codec.encode(msg),
+            t.MODE_REQUEST,
+            t.MODE_REPLY,
+            qos.MODE,
+            timeout,
+        )
+        if reply.message is not None:
+            self.last_rtt = reply.rtt
+        return reply
+
+    def send_operator(
+        self, tool_xy: tuple[float, float], base: tuple[float, float, float], enable: bool
+    ) -> None:
+        """Puts one OperatorCommand (tool x, y [m/s]; base v_x, v_y [m/s], ω [rad/s])."""
+        if self._operator_pub is None:
+            return
+        msg = codec.operator_command_to_msg(
+            tool_xy,
+            base,
+            stamp=time.monotonic(),
+            seq=self._next_seq(),
+            enable=enable,
+            console_id=self.console_id,
+        )
+        self._operator_pub.put(codec.encode(msg))
+        self._last_sent = time.monotonic()
+
+    def send_raster(
+        self,
+        width: float = 0.3,
+        step_over: float = 0.03,
+        passes: int = 8,
+        speed: float = 0.05,
+        start_direction: str = "+x",
+    ) -> None:
+        """Puts a raster TrajectoryRequest for automatic mode ([m], [m], count, [m/s])."""
+        msg = msg_class(t.TRAJECTORY_REQUEST)(
+            header=header(time.monotonic()),
+            seq=self._next_seq(),
+            kind="raster",
+            width=float(width),
+            step_over=float(step_over),
+            passes=int(passes),
+            speed=float(speed),
+            start_direction=start_direction,
+            pitch=0.0,
+            outer_radius=0.0,
+            direction="",
+            console_id=self.console_id,
+        )
+        self._session.put(
+            keys.trajectory(self.robot),
+            codec.encode(msg),
+            encoding=codec.encoding_of(t.TRAJECTORY_REQUEST),
+            **qos.TRAJECTORY.put_options(),
+        )
+        self._last_sent = time.monotonic()
+
+    # --- internals ----------------------------------------------------------------------------
+
+    def _next_seq(self) -> int:
+        with self._seq_lock:
+            self._seq += 1
+            return self._seq
+
+    def _query(
+        self,
+        key: str,
+        payload: bytes,
+        request_type: str | None,
+        reply_type: str,
+        stream: qos.StreamQos,
+        timeout: float,
+    ) -> Reply:
+        if self._session is None:
+            return Reply(False, "not connected", None, 0.0)
+        start = time.monotonic()
+        options: dict[str, Any] = {"payload": payload, **stream.put_options()}
+        if request_type is not None:
+            options["encoding"] = codec.encoding_of(request_type)
+        try:
+            replies = self._session.get(key, timeout=timeout, **options)
+            for reply in replies:
+                rtt = time.monotonic() - start
+                if reply.ok is None:
+                    return Reply(False, f"error reply on {key}", None, rtt)
+                msg, reason = codec.decode_sample(reply.ok, reply_type)
+                if msg is None:
+                    return Reply(False, reason, None, rtt)
+                accepted = bool(getattr(msg, "accepted", True))
+                return Reply(accepted, getattr(msg, "reason", ""), msg, rtt)
+        except Exception as exc:  # session closing, Zenoh error: report, never raise into GUI
+            return Reply(False, f"query {key} failed: {exc}", None, time.monotonic() - start)
+        return Reply(False, f"no answer on {key} within {timeout:.1f} s", None, timeout)
+
+    def _on_state(self, sample: Any) -> None:
+        msg, reason = codec.decode_sample(sample, t.CONTROLLER_STATE)
+        if msg is None:
+            log.warning("console link: state refused: %s", reason)
+            return
+        self.state = msg
+        self._state_arrival = time.monotonic()
+        if self.on_state is not None:
+            try:
+                self.on_state(msg)
+            except Exception:
+                log.exception("console link: state callback failed")
+
+    def _on_status(self, sample: Any) -> None:
+        msg, _ = codec.decode_sample(sample, t.CONTROLLER_STATUS)
+        if msg is not None:
+            self.status = msg
+            self.holding = msg.lease_holder == self.console_id
+
+    def _on_event(self, sample: Any) -> None:
+        msg, _ = codec.decode_sample(sample, t.CONTROLLER_EVENT)
+        if msg is not None:
+            self.events.append(f"[{msg.level}] {msg.text}")
+
+    def _renew_loop(self) -> None:
+        """Keeps a held lease alive while no command is streaming (the lease lapses after 1 s
+        of silence)."""
+        while not self._stop.wait(RENEW_PERIOD):
+            if self.holding and time.monotonic() - self._last_sent > RENEW_PERIOD:
+                reply = self.lease("renew", timeout=0.5)
+                if reply.message is not None and not reply.ok:
+                    self.events.append(f"[warn] lease lost: {reply.reason}")

@@ -1,0 +1,130 @@
+"""The console's live 3-D scene: the robot drawn from the controller's MJCF, the contact
+frame, the tool axis, the contact-force arrow and the trace of recent contact points coloured by
+force.
+
+All poses come from the ControllerState (joint positions, contact pose, contact wrench); the
+geometry from the RobotDescription's MJCF, parsed by ``console.mjcf``.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections import deque
+from typing import Any
+
+import numpy as np
+import viser
+
+from console import mjcf
+
+log = logging.getLogger(__name__)
+
+TRACE_POINTS = 600  # contact points kept in the trace
+FORCE_SCALE = 0.005  # arrow length per newton [m/N]
+TOOL_AXIS_LENGTH = 0.25  # drawn length of the tool axis behind the contact point [m]
+
+
+def _rgb(rgba: tuple[float, ...]) -> tuple[int, int, int]:
+    return (int(rgba[0] * 255), int(rgba[1] * 255), int(rgba[2] * 255))
+
+
+def force_colors(forces: np.ndarray, setpoint: float) -> np.ndarray:
+    """Blue (no force) -> green (at the setpoint) -> red (twice the setpoint), uint8 (N, 3)."""
+    s = np.clip(forces / max(2.0 * setpoint, 1e-6), 0.0, 1.0)
+    red = np.clip(2 * s - 1, 0, 1)
+    blue = np.clip(1 - 2 * s, 0, 1)
+    green = 1 - red - blue
+    return (np.stack([red, green, blue], axis=1) * 255).astype(np.uint8)
+
+
+class SceneView:
+    """Owns the scene nodes of one viser server.
+
+    Args:
+        server: the viser server.
+    """
+
+    def __init__(self, server: viser.ViserServer) -> None:
+        self.server = server
+        self.bodies: list[mjcf.Body] = []
+        self._body_frames: list[Any] = []
+        self._trace: deque[tuple[float, float, float, float]] = deque(maxlen=TRACE_POINTS)
+        self._last_tick = -1
+        scene = server.scene
+        scene.add_grid("/ground", width=6.0, height=6.0, cell_size=0.25)
+        self.contact = scene.add_frame(
+            "/contact", axes_length=0.08, axes_radius=0.004, origin_radius=0.01
+        )
+        self.tool_axis = scene.add_line_segments(
+            "/tool_axis", np.zeros((1, 2, 3)), (255, 140, 0), thickness=0.006
+        )
+        self.force = scene.add_arrows(
+            "/contact_force",
+            np.zeros((1, 2, 3)),
+            (220, 30, 30),
+            shaft_radius=0.006,
+            head_radius=0.014,
+            head_length=0.03,
+        )
+        self.trace = scene.add_point_cloud(
+            "/trace", np.zeros((1, 3)), np.zeros((1, 3), dtype=np.uint8), point_size=0.008
+        )
+
+    def set_robot(self, mjcf_text: str) -> None:
+        """Draws the robot's primitive geoms from the MJCF (once, on description)."""
+        try:
+            self.bodies = mjcf.parse_bodies(mjcf_text)
+        except Exception as exc:  # a bad description must not take the console down
+            log.warning("console view: cannot draw the MJCF: %s", exc)
+            self.bodies = []
+            return
+        scene = self.server.scene
+        self._body_frames = []
+        for i, body in enumerate(self.bodies):
+            frame = scene.add_frame(f"/robot/b{i}_{body.name}", show_axes=False)
+            self._body_frames.append(frame)
+            for k, g in enumerate(body.geoms):
+                name = f"/robot/b{i}_{body.name}/g{k}"
+                pose = {"position": g.T[:3, 3], "wxyz": mjcf.matrix_wxyz(g.T[:3, :3])}
+                color = _rgb(g.rgba)
+                if g.kind == "box":
+                    scene.add_box(name, color, tuple(2 * s for s in g.size[:3]), **pose)
+                elif g.kind == "sphere":
+                    scene.add_icosphere(name, g.size[0], color, subdivisions=2, **pose)
+                else:
+                    scene.add_cylinder(name, g.size[0], 2 * g.size[1], color, **pose)
+                    if g.kind == "capsule":
+                        for sign in (-1.0, 1.0):
+                            end = g.T[:3, 3] + sign * g.size[1] * g.T[:3, 2]
+                            scene.add_icosphere(
+                                f"{name}_cap{int(sign)}",
+                                g.size[0],
+                                color,
+                                subdivisions=2,
+                                position=end,
+                            )
+
+    def update(self, state: Any) -> None:
+        """Poses the robot and the contact drawings from one ControllerState."""
+        if state is None or int(state.tick) == self._last_tick:
+            return
+        self._last_tick = int(state.tick)
+        if self.bodies and len(state.joint_positions) >= 9:
+            poses = mjcf.forward(self.bodies, mjcf.state_joint_values(state.joint_positions))
+            for frame, T in zip(self._body_frames, poses, strict=True):
+                frame.position = T[:3, 3]
+                frame.wxyz = mjcf.matrix_wxyz(T[:3, :3])
+        p = state.contact_pose.position
+        o = state.contact_pose.orientation
+        pos = np.array([p.x, p.y, p.z])
+        R = mjcf.quat_matrix(o.w, o.x, o.y, o.z)
+        self.contact.position = pos
+        self.contact.wxyz = np.array([o.w, o.x, o.y, o.z])
+        self.tool_axis.points = np.array([[pos - TOOL_AXIS_LENGTH * R[:, 2], pos]])
+        f = state.wrench_contact.force
+        f_world = R @ np.array([f.x, f.y, f.z])
+        self.force.points = np.array([[pos, pos + FORCE_SCALE * f_world]])
+        self._trace.append((pos[0], pos[1], pos[2], float(state.press_force)))
+        data = np.array(self._trace)
+        self.trace.points = data[:, :3].astype(np.float32)
+        self.trace.colors = force_colors(data[:, 3], float(state.force_setpoint))
