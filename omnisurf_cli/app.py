@@ -1,0 +1,40 @@
+"""The ``omnisurf`` application object and the helpers its commands share."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+app = typer.Typer(
+    help="Force-controlled surface tracking with omnidirectional mobile manipulators.",
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+)
+bench_app = typer.Typer(help="Benchmarks: print figures as JSON, never pass/fail on timing.")
+app.add_typer(bench_app, name="bench")
+
+
+def load_or_exit(path: Path, overrides: list[str], seed: int | None):  # noqa: ANN202
+    from sim.errors import SimError
+    from sim.scenario import load_scenario
+
+    try:
+        return load_scenario(path, overrides, seed)
+    except (SimError, ValueError) as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2) from None
+
+
+def run_with_progress(sc, runner, label: str = ""):  # noqa: ANN001, ANN202
+    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+    with Progress(
+        TextColumn(f"[bold]{label or sc.name}"),
+        BarColumn(),
+        TextColumn("{task.completed:.1f}/{task.total:.1f} s simulated"),
+        TimeRemainingColumn(),
+        transient=False,
+    ) as progress:
+        task = progress.add_task("run", total=sc.duration)
+        return runner(sc, on_progress=lambda done, total: progress.update(task, completed=done))

@@ -1,0 +1,56 @@
+"""Console commands: the browser console and the one-command demo."""
+
+from __future__ import annotations
+
+import typer
+
+from omnisurf_cli.app import app
+
+
+@app.command("console")
+def console(
+    connect: list[str] = typer.Option(
+        ["tcp/127.0.0.1:7447"], "--connect", help="Zenoh endpoint of the controller, repeatable."
+    ),
+    robot: str = typer.Option("sim", "--robot", help="Robot name of the keys omnisurf/<NAME>/."),
+    host: str = typer.Option("127.0.0.1", "--host", help="Web server address (no auth: local)."),
+    port: int = typer.Option(8080, "--port", min=1, max=65535, help="Web server port."),
+) -> None:
+    """Runs the browser operator console (viser) joined to a controller over Zenoh, until
+    SIGINT or SIGTERM."""
+    import logging
+    import signal
+    import threading
+
+    from console.app import ConsoleApp
+    from transport.errors import TransportError
+
+    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    stop = threading.Event()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.set())
+    try:
+        app_ = ConsoleApp(connect, robot, host, port)
+    except (TransportError, OSError, ValueError) as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2) from None
+    typer.echo(f"omnisurf console at {app_.url}, controller {connect}; Ctrl-C stops", err=True)
+    try:
+        app_.run(stop)
+    except TransportError as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2) from None
+
+
+@app.command("demo")
+def demo(
+    port: int = typer.Option(8080, "--port", min=1, max=65535, help="Console web port."),
+    no_browser: bool = typer.Option(False, "--no-browser", help="Do not open a browser."),
+) -> None:
+    """Starts a simulated controller and a console joined to it; Ctrl-C stops both."""
+    import logging
+
+    from console.demo import run_demo
+
+    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    raise typer.Exit(run_demo(port=port, open_browser=not no_browser))

@@ -1,0 +1,64 @@
+"""Headless commands: run, ablate and the controller benchmark."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from omnisurf_cli.app import app, bench_app, load_or_exit, run_with_progress
+
+
+@bench_app.command("controller")
+def bench_controller(
+    ticks: int = typer.Option(20_000, min=100, help="Timed ticks."),
+) -> None:
+    """Times the full control-law step() at 9 DOF (target p99 <= 200 us)."""
+    import json
+
+    from bench.controller_tick import run
+
+    typer.echo(json.dumps(run(ticks=ticks)))
+
+
+@app.command("run")
+def run(
+    scenario: Path = typer.Argument(..., exists=True, dir_okay=False, help="Scenario TOML file."),
+    out: Path = typer.Option(..., "--out", help="Output directory (created)."),
+    seed: int | None = typer.Option(None, "--seed", help="Disturbance seed (replaces the file's)."),
+    set_: list[str] = typer.Option([], "--set", help="Override a key: key=value (TOML value)."),
+) -> None:
+    """Runs a scenario headless in lockstep; writes metrics.json, plots and the log into OUT."""
+    import json
+
+    from sim.headless import run_scenario, write_outputs
+
+    sc = load_or_exit(scenario, set_, seed)
+    result = run_with_progress(sc, run_scenario)
+    metrics = write_outputs(result, out)
+    typer.echo(json.dumps(metrics, indent=2))
+    typer.echo(f"wrote {out}/metrics.json, plots and log", err=True)
+
+
+@app.command("ablate")
+def ablate(
+    scenario: Path = typer.Argument(..., exists=True, dir_okay=False, help="Scenario TOML file."),
+    out: Path = typer.Option(..., "--out", help="Output directory (created)."),
+    seed: int | None = typer.Option(None, "--seed", help="Disturbance seed (replaces the file's)."),
+    set_: list[str] = typer.Option([], "--set", help="Override a key: key=value (TOML value)."),
+) -> None:
+    """Runs a scenario with and without the paper's base shaping and with W (12); writes
+    OUT/ablation.json and prints the table."""
+    from sim.ablation import ablate as run_ablation
+    from sim.ablation import format_table
+    from sim.headless import run_scenario
+
+    load_or_exit(scenario, set_, seed)  # refuse a bad file before any run
+    results = run_ablation(
+        scenario,
+        out,
+        lambda sc, name: run_with_progress(sc, run_scenario, label=name),
+        set_,
+        seed,
+    )
+    typer.echo(format_table(results))

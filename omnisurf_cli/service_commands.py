@@ -1,0 +1,302 @@
+"""Service commands: the headless controller and the simulated robot gateway."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from omnisurf_cli.app import app
+
+
+@app.command("controller")
+def controller(
+    target: str = typer.Option(
+        "sim", "--target", help="Robot to drive: sim (MuJoCo world) or ros (zenoh-bridge-ros2dds)."
+    ),
+    scenario: Path | None = typer.Option(
+        None,
+        "--scenario",
+        exists=True,
+        dir_okay=False,
+        help="Scenario TOML of the simulated world (default: scenarios/pipe_brushing.toml).",
+    ),
+    robot: str = typer.Option("sim", "--robot", help="Robot name of the keys omnisurf/<NAME>/."),
+    listen: list[str] = typer.Option(
+        [],
+        "--listen",
+        help="Zenoh endpoint to listen on, repeatable (default, with no --connect or "
+        "--zenoh-config: tcp/127.0.0.1:7447).",
+    ),
+    connect: list[str] = typer.Option([], "--connect", help="Zenoh endpoint to connect to."),
+    zenoh_config: Path | None = typer.Option(
+        None, "--zenoh-config", exists=True, dir_okay=False, help="Zenoh JSON5 config file."
+    ),
+    config: Path | None = typer.Option(
+        None, "--config", exists=True, dir_okay=False, help="Controller parameters TOML."
+    ),
+    namespace: str = typer.Option(
+        "", "--namespace", help="--target ros: the bridge's namespace option (keys NS/...)."
+    ),
+    joint_prefix: str = typer.Option(
+        "", "--joint-prefix", help="--target ros: prefix of the arm joint names."
+    ),
+    wrench_is_reaction: bool = typer.Option(
+        False,
+        "--wrench-is-reaction",
+        help="--target ros: the driver's wrench is what the tool applies (negate it).",
+    ),
+    stale_after: float = typer.Option(
+        0.010,
+        "--stale-after",
+        min=0.001,
+        help="--target ros: joint states or wrench older than this [s] and --stale-ticks "
+        "ticks are a fault.",
+    ),
+    stale_ticks: int = typer.Option(
+        5, "--stale-ticks", min=1, help="--target ros: see --stale-after."
+    ),
+    odom_stale_after: float = typer.Option(
+        0.1,
+        "--odom-stale-after",
+        min=0.01,
+        help="--target ros: odometry older than this [s] is a fault.",
+    ),
+) -> None:
+    """Runs the controller service: the 500 Hz control loop served over Zenoh until SIGINT or
+    SIGTERM (then it retracts if in contact, stops and exits 0)."""
+    import logging
+    import signal
+    import sys
+    import threading
+
+    from controller.errors import ParameterError
+    from sim.errors import SimError
+    from transport.errors import TransportError
+    from transport.keys import check_name
+    from transport.service import ControllerService
+    from transport.session import open_session
+    from transport.sim_target import DEFAULT_SCENARIO, build_sim_target
+
+    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    if target == "ros":
+        _controller_ros(
+            robot,
+            listen,
+            connect,
+            zenoh_config,
+            config,
+            namespace,
+            joint_prefix,
+            wrench_is_reaction,
+            stale_after,
+            stale_ticks,
+            odom_stale_after,
+        )
+        return
+    if target != "sim":
+        typer.echo(f"error: --target {target!r}: allowed sim or ros", err=True)
+        raise typer.Exit(2)
+    if not (listen or connect or zenoh_config):
+        listen = ["tcp/127.0.0.1:7447"]
+    try:
+        check_name("robot name", robot)
+        sim = build_sim_target(scenario or DEFAULT_SCENARIO, config)
+        session = open_session(listen=listen, connect=connect, config_file=zenoh_config)
+    except (SimError, ParameterError, TransportError, ValueError) as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2) from None
+    stop = threading.Event()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.set())
+    # The loop thread shares the GIL with Zenoh callbacks and the publishers: hand it over
+    # sooner than the default 5 ms so a waiting 2 ms tick is not held up by another thread.
+    sys.setswitchinterval(0.0005)
+    service = ControllerService(
+        sim.loop, session, robot, mjcf=sim.mjcf, scenario_toml=sim.scenario_toml, target="sim"
+    )
+    try:
+        service.start()
+        typer.echo(
+            f"omnisurf controller {service.controller_id}: robot {robot!r}, target sim, "
+            f"listen {listen}, connect {connect}; SIGINT or SIGTERM stops it",
+            err=True,
+        )
+        while not stop.wait(0.1) and not service.failed.is_set():
+            pass
+        service.stop()
+    finally:
+        session.close()
+    if service.failed.is_set():
+        typer.echo(f"error: the control loop stopped: {service.loop_error}", err=True)
+        raise typer.Exit(1)
+    stats = sim.loop.stats
+    typer.echo(f"stopped after {stats.ticks} ticks, {stats.overruns} overruns", err=True)
+
+
+def _controller_ros(
+    robot: str,
+    listen: list[str],
+    connect: list[str],
+    zenoh_config: Path | None,
+    config: Path | None,
+    namespace: str,
+    joint_prefix: str,
+    wrench_is_reaction: bool,
+    stale_after: float,
+    stale_ticks: int,
+    odom_stale_after: float,
+) -> None:
+    """``controller --target ros``: the service on ``RosRobot``, one Zenoh session for the
+    bridge side and the console side."""
+    import logging
+    import signal
+    import sys
+    import threading
+    import time
+
+    from controller import description
+    from controller.configuration import RobotModel
+    from controller.errors import ParameterError
+    from controller.modes import Request
+    from controller.params import ControllerParams
+    from controller.tracker import SurfaceTracker
+    from transport.errors import TransportError
+    from transport.keys import RosTopics, check_name
+    from transport.ros_robot import RosControlLoop, RosRobot, RosRobotConfig
+    from transport.service import ControllerService
+    from transport.session import open_session
+    from transport.sim_target import load_params_file
+
+    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    if not (listen or connect or zenoh_config):
+        connect = ["tcp/127.0.0.1:7448"]
+    try:
+        check_name("robot name", robot)
+        params = ControllerParams()
+        if config is not None:
+            params = load_params_file(config, params)
+        topics = RosTopics(namespace=namespace)
+        session = open_session(listen=listen, connect=connect, config_file=zenoh_config)
+    except (ParameterError, TransportError, ValueError) as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2) from None
+    clock = time.monotonic
+    holder: dict[str, ControllerService] = {}
+
+    def on_fault(text: str) -> None:
+        loop.submit_request(Request.ESTOP)
+        if "service" in holder:
+            holder["service"].emit(text, "fault")
+
+    def on_clear(text: str) -> None:
+        if "service" in holder:
+            holder["service"].emit(f"{text}; reset to continue", "info")
+
+    cfg = RosRobotConfig(
+        topics=topics,
+        joint_prefix=joint_prefix,
+        wrench_is_reaction=wrench_is_reaction,
+        stale_after=stale_after,
+        stale_ticks=stale_ticks,
+        odom_stale_after=odom_stale_after,
+    )
+    ros = RosRobot(session, cfg, clock=clock, on_fault=on_fault, on_clear=on_clear)
+    model = RobotModel()
+    loop = RosControlLoop(SurfaceTracker(params, model), ros, clock=clock)
+    stop = threading.Event()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.set())
+    sys.setswitchinterval(0.0005)
+    service = None
+    try:
+        typer.echo(f"omnisurf controller: waiting for the robot on {connect or listen}", err=True)
+        while not ros.wait_ready(1.0):
+            if stop.is_set():
+                return
+        service = ControllerService(
+            loop,
+            session,
+            robot,
+            mjcf=Path(model.path or description.MJCF_PATH).read_text(),
+            target="ros",
+        )
+        holder["service"] = service
+        loop.on_event = service.emit
+        service.start()
+        typer.echo(
+            f"omnisurf controller {service.controller_id}: robot {robot!r}, target ros, "
+            f"namespace {namespace!r}, listen {listen}, connect {connect}; SIGINT or SIGTERM "
+            "stops it",
+            err=True,
+        )
+        while not stop.wait(0.1) and not service.failed.is_set():
+            pass
+        service.stop()
+    finally:
+        ros.close()
+        session.close()
+    if service is not None and service.failed.is_set():
+        typer.echo(f"error: the control loop stopped: {service.loop_error}", err=True)
+        raise typer.Exit(1)
+    stats = loop.stats
+    typer.echo(f"stopped after {stats.ticks} ticks, {stats.overruns} overruns", err=True)
+
+
+@app.command("sim-gateway")
+def sim_gateway(
+    scenario: Path | None = typer.Option(
+        None,
+        "--scenario",
+        exists=True,
+        dir_okay=False,
+        help="Scenario TOML of the simulated world (default: scenarios/pipe_brushing.toml).",
+    ),
+    listen: list[str] = typer.Option(
+        [], "--listen", help="Zenoh endpoint to listen on (default tcp/127.0.0.1:7448)."
+    ),
+    connect: list[str] = typer.Option([], "--connect", help="Zenoh endpoint to connect to."),
+    namespace: str = typer.Option("", "--namespace", help="The bridge namespace (keys NS/...)."),
+    joint_prefix: str = typer.Option("", "--joint-prefix", help="Arm joint name prefix."),
+) -> None:
+    """Runs the MuJoCo world in real time behind the keys zenoh-bridge-ros2dds shows for the
+    real robot (UR driver and Robotnik base topics) until SIGINT or SIGTERM."""
+    import logging
+    import signal
+    import threading
+
+    from sim.errors import SimError
+    from sim.scenario import load_scenario
+    from transport.errors import TransportError
+    from transport.keys import RosTopics
+    from transport.session import open_session
+    from transport.sim_gateway import GatewayConfig, SimGateway
+    from transport.sim_target import DEFAULT_SCENARIO
+
+    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    if not (listen or connect):
+        listen = ["tcp/127.0.0.1:7448"]
+    try:
+        sc = load_scenario(scenario or DEFAULT_SCENARIO)
+        cfg = GatewayConfig(topics=RosTopics(namespace=namespace), joint_prefix=joint_prefix)
+        session = open_session(listen=listen, connect=connect)
+    except (SimError, TransportError, ValueError) as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2) from None
+    stop = threading.Event()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.set())
+    gateway = SimGateway(sc, session, cfg)
+    try:
+        gateway.start()
+        typer.echo(
+            f"omnisurf sim-gateway: {sc.name}, namespace {namespace!r}, listen {listen}, "
+            f"connect {connect}; SIGINT or SIGTERM stops it",
+            err=True,
+        )
+        while not stop.wait(0.1) and gateway.alive():
+            pass
+    finally:
+        gateway.stop()
+        session.close()
+    typer.echo(f"sim-gateway stopped after {gateway.periods} periods", err=True)
