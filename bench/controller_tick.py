@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import gc
 import json
+import os
 import time
 
 import numpy as np
@@ -24,7 +25,13 @@ from controller.tracker import SurfaceTracker, TrackerState
 from sim.ideal_plane import SpringPlane
 
 
-def run(ticks: int = 20_000, warmup: int = 2_000) -> dict[str, object]:
+def run(ticks: int = 20_000, warmup: int = 2_000, pin_cpu: bool = True) -> dict[str, object]:
+    """Runs the benchmark; ``pin_cpu`` keeps the process on one core (as a real-time control
+    loop would be), which removes migrations from the tail."""
+    cpu = None
+    if pin_cpu and hasattr(os, "sched_setaffinity"):
+        cpu = max(os.sched_getaffinity(0))
+        os.sched_setaffinity(0, {cpu})
     robot = RobotModel()
     tracker = SurfaceTracker(ControllerParams(), robot)
     world = SpringPlane(robot, np.array([-1.0, 0.0, 0.0]))
@@ -96,6 +103,7 @@ def run(ticks: int = 20_000, warmup: int = 2_000) -> dict[str, object]:
             float(np.percentile(pin_us, 50) / np.percentile(tick_us, 50)), 3
         ),
         "target_p99_us": 200.0,
+        "pinned_cpu": cpu,
         "final_mode": str(result.mode),
     }
 

@@ -65,8 +65,9 @@ class ConsoleApp:
                 self.plot.add(state)
                 if self.link.description is None and now >= next_description:
                     next_description = now + DESCRIPTION_RETRY
-                    if self.link.fetch_description(timeout=0.5) is not None:
-                        self.view.set_robot(self.link.description.mjcf)
+                    description = self.link.fetch_description(timeout=0.5)
+                    if description is not None:
+                        self.view.set_robot(description.mjcf)
                 if now >= next_plot:
                     next_plot = now + 1.0 / PLOT_HZ
                     self.plot.redraw()

@@ -14,7 +14,7 @@ from __future__ import annotations
 import logging
 import threading
 import time
-from typing import Any
+from typing import Any, TypedDict
 
 import viser
 
@@ -27,7 +27,18 @@ RELEASE_AFTER = 0.2  # no hold callback for this long counts as released [s]
 TOOL_MAX = 0.1  # tool speed slider range [m/s]
 BASE_MAX = 0.2  # base speed slider range [m/s]
 YAW_MAX = 0.3  # yaw rate slider range [rad/s]
-RASTER = {"width": 0.3, "step_over": 0.03, "passes": 8, "speed": 0.05}
+
+
+class RasterParams(TypedDict):
+    """``ControllerLink.send_raster`` arguments ([m], [m], count, [m/s])."""
+
+    width: float
+    step_over: float
+    passes: int
+    speed: float
+
+
+RASTER: RasterParams = {"width": 0.3, "step_over": 0.03, "passes": 8, "speed": 0.05}
 
 
 class Controls:

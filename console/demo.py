@@ -68,9 +68,12 @@ def run_demo(port: int = 8080, host: str = "127.0.0.1", open_browser: bool = Tru
         )
         if open_browser:
             webbrowser.open(app.url)
-        watcher = threading.Thread(
-            target=lambda: (child.wait(), stop.set()), name="demo-child", daemon=True
-        )
+
+        def watch_child() -> None:
+            child.wait()
+            stop.set()
+
+        watcher = threading.Thread(target=watch_child, name="demo-child", daemon=True)
         watcher.start()
         app.run(stop)
     finally:

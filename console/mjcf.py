@@ -139,7 +139,11 @@ def _geom(el: ET.Element) -> Geom | None:
         T[:3, :3] = np.column_stack([x, np.cross(z, x), z])
         T[:3, 3] = (a + b) / 2
         size = (size[0], length / 2)
-    return Geom(kind, tuple(size), T, (*rgba, 1.0)[:4] if len(rgba) == 3 else tuple(rgba))
+    if len(rgba) == 3:
+        color = (rgba[0], rgba[1], rgba[2], 1.0)
+    else:
+        color = (rgba[0], rgba[1], rgba[2], rgba[3])
+    return Geom(kind, tuple(size), T, color)
 
 
 def parse_bodies(xml_text: str) -> list[Body]:

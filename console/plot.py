@@ -29,7 +29,7 @@ class ForcePlot:
             series=(
                 uplot.Series(label="t [s]"),
                 uplot.Series(label="measured [N]", stroke="#d62728", width=2),
-                uplot.Series(label="setpoint [N]", stroke="#1f77b4", width=1, dash=[6, 4]),
+                uplot.Series(label="setpoint [N]", stroke="#1f77b4", width=1, dash=(6, 4)),
             ),
             title="Pressing force",
             scales={"x": uplot.Scale(time=False), "y": uplot.Scale(auto=True)},

@@ -85,14 +85,20 @@ class SceneView:
             self._body_frames.append(frame)
             for k, g in enumerate(body.geoms):
                 name = f"/robot/b{i}_{body.name}/g{k}"
-                pose = {"position": g.T[:3, 3], "wxyz": mjcf.matrix_wxyz(g.T[:3, :3])}
+                position = g.T[:3, 3]
+                wxyz = mjcf.matrix_wxyz(g.T[:3, :3])
                 color = _rgb(g.rgba)
                 if g.kind == "box":
-                    scene.add_box(name, color, tuple(2 * s for s in g.size[:3]), **pose)
+                    dims = (2 * g.size[0], 2 * g.size[1], 2 * g.size[2])
+                    scene.add_box(name, color, dims, wxyz=wxyz, position=position)
                 elif g.kind == "sphere":
-                    scene.add_icosphere(name, g.size[0], color, subdivisions=2, **pose)
+                    scene.add_icosphere(
+                        name, g.size[0], color, subdivisions=2, wxyz=wxyz, position=position
+                    )
                 else:
-                    scene.add_cylinder(name, g.size[0], 2 * g.size[1], color, **pose)
+                    scene.add_cylinder(
+                        name, g.size[0], 2 * g.size[1], color, wxyz=wxyz, position=position
+                    )
                     if g.kind == "capsule":
                         for sign in (-1.0, 1.0):
                             end = g.T[:3, 3] + sign * g.size[1] * g.T[:3, 2]

@@ -401,7 +401,12 @@ class RosRobot:
             self._base_pub.put(codec.encode(self._base_msg(np.zeros(3))))
         except Exception as exc:
             log.debug("ros robot: final zero failed: %s", exc)
-        for entity in [*self._subs, self._arm_pub, self._base_pub]:
+        entities: list[zenoh.Subscriber[Any] | zenoh.Publisher] = [
+            *self._subs,
+            self._arm_pub,
+            self._base_pub,
+        ]
+        for entity in entities:
             try:
                 entity.undeclare()
             except Exception as exc:

@@ -153,8 +153,11 @@ class SimGateway:
 
     def _on_arm(self, sample: Any) -> None:
         msg, reason = codec.decode_safe(sample.payload, t.FLOAT64_MULTI_ARRAY)
-        if msg is None or len(msg.data) != 6:
-            self._refuse(reason or f"arm command of {len(msg.data)} values: allowed 6")
+        if msg is None:
+            self._refuse(reason)
+            return
+        if len(msg.data) != 6:
+            self._refuse(f"arm command of {len(msg.data)} values: allowed 6")
             return
         with self._lock:
             self._arm_in = (np.asarray(msg.data, dtype=float), time.monotonic())
