@@ -21,6 +21,19 @@ def bench_controller(
     typer.echo(json.dumps(run(ticks=ticks)))
 
 
+@bench_app.command("transport")
+def bench_transport(
+    seconds: float = typer.Option(60.0, min=5.0, help="Measured streaming time [s]."),
+) -> None:
+    """Operator-command-to-state latency, state rate and loop overruns across two processes
+    over Zenoh on loopback (targets: p99 <= 5 ms, state >= 50 Hz)."""
+    import json
+
+    from bench.transport_latency import run
+
+    typer.echo(json.dumps(run(seconds=seconds)))
+
+
 @app.command("run")
 def run(
     scenario: Path = typer.Argument(..., exists=True, dir_okay=False, help="Scenario TOML file."),
