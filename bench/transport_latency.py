@@ -71,7 +71,8 @@ def run(seconds: float = 60.0, toggle_period: float = 0.25) -> dict[str, Any]:
             **qos.OPERATOR.publisher_options(),
         )
         deadline = time.monotonic() + 20.0
-        while not (states and status and pub.matching_status.matching):
+        # matching_status is an object (always truthy): read .matching (FACTS.md)
+        while not (states and status and getattr(pub.matching_status, "matching", False)):
             if time.monotonic() > deadline:
                 raise RuntimeError("the controller did not come up within 20 s")
             time.sleep(0.01)
