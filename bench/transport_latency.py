@@ -2,8 +2,10 @@
 in its own process, a console-like client in this one, real Zenoh on loopback.
 
 - operator-command-to-applied latency: from the put of an OperatorCommand with a new base value
-  to the first controller state showing that value as the operator's base command (the state is
-  a 50 Hz decimation of the 500 Hz loop, so this includes up to one 20 ms state period);
+  to the first controller state showing that value as the operator's base command. The service
+  runs with its state at 500 Hz here (``--state-rate 500``), one state per control tick, so the
+  figure is the command's trip, the wait for the next tick and the state's trip back (an upper
+  bound of command → applied);
 - the achieved state rate; the loop's overruns and tick timing from its status.
 
 Prints one JSON line.
@@ -28,7 +30,9 @@ from transport.session import free_tcp_endpoint, open_session
 ROBOT = "sim"
 
 
-def run(seconds: float = 60.0, toggle_period: float = 0.25) -> dict[str, Any]:
+def run(
+    seconds: float = 60.0, toggle_period: float = 0.25, state_rate: float = 500.0
+) -> dict[str, Any]:
     endpoint = free_tcp_endpoint()
     service = subprocess.Popen(
         [
@@ -128,6 +132,7 @@ def run(seconds: float = 60.0, toggle_period: float = 0.25) -> dict[str, Any]:
             "command_to_state_latency_p99_ms": round(float(np.percentile(lat_ms, 99)), 2),
             "latency_samples": len(latencies),
             "state_rate_hz": round((len(got) - 1) / span, 1),
+            "state_rate_requested_hz": state_rate,
             "loop_ticks": int(last.ticks) if last else None,
             "loop_overruns": int(last.overruns) if last else None,
             "loop_rate_hz": round(float(last.loop_rate_hz), 1) if last else None,

@@ -19,6 +19,7 @@ import viser
 from console.controls import Controls
 from console.link import ControllerLink
 from console.plot import ForcePlot
+from console.security import secure_viser_server
 from console.view import SceneView
 
 log = logging.getLogger(__name__)
@@ -37,13 +38,24 @@ class ConsoleApp:
         robot: robot name of the keys ``omnisurf/<robot>/``.
         host: address the web server binds (127.0.0.1 by default: viser has no auth).
         port: web server port.
+        credential: token the browser must present (required beyond loopback); see
+            ``console.security``.
+        allowed_origins: further accepted websocket origins, e.g. ``http://robot-pc:8080``.
     """
 
     def __init__(
-        self, connect: list[str], robot: str = "sim", host: str = "127.0.0.1", port: int = 8080
+        self,
+        connect: list[str],
+        robot: str = "sim",
+        host: str = "127.0.0.1",
+        port: int = 8080,
+        credential: str | None = None,
+        allowed_origins: list[str] | None = None,
     ) -> None:
+        self.server: viser.ViserServer = secure_viser_server(
+            host, port, credential, allowed_origins or (), label="omnisurf console"
+        )
         self.link = ControllerLink(robot, connect)
-        self.server = viser.ViserServer(host=host, port=port, label="omnisurf console")
         self.server.gui.configure_theme(control_width="large")
         self.server.initial_camera.position = (2.2, -2.4, 1.8)  # odom [m], robot at the origin
         self.server.initial_camera.look_at = (0.5, 0.0, 0.7)

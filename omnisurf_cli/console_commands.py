@@ -13,8 +13,19 @@ def console(
         ["tcp/127.0.0.1:7447"], "--connect", help="Zenoh endpoint of the controller, repeatable."
     ),
     robot: str = typer.Option("sim", "--robot", help="Robot name of the keys omnisurf/<NAME>/."),
-    host: str = typer.Option("127.0.0.1", "--host", help="Web server address (no auth: local)."),
+    host: str = typer.Option(
+        "127.0.0.1", "--host", help="Web server address; beyond loopback needs --credential."
+    ),
     port: int = typer.Option(8080, "--port", min=1, max=65535, help="Web server port."),
+    credential: str | None = typer.Option(
+        None,
+        "--credential",
+        envvar="OMNISURF_CONSOLE_TOKEN",
+        help="Token the browser must present: open http://HOST:PORT/?token=TOKEN once.",
+    ),
+    allow_origin: list[str] = typer.Option(
+        [], "--allow-origin", help="Further accepted page origin, e.g. http://robot-pc:8080."
+    ),
 ) -> None:
     """Runs the browser operator console (viser) joined to a controller over Zenoh, until
     SIGINT or SIGTERM."""
@@ -30,7 +41,7 @@ def console(
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.set())
     try:
-        app_ = ConsoleApp(connect, robot, host, port)
+        app_ = ConsoleApp(connect, robot, host, port, credential, allow_origin)
     except (TransportError, OSError, ValueError) as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(2) from None

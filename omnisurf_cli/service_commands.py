@@ -62,6 +62,9 @@ def controller(
         min=0.01,
         help="--target ros: odometry older than this [s] is a fault.",
     ),
+    state_rate: float = typer.Option(
+        50.0, "--state-rate", min=10.0, max=500.0, help="Controller state publication rate [Hz]."
+    ),
 ) -> None:
     """Runs the controller service: the 500 Hz control loop served over Zenoh until SIGINT or
     SIGTERM (then it retracts if in contact, stops and exits 0)."""
@@ -113,7 +116,13 @@ def controller(
     # sooner than the default 5 ms so a waiting 2 ms tick is not held up by another thread.
     sys.setswitchinterval(0.0005)
     service = ControllerService(
-        sim.loop, session, robot, mjcf=sim.mjcf, scenario_toml=sim.scenario_toml, target="sim"
+        sim.loop,
+        session,
+        robot,
+        mjcf=sim.mjcf,
+        scenario_toml=sim.scenario_toml,
+        target="sim",
+        state_decimation=max(1, round(500.0 / state_rate)),
     )
     try:
         service.start()

@@ -7,7 +7,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -25,6 +25,9 @@ from sim.robot import SimRobot
 from sim.run_log import AutoSegment, RunLog
 from sim.scenario import Scenario, TrajectorySpec
 from sim.world import build_world
+
+if TYPE_CHECKING:
+    from transport.recorder import TickRecorder
 
 ProgressCallback = Callable[[float, float], None]  # (simulated seconds done, total)
 
@@ -49,8 +52,10 @@ def run_scenario(
     scenario: Scenario,
     on_progress: ProgressCallback | None = None,
     robot_model: RobotModel | None = None,
+    recorder: TickRecorder | None = None,
 ) -> RunResult:
-    """Runs a scenario to its end in lockstep and returns the log."""
+    """Runs a scenario to its end in lockstep and returns the log; ``recorder`` (e.g.
+    ``transport.recorder.headless_recorder``) records every tick, closed by ``write_outputs``."""
     world = build_world(
         scenario.surfaces,
         timestep=scenario.timestep,
@@ -88,6 +93,8 @@ def run_scenario(
         feedback = loop.last_feedback
         assert feedback is not None
         log.record(feedback, result, robot, op.base, loop.tracker.params.force_setpoint)
+        if recorder is not None:
+            recorder.tick_sim(i, robot, feedback, result, op, loop.tracker.params.force_setpoint)
         if result.mode is Mode.AUTO and segment_start is None:
             segment_start = feedback.stamp
         elif result.mode is not Mode.AUTO and segment_start is not None:
@@ -110,8 +117,11 @@ def _segment(start: float, end: float, spec: TrajectorySpec | None) -> AutoSegme
     return AutoSegment(start=start, end=end, trajectory=info)
 
 
-def write_outputs(result: RunResult, out: Path) -> dict[str, float | int | list[str] | None]:
-    """Writes metrics.json, the log and the plots into ``out``; returns the metrics."""
+def write_outputs(
+    result: RunResult, out: Path, recorder: TickRecorder | None = None
+) -> dict[str, float | int | list[str] | None]:
+    """Writes metrics.json, the log and the plots into ``out`` (and closes ``recorder`` into
+    ``out/session.mcap``); returns the metrics."""
     import json
 
     from sim.metrics import compute_metrics
@@ -128,6 +138,8 @@ def write_outputs(result: RunResult, out: Path) -> dict[str, float | int | list[
     (out / "scenario.toml").write_text(result.scenario.source)
     result.log.save(out)
     write_plots(result.log, out, title=result.scenario.name)
+    if recorder is not None:
+        recorder.close_into(out / "session.mcap")
     return metrics
 
 
