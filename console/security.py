@@ -236,5 +236,5 @@ def secure_viser_server(
             f"viser {viser.__version__}: the websocket Origin check could not be installed"
         )
     _neutralise_share(server, policy)
-    server.omnisurf_policy = policy  # type: ignore[attr-defined]
+    server.omnisurf_policy = policy
     return server

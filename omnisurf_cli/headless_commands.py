@@ -75,3 +75,21 @@ def ablate(
         seed,
     )
     typer.echo(format_table(results))
+
+
+recording_app = typer.Typer(help="Session recordings (MCAP, profile ros2).")
+app.add_typer(recording_app, name="recording")
+
+
+@recording_app.command("info")
+def recording_info_command(
+    file: Path = typer.Argument(..., exists=True, dir_okay=False, help="An MCAP recording."),
+    as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON."),
+) -> None:
+    """Prints a recording's duration, channels (counts, rates) and metadata."""
+    import json
+
+    from transport.recording_reader import format_info, recording_info
+
+    info = recording_info(file)
+    typer.echo(json.dumps(info, indent=2) if as_json else format_info(info))
