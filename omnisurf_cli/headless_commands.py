@@ -40,17 +40,33 @@ def run(
     out: Path = typer.Option(..., "--out", help="Output directory (created)."),
     seed: int | None = typer.Option(None, "--seed", help="Disturbance seed (replaces the file's)."),
     set_: list[str] = typer.Option([], "--set", help="Override a key: key=value (TOML value)."),
+    record: bool = typer.Option(
+        True, "--record/--no-record", help="Record the session into OUT/session.mcap (MCAP)."
+    ),
 ) -> None:
-    """Runs a scenario headless in lockstep; writes metrics.json, plots and the log into OUT."""
+    """Runs a scenario headless in lockstep; writes metrics.json, plots, the log and the recorded
+    session into OUT."""
     import json
 
     from sim.headless import run_scenario, write_outputs
 
     sc = load_or_exit(scenario, set_, seed)
-    result = run_with_progress(sc, run_scenario)
-    metrics = write_outputs(result, out)
+    recorder = None
+    if record:
+        from transport.recorder import headless_recorder
+
+        out.mkdir(parents=True, exist_ok=True)
+        recorder = headless_recorder(out / "session.mcap.part", sc)
+
+    def runner(s, on_progress):  # noqa: ANN001, ANN202
+        return run_scenario(s, on_progress=on_progress, recorder=recorder)
+
+    result = run_with_progress(sc, runner)
+    metrics = write_outputs(result, out, recorder=recorder)
     typer.echo(json.dumps(metrics, indent=2))
-    typer.echo(f"wrote {out}/metrics.json, plots and log", err=True)
+    typer.echo(
+        f"wrote {out}/metrics.json, plots, log" + (" and session.mcap" if record else ""), err=True
+    )
 
 
 @app.command("ablate")

@@ -1,0 +1,138 @@
+"""Reading session recordings (MCAP, see ``transport.recorder``) with the ``mcap`` package."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from mcap.reader import make_reader
+from mcap.stream_reader import StreamReader
+
+
+def recording_info(path: str | Path) -> dict[str, Any]:
+    """A summary of a recording: duration, channels with counts and rates, metadata.
+
+    Reads the summary section when the file has one; a file without its footer (the process was
+    killed) is scanned with ``StreamReader`` instead (``complete`` is then False).
+
+    Returns:
+        ``{"path", "complete", "profile", "start_ns", "end_ns", "duration_s", "message_count",
+        "channels": [{"topic", "type", "encoding", "count", "rate_hz"}], "metadata": {name:
+        {key: value}}, "attachments": [name]}``; a rate is count / duration [Hz].
+    """
+    path = Path(path)
+    try:
+        info = _from_summary(path)
+    except Exception:  # no footer / summary: recover what is complete
+        info = _from_stream(path)
+    duration = max(0, info["end_ns"] - info["start_ns"]) / 1e9
+    info["duration_s"] = duration
+    for ch in info["channels"]:
+        ch["rate_hz"] = ch["count"] / duration if duration > 0 else 0.0
+    info["channels"].sort(key=lambda c: c["topic"])
+    info["path"] = str(path)
+    return info
+
+
+def _from_summary(path: Path) -> dict[str, Any]:
+    with path.open("rb") as f:
+        reader = make_reader(f)
+        header = reader.get_header()
+        summary = reader.get_summary()
+        if summary is None or summary.statistics is None:
+            raise ValueError("no summary")
+        stats = summary.statistics
+        channels = [
+            {
+                "topic": ch.topic,
+                "type": summary.schemas[ch.schema_id].name
+                if ch.schema_id in summary.schemas
+                else "",
+                "encoding": ch.message_encoding,
+                "count": stats.channel_message_counts.get(cid, 0),
+            }
+            for cid, ch in summary.channels.items()
+        ]
+        metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
+        attachments = [a.name for a in summary.attachment_indexes]
+    return {
+        "complete": True,
+        "profile": header.profile,
+        "start_ns": stats.message_start_time,
+        "end_ns": stats.message_end_time,
+        "message_count": stats.message_count,
+        "channels": channels,
+        "metadata": metadata,
+        "attachments": attachments,
+    }
+
+
+def _from_stream(path: Path) -> dict[str, Any]:
+    from mcap.records import Attachment, Channel, Header, Message, Metadata, Schema
+
+    profile = ""
+    schemas: dict[int, str] = {}
+    channels: dict[int, dict[str, Any]] = {}
+    metadata: dict[str, dict[str, str]] = {}
+    attachments: list[str] = []
+    start, end, total = 0, 0, 0
+    with path.open("rb") as f:
+        try:
+            for record in StreamReader(f).records:
+                if isinstance(record, Message):
+                    ch = channels.get(record.channel_id)
+                    if ch is not None:
+                        ch["count"] += 1
+                    start = record.log_time if total == 0 else min(start, record.log_time)
+                    end = max(end, record.log_time)
+                    total += 1
+                elif isinstance(record, Channel):
+                    channels[record.id] = {
+                        "topic": record.topic,
+                        "type": schemas.get(record.schema_id, ""),
+                        "encoding": record.message_encoding,
+                        "count": 0,
+                    }
+                elif isinstance(record, Schema):
+                    schemas[record.id] = record.name
+                elif isinstance(record, Metadata):
+                    metadata[record.name] = dict(record.metadata)
+                elif isinstance(record, Attachment):
+                    attachments.append(record.name)
+                elif isinstance(record, Header):
+                    profile = record.profile
+        except Exception:  # truncated in the middle of a record: keep what was read
+            pass
+    return {
+        "complete": False,
+        "profile": profile,
+        "start_ns": start,
+        "end_ns": end,
+        "message_count": total,
+        "channels": list(channels.values()),
+        "metadata": metadata,
+        "attachments": attachments,
+    }
+
+
+def format_info(info: dict[str, Any]) -> str:
+    """The text ``omnisurf recording info`` prints."""
+    lines = [
+        f"file:      {info['path']}{'' if info['complete'] else '  (no footer: recovered)'}",
+        f"profile:   {info['profile']}",
+        f"duration:  {info['duration_s']:.3f} s",
+        f"messages:  {info['message_count']}",
+        "channels:",
+    ]
+    for ch in info["channels"]:
+        lines.append(
+            f"  {ch['topic']:<42} {ch['type']:<36} {ch['count']:>8}  {ch['rate_hz']:8.1f} Hz"
+        )
+    for name, data in info["metadata"].items():
+        lines.append(f"metadata {name}:")
+        for key, value in data.items():
+            text = value if len(value) <= 80 else value[:77] + "..."
+            lines.append(f"  {key}: {text}")
+    if info["attachments"]:
+        lines.append(f"attachments: {', '.join(info['attachments'])}")
+    return "\n".join(lines)
