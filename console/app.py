@@ -41,6 +41,7 @@ class ConsoleApp:
         credential: token the browser must present (required beyond loopback); see
             ``console.security``.
         allowed_origins: further accepted websocket origins, e.g. ``http://robot-pc:8080``.
+        zenoh_config: a full Zenoh config file (TLS, credentials: docs/deployment.md).
     """
 
     def __init__(
@@ -51,11 +52,12 @@ class ConsoleApp:
         port: int = 8080,
         credential: str | None = None,
         allowed_origins: list[str] | None = None,
+        zenoh_config: str | None = None,
     ) -> None:
         self.server: viser.ViserServer = secure_viser_server(
             host, port, credential, allowed_origins or (), label="omnisurf console"
         )
-        self.link = ControllerLink(robot, connect)
+        self.link = ControllerLink(robot, connect, config_file=zenoh_config)
         self.server.gui.configure_theme(control_width="large")
         self.server.initial_camera.position = (2.2, -2.4, 1.8)  # odom [m], robot at the origin
         self.server.initial_camera.look_at = (0.5, 0.0, 0.7)

@@ -69,9 +69,11 @@ class ControllerLink:
         connect: list[str],
         console_id: str | None = None,
         on_state: Callable[[Any], None] | None = None,
+        config_file: str | None = None,
     ) -> None:
         self.robot = keys.check_name("robot name", robot)
         self.connect = list(connect)
+        self.config_file = config_file
         self.console_id = keys.check_name(
             "console id", console_id or f"console-{os.getpid()}-{secrets.token_hex(2)}"
         )
@@ -96,7 +98,7 @@ class ControllerLink:
 
     def open(self) -> None:
         """Opens the session (peer, connecting to the controller) and declares every key."""
-        s = self._session = open_session(connect=self.connect)
+        s = self._session = open_session(connect=self.connect, config_file=self.config_file)
         r = self.robot
         self._declared += [
             s.declare_subscriber(keys.state(r), self._on_state),

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import typer
 
 from omnisurf_cli.app import app
@@ -26,6 +28,9 @@ def console(
     allow_origin: list[str] = typer.Option(
         [], "--allow-origin", help="Further accepted page origin, e.g. http://robot-pc:8080."
     ),
+    zenoh_config: Path | None = typer.Option(
+        None, "--zenoh-config", exists=True, dir_okay=False, help="A full Zenoh config file."
+    ),
 ) -> None:
     """Runs the browser operator console (viser) joined to a controller over Zenoh, until
     SIGINT or SIGTERM."""
@@ -41,7 +46,15 @@ def console(
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.set())
     try:
-        app_ = ConsoleApp(connect, robot, host, port, credential, allow_origin)
+        app_ = ConsoleApp(
+            connect,
+            robot,
+            host,
+            port,
+            credential,
+            allow_origin,
+            zenoh_config=str(zenoh_config) if zenoh_config else None,
+        )
     except (TransportError, OSError, ValueError) as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(2) from None

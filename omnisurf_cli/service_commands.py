@@ -267,6 +267,9 @@ def sim_gateway(
     connect: list[str] = typer.Option([], "--connect", help="Zenoh endpoint to connect to."),
     namespace: str = typer.Option("", "--namespace", help="The bridge namespace (keys NS/...)."),
     joint_prefix: str = typer.Option("", "--joint-prefix", help="Arm joint name prefix."),
+    zenoh_config: Path | None = typer.Option(
+        None, "--zenoh-config", exists=True, dir_okay=False, help="A full Zenoh config file."
+    ),
 ) -> None:
     """Runs the MuJoCo world in real time behind the keys zenoh-bridge-ros2dds shows for the
     real robot (UR driver and Robotnik base topics) until SIGINT or SIGTERM."""
@@ -283,12 +286,12 @@ def sim_gateway(
     from transport.sim_target import DEFAULT_SCENARIO
 
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
-    if not (listen or connect):
+    if not (listen or connect or zenoh_config):
         listen = ["tcp/127.0.0.1:7448"]
     try:
         sc = load_scenario(scenario or DEFAULT_SCENARIO)
         cfg = GatewayConfig(topics=RosTopics(namespace=namespace), joint_prefix=joint_prefix)
-        session = open_session(listen=listen, connect=connect)
+        session = open_session(listen=listen, connect=connect, config_file=zenoh_config)
     except (SimError, TransportError, ValueError) as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(2) from None

@@ -41,10 +41,10 @@ def session_config(
     listen: Sequence[str] = (),
     connect: Sequence[str] = (),
     config_file: str | Path | None = None,
-    mode: str = "peer",
+    mode: str | None = None,
     *,
-    multicast_scouting: bool | None = False,
-    gossip: bool | None = False,
+    multicast_scouting: bool | None = None,
+    gossip: bool | None = None,
 ) -> zenoh.Config:
     """The Zenoh configuration ``open_session`` uses.
 
@@ -53,15 +53,18 @@ def session_config(
             exactly these (none: no listener); with one, a non-empty list replaces the file's.
         connect: endpoints to connect to, same rules.
         config_file: a Zenoh JSON5 configuration file read first (TLS, access control ...).
-        mode: ``peer``, ``client`` or ``router``.
-        multicast_scouting: ``scouting/multicast/enabled``; None leaves the file's (or Zenoh's)
-            value.
-        gossip: ``scouting/gossip/enabled``; None leaves it.
+        mode: ``peer``, ``client`` or ``router``; None: the config file's mode, else ``peer``.
+        multicast_scouting: ``scouting/multicast/enabled``; None: the file's value, else off.
+        gossip: ``scouting/gossip/enabled``; None: the file's value, else off.
 
     Raises:
         SessionError: bad mode, endpoint syntax or config file.
     """
-    if mode not in MODES:
+    if config_file is None:
+        mode = mode or "peer"
+        multicast_scouting = bool(multicast_scouting)
+        gossip = bool(gossip)
+    if mode is not None and mode not in MODES:
         raise SessionError(f"mode {mode!r}: allowed {', '.join(MODES)}")
     listen_eps = _check_endpoints("listen", listen)
     connect_eps = _check_endpoints("connect", connect)
@@ -71,7 +74,7 @@ def session_config(
         config = zenoh.Config.from_file(str(config_file)) if config_file else zenoh.Config()
     except zenoh.ZError as exc:
         raise SessionError(f"Zenoh config file {config_file}: {_clean(exc)}") from exc
-    settings: list[tuple[str, object]] = [("mode", mode)]
+    settings: list[tuple[str, object]] = [("mode", mode)] if mode is not None else []
     if config_file is None or listen_eps:
         settings.append(("listen/endpoints", listen_eps))
     if config_file is None or connect_eps:
@@ -92,10 +95,10 @@ def open_session(
     listen: Sequence[str] = (),
     connect: Sequence[str] = (),
     config_file: str | Path | None = None,
-    mode: str = "peer",
+    mode: str | None = None,
     *,
-    multicast_scouting: bool | None = False,
-    gossip: bool | None = False,
+    multicast_scouting: bool | None = None,
+    gossip: bool | None = None,
 ) -> zenoh.Session:
     """Opens a Zenoh session (arguments as ``session_config``).
 
@@ -122,7 +125,7 @@ def open_session(
                 "this machine, e.g. tcp/127.0.0.1:0 for any free port)"
             ) from exc
         raise SessionError(
-            f"cannot open a Zenoh {mode} session (listen {list(listen)}, connect "
+            f"cannot open a Zenoh {mode or 'configured'} session (listen {list(listen)}, connect "
             f"{list(connect)}): {reason}"
         ) from exc
 

@@ -1,0 +1,242 @@
+"""The multi-host deployment of docs/deployment.md on loopback: a hub router with TLS,
+user/password authentication and access control, built from the ``deploy/*.json5`` templates
+with certificates from ``deploy/make_certs.sh``; real Zenoh sessions in this process."""
+
+from __future__ import annotations
+
+import queue
+import shutil
+import statistics
+import subprocess
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+import pytest
+import zenoh
+
+from transport.session import free_tcp_endpoint
+
+ROOT = Path(__file__).resolve().parents[2]
+DEPLOY = ROOT / "deploy"
+TEMPLATE_DIR = "/etc/omnisurf/zenoh"
+TEMPLATE_HUB = "robot-hub.lan:7447"
+ARM_KEY = "forward_velocity_controller/commands"
+BASE_KEY = "robot/robotnik_base_control/cmd_vel"
+OPERATOR_KEY = "omnisurf/sim/cmd/operator"
+STATE_KEY = "omnisurf/sim/state"
+PASSWORDS = {"controller": "ctl-secret", "console": "con-secret", "bridge": "brg-secret"}
+
+pytestmark = pytest.mark.skipif(shutil.which("openssl") is None, reason="needs openssl")
+
+
+class Hub:
+    """The running router and what a client config needs.
+
+    Attributes:
+        certs: the directory make_certs.sh filled.
+        port: the router's TLS port on 127.0.0.1.
+        router: the router session.
+    """
+
+    def __init__(self, certs: Path, port: int, router: zenoh.Session) -> None:
+        self.certs = certs
+        self.port = port
+        self.router = router
+
+    def config(
+        self, node: str, *, user: str | None = None, password: str | None = None, ca: str = "ca"
+    ) -> zenoh.Config:
+        """A client config from ``deploy/<node>.json5``.
+
+        Args:
+            node: ``controller``, ``console`` or ``bridge``.
+            user: the login (default: the node's own).
+            password: the password (default: the right one of ``user``).
+            ca: the CA file stem in ``certs`` (``""``: no CA certificate at all).
+        """
+        text = (DEPLOY / f"{node}.json5").read_text()
+        text = text.replace(TEMPLATE_HUB, f"localhost:{self.port}")
+        text = text.replace(TEMPLATE_DIR, str(self.certs))
+        user = user or node
+        text = text.replace(f'user: "{node}"', f'user: "{user}"')
+        text = text.replace(f"CHANGE-ME-{node}", password or PASSWORDS[user])
+        if ca != "ca":
+            text = text.replace(f"{self.certs}/ca.pem", f"{self.certs}/{ca}.pem" if ca else "")
+        config = zenoh.Config.from_json5(text)
+        if not ca:
+            config.insert_json5("transport/link/tls", "{}")
+        return config
+
+
+@pytest.fixture(scope="module")
+def hub(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Hub]:
+    certs = tmp_path_factory.mktemp("certs")
+    subprocess.run(
+        [str(DEPLOY / "make_certs.sh"), str(certs)], check=True, capture_output=True, timeout=30
+    )
+    assert not (certs / "ca.srl").exists()
+    (certs / "users.txt").write_text("".join(f"{u}:{p}\n" for u, p in PASSWORDS.items()))
+    port = int(free_tcp_endpoint().rsplit(":", 1)[1])
+    text = (DEPLOY / "router.json5").read_text()
+    text = text.replace("tls/0.0.0.0:7447", f"tls/127.0.0.1:{port}")
+    text = text.replace(TEMPLATE_DIR, str(certs))
+    router = zenoh.open(zenoh.Config.from_json5(text))
+    try:
+        yield Hub(certs, port, router)
+    finally:
+        router.close()
+
+
+def _wait(predicate: Callable[[], bool], timeout: float = 5.0) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        time.sleep(0.01)
+    return predicate()
+
+
+def _open_connected(config: zenoh.Config) -> zenoh.Session:
+    session = zenoh.open(config)
+    if not _wait(lambda: bool(list(session.info.routers_zid())), 5.0):
+        session.close()
+        raise AssertionError("the session did not reach the router")
+    return session
+
+
+def _isolated_or_refused(config: zenoh.Config) -> str:
+    """``"refused"`` when open() raises, ``"isolated"`` when it opens without a router."""
+    try:
+        session = zenoh.open(config)
+    except zenoh.ZError:
+        return "refused"
+    try:
+        time.sleep(1.0)
+        routers = list(session.info.routers_zid())
+        peers = list(session.info.peers_zid())
+        return "isolated" if not routers and not peers else f"connected {routers} {peers}"
+    finally:
+        session.close()
+
+
+def test_make_certs_issues_every_node(hub: Hub) -> None:
+    for name in ("router", "controller", "console", "bridge"):
+        out = subprocess.run(
+            [
+                "openssl",
+                "verify",
+                "-CAfile",
+                str(hub.certs / "ca.pem"),
+                str(hub.certs / f"{name}.pem"),
+            ],
+            capture_output=True,
+            text=True,
+            check=False,
+        )
+        assert out.returncode == 0, out.stdout + out.stderr
+        assert (hub.certs / f"{name}.key").stat().st_mode & 0o077 == 0
+
+
+def test_controller_puts_on_robot_keys_console_only_on_cmd(hub: Hub) -> None:
+    bridge = controller = console = None
+    try:
+        bridge = _open_connected(hub.config("bridge"))
+        controller = _open_connected(hub.config("controller"))
+        console = _open_connected(hub.config("console"))
+        robot_rx: queue.Queue[tuple[str, bytes]] = queue.Queue()
+        ctl_rx: queue.Queue[tuple[str, bytes]] = queue.Queue()
+        for key in (ARM_KEY, BASE_KEY):
+            bridge.declare_subscriber(
+                key, lambda s: robot_rx.put((str(s.key_expr), s.payload.to_bytes()))
+            )
+        controller.declare_subscriber(
+            "omnisurf/*/cmd/**", lambda s: ctl_rx.put((str(s.key_expr), s.payload.to_bytes()))
+        )
+
+        # (a) the controller's arm and base commands reach the robot side.
+        arm = controller.declare_publisher(ARM_KEY)
+        base = controller.declare_publisher(BASE_KEY)
+        assert _wait(lambda: arm.matching_status.matching and base.matching_status.matching)
+        for i in range(3):
+            arm.put(f"arm {i}")
+            base.put(f"base {i}")
+        got = {robot_rx.get(timeout=2.0) for _ in range(6)}
+        assert got == {(ARM_KEY, f"arm {i}".encode()) for i in range(3)} | {
+            (BASE_KEY, f"base {i}".encode()) for i in range(3)
+        }
+
+        # (b) the console's put on the same robot key is dropped at the router ...
+        for _ in range(5):
+            console.put(ARM_KEY, b"console arm")
+            console.put(BASE_KEY, b"console base")
+            time.sleep(0.05)
+        with pytest.raises(queue.Empty):
+            robot_rx.get(timeout=1.0)
+        # ... and its operator command reaches the controller.
+        op = console.declare_publisher(OPERATOR_KEY)
+        assert _wait(lambda: op.matching_status.matching)
+        for i in range(3):
+            op.put(f"op {i}")
+        assert [ctl_rx.get(timeout=2.0) for _ in range(3)] == [
+            (OPERATOR_KEY, f"op {i}".encode()) for i in range(3)
+        ]
+        assert robot_rx.empty()
+    finally:
+        for s in (console, controller, bridge):
+            if s is not None:
+                s.close()
+
+
+def test_console_receives_state_and_round_trip(hub: Hub) -> None:
+    controller = console = None
+    try:
+        controller = _open_connected(hub.config("controller"))
+        console = _open_connected(hub.config("console"))
+        state = controller.declare_publisher(STATE_KEY)
+        controller.declare_subscriber(OPERATOR_KEY, lambda s: state.put(s.payload.to_bytes()))
+        echoes: queue.Queue[bytes] = queue.Queue()
+
+        def on_sample(sample: zenoh.Sample) -> None:
+            if str(sample.key_expr) == STATE_KEY:  # not the console's own operator puts
+                echoes.put(sample.payload.to_bytes())
+
+        console.declare_subscriber("omnisurf/**", on_sample)
+        op = console.declare_publisher(OPERATOR_KEY)
+        assert _wait(lambda: op.matching_status.matching and state.matching_status.matching)
+        rtts = []
+        for i in range(200):
+            t0 = time.perf_counter()
+            op.put(str(i))
+            assert echoes.get(timeout=2.0) == str(i).encode()
+            rtts.append(time.perf_counter() - t0)
+        median_ms = statistics.median(rtts) * 1e3
+        print(f"round trip console -> router -> controller -> console: median {median_ms:.3f} ms")
+        assert median_ms < 20.0
+    finally:
+        for s in (console, controller):
+            if s is not None:
+                s.close()
+
+
+def test_client_without_or_with_another_ca_cannot_connect(hub: Hub) -> None:
+    other = hub.certs / "other"
+    subprocess.run(
+        [str(DEPLOY / "make_certs.sh"), str(other)], check=True, capture_output=True, timeout=30
+    )
+    shutil.copy(other / "ca.pem", hub.certs / "other_ca.pem")
+    assert _isolated_or_refused(hub.config("console", ca="")) in ("refused", "isolated")
+    assert _isolated_or_refused(hub.config("console", ca="other_ca")) in ("refused", "isolated")
+
+
+@pytest.mark.parametrize(
+    ("user", "password"), [("console", "wrong"), ("controller", PASSWORDS["console"])]
+)
+def test_wrong_password_is_rejected(hub: Hub, user: str, password: str) -> None:
+    # The templates' client mode: open() raises.
+    with pytest.raises(zenoh.ZError):
+        zenoh.open(hub.config("console", user=user, password=password)).close()
+    # In peer mode open() succeeds and the node sits isolated.
+    config = hub.config("console", user=user, password=password)
+    config.insert_json5("mode", '"peer"')
+    assert _isolated_or_refused(config) == "isolated"
