@@ -20,6 +20,7 @@ from console.controls import Controls
 from console.link import ControllerLink
 from console.plot import ForcePlot
 from console.security import secure_viser_server
+from console.tuning import TuningPanel
 from console.view import SceneView
 
 log = logging.getLogger(__name__)
@@ -62,6 +63,7 @@ class ConsoleApp:
         self.server.initial_camera.position = (2.2, -2.4, 1.8)  # odom [m], robot at the origin
         self.server.initial_camera.look_at = (0.5, 0.0, 0.7)
         self.controls = Controls(self.server, self.link)
+        self.tuning = TuningPanel(self.server, self.link)
         self.plot = ForcePlot(self.server)
         self.view = SceneView(self.server)
         self.url = f"http://{host}:{self.server.get_port()}"
@@ -82,6 +84,8 @@ class ConsoleApp:
                     description = self.link.fetch_description(timeout=0.5)
                     if description is not None:
                         self.view.set_robot(description.mjcf)
+                        self.view.set_surfaces(description.scenario_toml)
+                        self.tuning.set_params(description.params_toml)
                 if now >= next_plot:
                     next_plot = now + 1.0 / PLOT_HZ
                     self.plot.redraw()

@@ -3,7 +3,8 @@ frame, the tool axis, the contact-force arrow and the trace of recent contact po
 force.
 
 All poses come from the ControllerState (joint positions, contact pose, contact wrench); the
-geometry from the RobotDescription's MJCF, parsed by ``console.mjcf``.
+geometry from the RobotDescription's MJCF, parsed by ``console.mjcf``; the scenario's surfaces
+from its scenario TOML, parsed by ``console.surfaces``.
 """
 
 from __future__ import annotations
@@ -15,13 +16,14 @@ from typing import Any
 import numpy as np
 import viser
 
-from console import mjcf
+from console import mjcf, surfaces
 
 log = logging.getLogger(__name__)
 
 TRACE_POINTS = 600  # contact points kept in the trace
 FORCE_SCALE = 0.005  # arrow length per newton [m/N]
 TOOL_AXIS_LENGTH = 0.25  # drawn length of the tool axis behind the contact point [m]
+SURFACE_COLOR = (170, 180, 195)
 
 
 def _rgb(rgba: tuple[float, ...]) -> tuple[int, int, int]:
@@ -50,6 +52,8 @@ class SceneView:
         self._body_frames: list[Any] = []
         self._trace: deque[tuple[float, float, float, float]] = deque(maxlen=TRACE_POINTS)
         self._last_tick = -1
+        self.surface_notes: list[str] = []
+        self._surface_nodes: list[Any] = []
         scene = server.scene
         scene.add_grid("/ground", width=6.0, height=6.0, cell_size=0.25)
         self.contact = scene.add_frame(
@@ -109,6 +113,32 @@ class SceneView:
                                 subdivisions=2,
                                 position=end,
                             )
+
+    def set_surfaces(self, scenario_toml: str) -> list[surfaces.Shape]:
+        """Draws the scenario's surfaces (once, on description); returns what was drawn.
+
+        What cannot be drawn (a ``mesh`` surface, a malformed table) is logged and kept in
+        ``surface_notes``.
+        """
+        for node in self._surface_nodes:
+            node.remove()
+        self._surface_nodes = []
+        shapes, self.surface_notes = surfaces.parse_scenario(scenario_toml or "")
+        for note in self.surface_notes:
+            log.info("console view: %s", note)
+        scene = self.server.scene
+        for shape in shapes:
+            node = scene.add_mesh_simple(
+                f"/surfaces/s{shape.index}_{shape.kind}",
+                shape.vertices,
+                shape.faces,
+                color=SURFACE_COLOR,
+                side="double",
+                wxyz=shape.wxyz,
+                position=shape.position,
+            )
+            self._surface_nodes.append(node)
+        return shapes
 
     def update(self, state: Any) -> None:
         """Poses the robot and the contact drawings from one ControllerState."""

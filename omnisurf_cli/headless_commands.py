@@ -109,3 +109,75 @@ def recording_info_command(
 
     info = recording_info(file)
     typer.echo(json.dumps(info, indent=2) if as_json else format_info(info))
+
+
+@recording_app.command("export")
+def recording_export_command(
+    file: Path = typer.Argument(..., exists=True, dir_okay=False, help="An MCAP recording."),
+    csv_dir: Path = typer.Option(..., "--csv", help="Folder of the CSV files (created)."),
+    topic: list[str] = typer.Option([], "--topic", help="Only this topic, repeatable."),
+) -> None:
+    """Writes one CSV per channel into DIR: log_time_s, then the flattened fields (nested with
+    '.', arrays as name[i])."""
+    from transport.recording_export import export_csv, stderr_progress
+
+    exports = export_csv(file, csv_dir, topics=topic or None, progress=stderr_progress())
+    typer.echo("", err=True)
+    for ex in exports:
+        typer.echo(f"{ex.path}  {ex.topic}  {ex.rows} rows, {len(ex.columns)} columns")
+
+
+@app.command("replay")
+def replay_command(
+    file: Path = typer.Argument(..., exists=True, dir_okay=False, help="An MCAP recording."),
+    speed: float = typer.Option(1.0, "--speed", min=0.01, help="Time scale (2: twice as fast)."),
+    start: float = typer.Option(0.0, "--start", min=0.0, help="Skip the first T seconds [s]."),
+    connect: list[str] = typer.Option([], "--connect", help="Zenoh endpoint to connect to."),
+    listen: list[str] = typer.Option(
+        [],
+        "--listen",
+        help="Zenoh endpoint to listen on, repeatable (default, with no --connect: "
+        "tcp/127.0.0.1:7447, where a console connects by default).",
+    ),
+    robot: str = typer.Option("sim", "--robot", help="Robot name of the keys omnisurf/<NAME>/."),
+    robot_feedback: bool = typer.Option(
+        False,
+        "--robot-feedback",
+        help="Also publish /joint_states and the wrench on the bridge keys (a controller on the "
+        "network would take them for its robot's).",
+    ),
+    wait: float = typer.Option(
+        5.0, "--wait", min=0.0, help="Wait up to S seconds for a subscriber of the state key."
+    ),
+) -> None:
+    """Republishes a recorded session on Zenoh at its recorded timing (state, events), as a
+    controller would; never publishes commands."""
+    from transport.errors import TransportError
+    from transport.replay import format_stats, replay
+    from transport.session import open_session
+
+    if not listen and not connect:
+        listen = ["tcp/127.0.0.1:7447"]
+    try:
+        session = open_session(listen=listen, connect=connect)
+    except TransportError as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2) from None
+    try:
+        stats = replay(
+            file,
+            session,
+            robot=robot,
+            speed=speed,
+            start_s=start,
+            robot_feedback=robot_feedback,
+            wait_subscriber_s=wait,
+        )
+    except TransportError as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2) from None
+    except KeyboardInterrupt:
+        raise typer.Exit(130) from None
+    finally:
+        session.close()
+    typer.echo(format_stats(stats), err=True)
