@@ -1,0 +1,203 @@
+"""The console's "Tuning" panel: a few controller parameters, changed live.
+
+The inputs are filled from the RobotDescription's parameters (``params_toml``). "Apply" sends
+one ParameterChange (``cmd/params``) with the dotted keys whose value differs from the
+parameters last read (``admittance.mass = 1.2``, ``weights = "shared_base"``, ...); the
+controller checks the whole change and accepts or refuses it all (it needs this console to
+hold the lease). The panel shows ``accepted`` or the controller's reason, and after an accepted
+change reads the description again so the inputs show what is in force.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+import tomllib
+from dataclasses import dataclass
+from typing import Any
+
+import viser
+
+from console.link import QUERY_TIMEOUT, ControllerLink, Reply
+from transport import codec, keys, qos
+from transport import msgtypes as t
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True, slots=True)
+class Field:
+    """One number input: dotted parameter key, element of a list value (or None), label, step."""
+
+    key: str
+    element: int | None
+    label: str
+    step: float
+
+
+FIELDS = (
+    Field("admittance.mass", None, "Admittance mass [kg]", 0.05),
+    Field("admittance.damping", None, "Admittance damping [N·s/m]", 1.0),
+    Field("alignment.gain_ref", None, "Alignment gain_ref [rad/s/N·m]", 0.1),
+    Field("base.normal_speed_limit", None, "Base v_zLim [m/s]", 0.005),
+    Field("base.acceleration_limit", 0, "Base a_lim x [m/s²]", 0.05),
+    Field("base.acceleration_limit", 1, "Base a_lim y [m/s²]", 0.05),
+    Field("base.acceleration_limit", 2, "Base a_lim yaw [rad/s²]", 0.05),
+    Field("force_setpoint", None, "Force setpoint [N]", 0.5),
+)
+
+WEIGHTS_KEY = "weights"
+PRESETS = {  # dropdown option -> the preset name the controller takes
+    "operator_base (eq. 11)": "operator_base",
+    "shared_base (eq. 12)": "shared_base",
+}
+CUSTOM = "custom (from the parameters)"  # weights that are neither preset: not sent
+
+
+def weights_option(weights: Any) -> str:
+    """The dropdown option of a weights diagonal: operator_base is [1e8] * 3 + [1] * 6,
+    shared_base [100] * 3 + [1] * 6; anything else is custom."""
+    try:
+        w = [float(x) for x in weights]
+    except (TypeError, ValueError):
+        return CUSTOM
+    if len(w) == 9 and w[3:] == [1.0] * 6:
+        if w[:3] == [1e8] * 3:
+            return "operator_base (eq. 11)"
+        if w[:3] == [100.0] * 3:
+            return "shared_base (eq. 12)"
+    return CUSTOM
+
+
+def lookup(table: dict[str, Any], dotted: str) -> Any:
+    """``table["a"]["b"]`` for ``"a.b"``; KeyError when absent."""
+    value: Any = table
+    for part in dotted.split("."):
+        value = value[part]
+    return value
+
+
+def send_parameters(
+    link: ControllerLink, overrides: dict[str, Any], timeout: float = QUERY_TIMEOUT
+) -> Reply:
+    """One ParameterChange query on ``cmd/params``; the Reply of its ParameterReply."""
+    msg = codec.parameter_change_to_msg(
+        overrides,
+        stamp=time.monotonic(),
+        seq=link._next_seq(),  # the link's own sequence: the controller's gate checks it
+        console_id=link.console_id,
+    )
+    return link._query(
+        keys.params(link.robot),
+        codec.encode(msg),
+        t.PARAMETER_CHANGE,
+        t.PARAMETER_REPLY,
+        qos.PARAMS,
+        timeout,
+    )
+
+
+class TuningPanel:
+    """The "Tuning" folder of one viser server.
+
+    Args:
+        server: the viser server.
+        link: the controller link the changes go through.
+    """
+
+    def __init__(self, server: viser.ViserServer, link: ControllerLink) -> None:
+        self.link = link
+        self.params: dict[str, Any] | None = None  # the parameters last read
+        self.result = ""
+        self._lock = threading.Lock()  # one apply at a time
+        gui = server.gui
+        with gui.add_folder("Tuning", expand_by_default=False):
+            self.inputs = [gui.add_number(f.label, 0.0, step=f.step, disabled=True) for f in FIELDS]
+            self.weights = gui.add_dropdown(
+                "W (weights)", [*PRESETS, CUSTOM], initial_value=CUSTOM, disabled=True
+            )
+            self.apply_button = gui.add_button("Apply", disabled=True)
+            self.message = gui.add_markdown("waiting for the controller's parameters")
+        self.apply_button.on_click(lambda _: self.apply())
+
+    def input(self, key: str, element: int | None = None) -> Any:
+        """The number input of ``key`` (and list ``element``)."""
+        for f, handle in zip(FIELDS, self.inputs, strict=True):
+            if f.key == key and f.element == element:
+                return handle
+        raise KeyError(key if element is None else f"{key}[{element}]")
+
+    def set_params(self, params_toml: str) -> None:
+        """Fills the inputs from the description's parameters (TOML text)."""
+        try:
+            params = tomllib.loads(params_toml)
+            values = [_field_value(params, f) for f in FIELDS]
+        except (tomllib.TOMLDecodeError, KeyError, IndexError, TypeError, ValueError) as exc:
+            log.warning("console tuning: cannot read the parameters: %s", exc)
+            self._show(f"cannot read the controller's parameters: {exc}")
+            return
+        self.params = params
+        for handle, value in zip(self.inputs, values, strict=True):
+            handle.value = value
+            handle.disabled = False
+        self.weights.value = weights_option(params.get(WEIGHTS_KEY))
+        self.weights.disabled = False
+        self.apply_button.disabled = False
+        if not self.result:
+            self._show("parameters as in force")
+
+    def changes(self) -> dict[str, Any]:
+        """The dotted-key overrides whose panel value differs from the parameters last read."""
+        if self.params is None:
+            return {}
+        out: dict[str, Any] = {}
+        lists: dict[str, list[float]] = {}
+        for f, handle in zip(FIELDS, self.inputs, strict=True):
+            value = float(handle.value)
+            if f.element is None:
+                if value != float(lookup(self.params, f.key)):
+                    out[f.key] = value
+            else:
+                current = lists.setdefault(f.key, [float(x) for x in lookup(self.params, f.key)])
+                current[f.element] = value
+        for key, values in lists.items():
+            if values != [float(x) for x in lookup(self.params, key)]:
+                out[key] = values
+        option = self.weights.value
+        if option in PRESETS and option != weights_option(self.params.get(WEIGHTS_KEY)):
+            out[WEIGHTS_KEY] = PRESETS[option]
+        return out
+
+    def apply(self) -> Reply | None:
+        """Sends the changes; shows and returns the outcome (None: nothing to send)."""
+        with self._lock:
+            overrides = self.changes()
+            if not overrides:
+                self._show("nothing changed")
+                return None
+            reply = send_parameters(self.link, overrides)
+            said = ", ".join(f"{k} = {v!r}" for k, v in overrides.items())
+            if reply.ok:
+                self._show(f"**accepted:** {said}")
+                description = self.link.fetch_description()
+                if description is not None:
+                    self.set_params(description.params_toml)
+            else:
+                self._show(f"**refused:** {reply.reason}")
+            log.info("console tuning: %s -> %s", said, "accepted" if reply.ok else reply.reason)
+            return reply
+
+    def _show(self, text: str) -> None:
+        self.result = text
+        if self.message.content != text:
+            self.message.content = text
+
+
+def _field_value(params: dict[str, Any], f: Field) -> float:
+    value = lookup(params, f.key)
+    if f.element is not None:
+        value = value[f.element]
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise TypeError(f"{f.key} = {value!r}: expected a number")
+    return float(value)
