@@ -1,0 +1,199 @@
+"""Recording tools: CSV export of a headless session and its replay on Zenoh at recorded timing."""
+
+from __future__ import annotations
+
+import csv
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("mcap")
+mcap_ros2_decoder = pytest.importorskip("mcap_ros2.decoder")
+
+from mcap.reader import make_reader  # noqa: E402
+
+from transport import codec, keys  # noqa: E402
+from transport import msgtypes as t  # noqa: E402
+from transport.recording_reader import recording_info  # noqa: E402
+from transport.replay import ReplayError, check_not_command, command_keys, routes  # noqa: E402
+from transport.session import free_tcp_endpoint, open_session  # noqa: E402
+
+REPO = Path(__file__).resolve().parents[2]
+ROBOT = "replaybot"
+
+
+@pytest.fixture(scope="module")
+def session_mcap(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    from sim.headless import run_scenario, write_outputs
+    from sim.scenario import load_scenario
+    from transport.recorder import headless_recorder
+
+    tmp = tmp_path_factory.mktemp("rec")
+    sc = load_scenario(REPO / "scenarios" / "flat_panel.toml", ["scenario.duration=2"])
+    rec = headless_recorder(tmp / "spool.mcap", sc)
+    write_outputs(run_scenario(sc, recorder=rec), tmp / "out", recorder=rec)
+    return tmp / "out" / "session.mcap"
+
+
+def _decoded(path: Path) -> dict[str, list]:
+    out: dict[str, list] = {}
+    with path.open("rb") as f:
+        reader = make_reader(f, decoder_factories=[mcap_ros2_decoder.DecoderFactory()])
+        for _s, channel, message, decoded in reader.iter_decoded_messages(log_time_order=True):
+            out.setdefault(channel.topic, []).append((message.log_time, decoded))
+    return out
+
+
+def _read_csv(path: Path) -> tuple[list[str], list[dict[str, str]]]:
+    with path.open(newline="") as f:
+        reader = csv.DictReader(f)
+        return list(reader.fieldnames or []), list(reader)
+
+
+def test_export_csv_rows_and_values(session_mcap: Path, tmp_path: Path) -> None:
+    from typer.testing import CliRunner
+
+    from omnisurf_cli.main import app
+
+    out = CliRunner().invoke(
+        app, ["recording", "export", str(session_mcap), "--csv", str(tmp_path)]
+    )
+    assert out.exit_code == 0, out.output
+    info = recording_info(session_mcap)
+    counts = {c["topic"]: c["count"] for c in info["channels"]}
+    files = {
+        "/omnisurf/state": "omnisurf_state.csv",
+        "/omnisurf/cmd/operator": "omnisurf_cmd_operator.csv",
+        "/joint_states": "joint_states.csv",
+        "/force_torque_sensor_broadcaster/wrench": "force_torque_sensor_broadcaster_wrench.csv",
+        "/robot/robotnik_base_control/cmd_vel": "robot_robotnik_base_control_cmd_vel.csv",
+        "/omnisurf/events": "omnisurf_events.csv",
+    }
+    assert set(files) == set(counts)
+    decoded = _decoded(session_mcap)
+    tables = {topic: _read_csv(tmp_path / name) for topic, name in files.items()}
+    for topic, (_cols, rows) in tables.items():
+        assert len(rows) == counts[topic] == len(decoded[topic]), topic
+
+    cols, rows = tables["/omnisurf/state"]
+    assert cols[:4] == ["log_time_s", "header.stamp.sec", "header.stamp.nanosec", "header.frame_id"]
+    for name in ("press_force", "wrench_contact.force.x", "joint_positions[8]", "tilt_estimate"):
+        assert name in cols
+    for i in (0, 517, len(rows) - 1):
+        log_time, msg = decoded["/omnisurf/state"][i]
+        row = rows[i]
+        assert float(row["log_time_s"]) == pytest.approx(log_time / 1e9, abs=1e-9)
+        assert int(row["header.stamp.nanosec"]) == msg.header.stamp.nanosec
+        assert int(row["tick"]) == msg.tick and row["mode"] == msg.mode
+        assert float(row["press_force"]) == msg.press_force  # repr: exact round trip
+        assert float(row["wrench_contact.force.x"]) == msg.wrench_contact.force.x
+        assert float(row["joint_positions[8]"]) == msg.joint_positions[8]
+        flags = [row[c] for c in cols if c.startswith("flags[") and row[c] != ""]
+        assert flags == list(msg.flags)
+
+    _cols, rows = tables["/joint_states"]
+    _, js = decoded["/joint_states"][300]
+    assert rows[300]["name[2]"] == js.name[2]
+    assert float(rows[300]["position[2]"]) == js.position[2]
+    _cols, rows = tables["/omnisurf/events"]
+    assert [r["text"] for r in rows] == [m.text for _, m in decoded["/omnisurf/events"]]
+
+
+def test_routes_never_reach_command_keys() -> None:
+    table = routes(ROBOT, robot_feedback=True)
+    assert table["/omnisurf/state"].key == keys.state(ROBOT)
+    assert table["/omnisurf/events"].key == keys.events(ROBOT)
+    assert "/omnisurf/cmd/operator" not in table
+    assert "/robot/robotnik_base_control/cmd_vel" not in table
+    assert set(routes(ROBOT)) == {"/omnisurf/state", "/omnisurf/events"}
+    for key in (
+        keys.operator(ROBOT),
+        keys.mode(ROBOT),
+        "omnisurf/*/cmd/**",
+        "**",
+        *command_keys(ROBOT),
+    ):
+        with pytest.raises(ReplayError):
+            check_not_command(key, ROBOT)
+
+
+def _replay_and_listen(path: Path, speed: float) -> tuple[list[tuple[float, int]], set[str], str]:
+    """Runs ``omnisurf replay`` in a subprocess connected to a session of this test; returns the
+    state samples' (arrival [s], header stamp [ns]), every key seen, and the replay's stderr."""
+    endpoint = free_tcp_endpoint()
+    session = open_session(listen=[endpoint])
+    arrivals: list[tuple[float, int]] = []
+    seen: set[str] = set()
+    lock = threading.Lock()
+
+    def on_state(sample: object) -> None:
+        now = time.perf_counter()
+        msg = codec.decode(bytes(sample.payload), t.CONTROLLER_STATE)  # type: ignore[attr-defined]
+        assert str(sample.encoding) == codec.encoding_of(t.CONTROLLER_STATE)  # type: ignore[attr-defined]
+        with lock:
+            arrivals.append((now, msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec))
+
+    def on_any(sample: object) -> None:
+        with lock:
+            seen.add(str(sample.key_expr))  # type: ignore[attr-defined]
+
+    subs = [
+        session.declare_subscriber(keys.state(ROBOT), on_state),
+        session.declare_subscriber("**", on_any),
+    ]
+    try:
+        proc = subprocess.run(
+            [sys.executable, "-m", "omnisurf_cli.main", "replay", str(path), "--speed", str(speed),
+             "--connect", endpoint, "--robot", ROBOT, "--robot-feedback", "--wait", "10"],
+            cwd=REPO, capture_output=True, text=True, timeout=60,
+        )  # fmt: skip
+        assert proc.returncode == 0, proc.stderr
+        time.sleep(0.2)  # the last samples in flight
+    finally:
+        for sub in subs:
+            sub.undeclare()
+        session.close()
+    return arrivals, seen, proc.stderr
+
+
+def _timing_error_ms(arrivals: list[tuple[float, int]], speed: float) -> np.ndarray:
+    """|arrival - recorded time / speed| per sample, after removing the median offset [ms]."""
+    arr = np.array([a for a, _ in arrivals])
+    log = np.array([s for _, s in arrivals], dtype=float) / 1e9 / speed
+    offset = arr - log
+    return np.abs(offset - np.median(offset)) * 1e3
+
+
+def test_replay_timing_count_and_speed(session_mcap: Path) -> None:
+    recorded = [log for log, _ in _decoded(session_mcap)["/omnisurf/state"]]
+
+    arrivals, seen, stderr = _replay_and_listen(session_mcap, 1.0)
+    assert [s for _, s in arrivals] == recorded  # every state, in order, with its stamp
+    assert seen == {keys.state(ROBOT), keys.events(ROBOT), "joint_states",
+                    "force_torque_sensor_broadcaster/wrench"}  # fmt: skip
+    err = _timing_error_ms(arrivals, 1.0)
+    gaps = np.diff([a for a, _ in arrivals]) * 1e3 - np.diff(recorded) / 1e6
+    span_1 = arrivals[-1][0] - arrivals[0][0]
+    print(
+        f"\nreplay speed 1.0: {len(arrivals)} states, timing |error| median {np.median(err):.3f} "
+        f"ms, p99 {np.percentile(err, 99):.3f} ms, max {err.max():.3f} ms; inter-arrival "
+        f"|error| median {np.median(np.abs(gaps)):.3f} ms, p99 "
+        f"{np.percentile(np.abs(gaps), 99):.3f} ms\n{stderr}"
+    )
+    assert np.median(err) < 3.0
+    recorded_span = (recorded[-1] - recorded[0]) / 1e9
+    assert span_1 == pytest.approx(recorded_span, abs=0.05)
+
+    arrivals, _seen, _ = _replay_and_listen(session_mcap, 2.0)
+    assert len(arrivals) == len(recorded)
+    span_2 = arrivals[-1][0] - arrivals[0][0]
+    err = _timing_error_ms(arrivals, 2.0)
+    print(f"replay speed 2.0: span {span_2:.3f} s (speed 1.0: {span_1:.3f} s), timing |error| "
+          f"median {np.median(err):.3f} ms, p99 {np.percentile(err, 99):.3f} ms")  # fmt: skip
+    assert span_2 == pytest.approx(span_1 / 2, rel=0.05)
+    assert np.median(err) < 3.0
