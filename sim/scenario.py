@@ -7,6 +7,7 @@ allowed; nothing is guessed.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 import tomllib
@@ -14,6 +15,8 @@ import typing
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+import tomli_w
 
 from controller.errors import ParameterError
 from controller.params import ControllerParams, from_dict, with_overrides
@@ -136,7 +139,8 @@ def load_scenario(
         if not isinstance(table["disturbances"], dict):
             raise ScenarioError("disturbances must be a table to take a seed")
         table["disturbances"]["seed"] = seed
-    return parse_scenario(table, base_dir=path.parent, source=_dump_source(text, overrides, seed))
+    source = _dump_source(table, path, overrides, seed)
+    return parse_scenario(table, base_dir=path.parent, source=source)
 
 
 def parse_scenario(table: dict[str, Any], base_dir: Path, source: str = "") -> Scenario:
@@ -345,11 +349,18 @@ def _trajectory(raw: Any, key: str) -> TrajectorySpec:
         raise ScenarioError(f"{key}: {exc}") from None
 
 
-def _dump_source(text: str, overrides: list[str] | None, seed: int | None) -> str:
-    lines = [text.rstrip(), ""]
-    if overrides or seed is not None:
-        lines.append("# applied on top of this file:")
-        lines += [f"# --set {o}" for o in overrides or []]
-        if seed is not None:
-            lines.append(f"# --seed {seed}")
-    return "\n".join(lines) + "\n"
+def _dump_source(
+    table: dict[str, Any], path: Path, overrides: list[str] | None, seed: int | None
+) -> str:
+    """The scenario as it runs: the file with its overrides and seed applied, as TOML, mesh
+    paths made absolute, so that it alone reproduces the run (``parse_scenario`` of it)."""
+    doc = copy.deepcopy(table)
+    for surface in doc.get("world", {}).get("surfaces", []):
+        if isinstance(surface, dict) and isinstance(surface.get("path"), str):
+            surface["path"] = str((path.parent / surface["path"]).resolve())
+    lines = [f"# {path.name}"]
+    lines += [f"# --set {o}" for o in overrides or []]
+    if seed is not None:
+        lines.append(f"# --seed {seed}")
+    lines.append("# (applied below)")
+    return "\n".join(lines) + "\n" + tomli_w.dumps(doc)

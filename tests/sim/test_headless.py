@@ -98,3 +98,21 @@ def test_other_surfaces_hold_contact_briefly(name):
     assert abs(force.mean() - 25.0) < 2.0
     assert not any(text.startswith("fault") for _, text in log.events)
     assert np.isfinite(log["press_true"]).all()
+
+
+def test_the_embedded_scenario_alone_reproduces_the_run_exactly(tmp_path):
+    """A run's scenario.toml (overrides and seed applied) gives the same metrics, bit for bit."""
+    import tomllib
+
+    from sim.scenario import parse_scenario
+
+    path = SCENARIOS / "flat_panel.toml"
+    first = load_scenario(path, ["scenario.duration=3", "controller.admittance.damping=80"], seed=5)
+    embedded = parse_scenario(tomllib.loads(first.source), base_dir=tmp_path, source=first.source)
+    assert embedded.controller == first.controller
+    assert embedded.disturbances == first.disturbances
+    a, b = run_scenario(first), run_scenario(embedded)
+    ma = compute_metrics(a.log, 0.02, 1.0, {})
+    mb = compute_metrics(b.log, 0.02, 1.0, {})
+    assert ma == mb and ma["time_in_contact_s"] > 0.5
+    np.testing.assert_array_equal(a.log["press_true"], b.log["press_true"])
