@@ -3,13 +3,14 @@ with a ScenarioError naming the key, the value and what is allowed. Loading only
 
 from __future__ import annotations
 
+import tomllib
 from pathlib import Path
 
 import pytest
 
 from controller.raster import RasterParams
 from controller.spiral import SpiralParams
-from sim.scenario import ScenarioError, load_scenario
+from sim.scenario import ScenarioError, load_scenario, parse_scenario
 from sim.surfaces import Plane
 
 SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
@@ -61,7 +62,10 @@ def test_every_shipped_scenario_loads(path: Path) -> None:
     assert scenario.surfaces
     times = [entry.t for entry in scenario.timeline]
     assert times == sorted(times)
-    assert path.read_text().rstrip() in scenario.source
+    # The source is the scenario as run, standalone: it parses back to the same scenario.
+    again = parse_scenario(tomllib.loads(scenario.source), base_dir=path.parent)
+    assert again.controller == scenario.controller and again.timeline == scenario.timeline
+    assert again.surfaces == scenario.surfaces and again.disturbances == scenario.disturbances
 
 
 def test_the_square_wave_switches_the_acceleration_limit_off_then_on() -> None:

@@ -1,0 +1,472 @@
+"""The controller service against hostile and broken input, over real Zenoh on loopback with the
+real MuJoCo world: junk on every key it subscribes to or answers, bad operator commands from the
+lease holder in contact, and a console process killed mid-stream (the deadman)."""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import zenoh
+
+from controller.raster import RasterParams
+from tests.transport.test_service import REPO, ROBOT, Console, Rig, _into_contact, _wait, rig
+from transport import codec, keys, qos
+from transport import msgtypes as t
+from transport.geometry import header
+from transport.msgtypes import msg_class
+from transport.validate import max_size
+
+__all__ = ["rig"]  # the fixture, imported from test_service
+
+INTRUDER = "intruder"
+N_RANDOM = 50  # random payloads per key
+
+
+# --- helpers --------------------------------------------------------------------------------
+
+
+def _junk(rng: np.random.Generator, valid: bytes, n: int = N_RANDOM) -> list[bytes]:
+    """``n`` random payloads: pure noise, a CDR header then noise, and bit-flipped ``valid``."""
+    out: list[bytes] = []
+    for i in range(n):
+        noise = rng.integers(0, 256, int(rng.integers(0, 700)), dtype=np.uint8).tobytes()
+        if i % 3 == 0:
+            out.append(noise)
+        elif i % 3 == 1:
+            out.append(codec.CDR_LE_HEADER + noise)
+        else:
+            flipped = bytearray(valid)
+            for _ in range(int(rng.integers(1, 4))):
+                pos = int(rng.integers(4, len(flipped)))  # keep the header: reach the decoder
+                flipped[pos] ^= 1 << int(rng.integers(0, 8))
+            out.append(bytes(flipped))
+    return out
+
+
+def _truncated(valid: bytes) -> list[bytes]:
+    return [valid[:0], valid[:3], valid[:4], valid[: len(valid) // 2], valid[:-1]]
+
+
+def _oversized(valid: bytes, type_name: str) -> bytes:
+    """A valid payload followed by zeros, one byte past the type's size limit."""
+    return valid + bytes(max_size(type_name) + 1 - len(valid))
+
+
+def _operator(
+    seq: int, base: tuple[float, float, float], console: str, tool: tuple[float, float] = (0, 0)
+) -> Any:
+    """An OperatorCommand (the builder passes NaN and inf through: only the receiver checks)."""
+    return codec.operator_command_to_msg(
+        tool, base, stamp=time.monotonic(), seq=seq, console_id=console
+    )
+
+
+def _get(session: zenoh.Session, key: str, payload: bytes, encoding: str | None) -> list[Any]:
+    """Every reply (ok or error) to one query; [] when none came within 2 s."""
+    opts: dict[str, Any] = {"payload": payload, "timeout": 2.0}
+    if encoding is not None:
+        opts["encoding"] = encoding
+    return list(session.get(key, **opts))
+
+
+def _reply_of(replies: list[Any], reply_type: str) -> Any:
+    assert len(replies) == 1, f"{len(replies)} replies"
+    assert replies[0].ok is not None, f"error reply: {replies[0].err}"
+    msg, reason = codec.decode_sample(replies[0].ok, reply_type)
+    assert msg is not None, reason
+    return msg
+
+
+def _base(s: Any) -> np.ndarray:
+    b = s.base_command
+    return np.array((b.linear.x, b.linear.y, b.angular.z))
+
+
+def _states_since(c: Console, since: float) -> list[Any]:
+    return [m for arrival, m in list(c.states) if arrival >= since]
+
+
+def _assert_alive(rig: Rig, c: Console) -> float:
+    """The service still runs: state at >= 40 Hz over 1.5 s, the loop ticking, nothing failed.
+
+    On an overloaded machine the 500 Hz loop itself may fall behind (its rate is in the status);
+    then the state must still keep up with every 10th tick (>= 90 % of loop rate / 10)."""
+    n_states, ticks = len(c.states), c.status[-1].ticks
+    time.sleep(1.5)
+    hz = (len(c.states) - n_states) / 1.5
+    loop_hz = (c.status[-1].ticks - ticks) / 1.5
+    if os.environ.get("ROBUST_DEBUG"):
+        print(f"DEBUG state {hz:.1f} Hz, loop {loop_hz:.0f} Hz, overruns {c.status[-1].overruns}")
+    assert loop_hz > 200.0, f"the loop ticks at {loop_hz:.0f} Hz"
+    assert hz >= min(40.0, 0.9 * loop_hz / rig.service.state_decimation), (
+        f"state at {hz:.1f} Hz after the abuse (loop {loop_hz:.0f} Hz)"
+    )
+    assert not rig.service.failed.is_set() and rig.service.loop_error is None
+    return hz
+
+
+def _no_service_errors(caplog: pytest.LogCaptureFixture) -> None:
+    bad = [
+        r.getMessage()
+        for r in caplog.records
+        if r.levelno >= logging.WARNING and r.name.startswith(("transport", "controller"))
+    ]
+    assert not bad, bad
+
+
+def _refused(rig: Rig) -> dict[str, int]:
+    return rig.service.status.refusals()
+
+
+# --- 1. junk on every key -------------------------------------------------------------------
+
+
+def test_junk_on_every_key_is_refused_counted_and_harmless(
+    rig: Rig, caplog: pytest.LogCaptureFixture
+) -> None:
+    caplog.set_level(logging.WARNING)
+    c = rig.console
+    s = c.session
+    rng = np.random.default_rng(20240607)
+    assert c.lease("acquire").accepted
+    c.stream((0.0, 0.0, 0.0))  # the holder keeps the lease through all of it
+    assert _wait(lambda: c.status[-1].lease_holder == "c1", 1.0)
+    params_before = c.description().params_toml
+    start = time.monotonic()
+    now = time.monotonic()
+
+    # Valid messages of each key, from a console without the lease.
+    op_valid = codec.encode(_operator(1, (0.5, 0.0, 0.0), INTRUDER))
+    mode_valid = codec.encode(
+        codec.mode_request_to_msg("approach", stamp=now, seq=1, console_id=INTRUDER)
+    )
+    lease_valid = codec.encode(
+        codec.lease_request_to_msg("acquire", stamp=now, seq=0, console_id=INTRUDER)
+    )
+    params_valid = codec.encode(
+        codec.parameter_change_to_msg(
+            {"force_setpoint": 20.0}, stamp=now, seq=0, console_id=INTRUDER
+        )
+    )
+    traj = RasterParams(width=0.2, step_over=0.03, passes=4, speed=0.05)
+    traj_valid = codec.encode(
+        codec.trajectory_request_to_msg(traj, stamp=now, seq=0, console_id=INTRUDER)
+    )
+    enc = codec.encoding_of
+
+    # --- cmd/operator (subscriber) ---
+    pub = s.declare_publisher(
+        keys.operator(ROBOT), congestion_control=zenoh.CongestionControl.BLOCK
+    )
+    before = _refused(rig)
+    sent: list[tuple[bytes, str | None]] = [(p, None) for p in _junk(rng, op_valid)]
+    sent += [(p, enc(t.OPERATOR_COMMAND)) for p in _truncated(op_valid)]
+    sent += [(_oversized(op_valid, t.OPERATOR_COMMAND), enc(t.OPERATOR_COMMAND))]
+    sent += [(mode_valid, enc(t.MODE_REQUEST)), (lease_valid, None)]  # the wrong type
+    for payload, encoding in sent:
+        if encoding is None:
+            pub.put(payload)
+        else:
+            s.put(keys.operator(ROBOT), payload, encoding=encoding)
+        time.sleep(0.001)
+    n_op = len(sent)
+    total = lambda: sum(_refused(rig).values()) - sum(before.values())  # noqa: E731
+    assert _wait(lambda: total() == n_op, 3.0), (total(), n_op, _refused(rig))
+    op_counts = {k: v - before.get(k, 0) for k, v in _refused(rig).items()}
+    assert op_counts.get("decode", 0) >= n_op - 20  # bit flips may decode: then "lease"
+    assert set(op_counts) <= {"decode", "lease"}, op_counts
+    _, reasons = rig.service.gate.snapshot()
+    assert reasons["decode"]
+    pub.undeclare()
+
+    # --- queryables: cmd/mode, cmd/params, cmd/lease answer every query with a refusal ---
+    answered: dict[str, int] = {}
+    queried = {
+        "mode": (mode_valid, t.MODE_REQUEST, t.MODE_REPLY, lease_valid, t.LEASE_REQUEST),
+        "params": (params_valid, t.PARAMETER_CHANGE, t.PARAMETER_REPLY, mode_valid, t.MODE_REQUEST),
+        "lease": (lease_valid, t.LEASE_REQUEST, t.LEASE_REPLY, params_valid, t.PARAMETER_CHANGE),
+    }
+    for name, (valid, req_type, reply_type, wrong, wrong_type) in queried.items():
+        key = getattr(keys, name)(ROBOT)
+        cases: list[tuple[bytes, str | None, str]] = [(p, None, "") for p in _junk(rng, valid)]
+        cases += [(p, enc(req_type), req_type) for p in _truncated(valid)]
+        cases += [(_oversized(valid, req_type), enc(req_type), f"at most {max_size(req_type)}")]
+        cases += [(wrong, enc(wrong_type), "wrong type"), (valid, enc(req_type), "console")]
+        for payload, encoding, words in cases:
+            reply = _reply_of(_get(s, key, payload, encoding), reply_type)
+            assert not reply.accepted and reply.reason, (name, reply)
+            assert words.lower() in reply.reason.lower(), (name, words, reply.reason)
+            if name == "mode":
+                assert reply.mode == "idle"
+            if name == "lease":
+                assert reply.holder == "c1"
+        answered[name] = len(cases)
+
+    # The holder's own bad parameter values: refused with the reason, nothing changes.
+    for bad, words in (
+        ({"force_setpoint": math.nan}, "force_setpoint"),
+        ({"force_setpoint": math.inf}, "force_setpoint"),
+        ({"force_setpoint": 1e6}, "force_setpoint"),
+        ({"operator_timeout": 1e9}, "operator_timeout"),
+        ({"admittance": 1.0}, "admittance"),
+        ({"dt": 0.001}, "dt"),
+    ):
+        reply = c.params(bad)
+        assert not reply.accepted and words in reply.reason, (bad, reply.reason)
+    # Values that are not TOML, keys that are not dotted names: refused at decode.
+    for keys_, values in ((["force_setpoint"], ["1 2"]), (["Force-Setpoint"], ["20.0"])):
+        msg = msg_class(t.PARAMETER_CHANGE)(
+            header=header(time.monotonic()),
+            seq=0,
+            keys=keys_,
+            values_toml=values,
+            console_id="c1",
+        )
+        reply = _reply_of(_get(s, keys.params(ROBOT), codec.encode(msg), None), t.PARAMETER_REPLY)
+        assert not reply.accepted and reply.reason
+    # An unknown mode request from the holder.
+    msg = codec.mode_request_to_msg("approach", stamp=time.monotonic(), seq=99, console_id="c1")
+    msg.request = "fly"
+    reply = _reply_of(_get(s, keys.mode(ROBOT), codec.encode(msg), None), t.MODE_REPLY)
+    assert not reply.accepted and "request = 'fly'" in reply.reason and reply.mode == "idle"
+
+    # --- description: answers any payload with the description ---
+    desc_cases = _junk(rng, mode_valid) + _truncated(mode_valid) + [mode_valid]
+    desc_cases.append(bytes(max_size(t.ROBOT_DESCRIPTION) + 1))
+    for payload in desc_cases:
+        d = _reply_of(_get(s, keys.description(ROBOT), payload, None), t.ROBOT_DESCRIPTION)
+        assert d.robot == ROBOT and "<mujoco" in d.mjcf
+    answered["description"] = len(desc_cases)
+    assert d.params_toml == params_before
+
+    # --- cmd/trajectory (subscriber): every refusal is a warn event ---
+    n_events = len(c.events)
+    bad_trajectories: list[tuple[bytes, str | None]] = [(p, None) for p in _junk(rng, traj_valid)]
+    bad_trajectories += [(p, enc(t.TRAJECTORY_REQUEST)) for p in _truncated(traj_valid)]
+    bad_trajectories += [(_oversized(traj_valid, t.TRAJECTORY_REQUEST), None)]
+    bad_trajectories += [(mode_valid, enc(t.MODE_REQUEST)), (traj_valid, None)]  # not holder
+    for speed, passes in ((math.nan, 4), (math.inf, 4), (1e6, 4), (0.05, 0), (-0.05, 4)):
+        msg = codec.trajectory_request_to_msg(traj, stamp=time.monotonic(), seq=0, console_id="c1")
+        msg.speed, msg.passes = speed, passes
+        bad_trajectories.append((codec.encode(msg), None))  # the holder's absurd ones
+    for payload, encoding in bad_trajectories:
+        opts = {} if encoding is None else {"encoding": encoding}
+        s.put(keys.trajectory(ROBOT), payload, **opts, **qos.TRAJECTORY.put_options())
+        time.sleep(0.001)
+
+    def refusals() -> list[str]:
+        new = c.events[n_events:]
+        return [e for e in new if "trajectory refused" in e or "(console 'c1')" in e]
+
+    assert _wait(lambda: len(refusals()) == len(bad_trajectories), 3.0), (
+        len(refusals()),
+        len(bad_trajectories),
+        c.events[n_events:][-5:],
+    )
+    assert not any("trajectory set" in e for e in c.events)
+
+    # --- the robot stayed safe, the service runs on ---
+    states = _states_since(c, start)
+    assert len(states) >= 10  # the whole barrage takes under a second
+    assert {m.mode for m in states} == {"idle"}, {m.mode for m in states}
+    assert max(np.abs(_base(m)).max() for m in states) == 0.0
+    assert all(m.fault == "none" for m in states)
+    assert c.description().params_toml == params_before
+    assert c.status[-1].lease_holder == "c1"
+    hz = _assert_alive(rig, c)
+    assert _wait(lambda: c.status[-1].operator_refused == sum(_refused(rig).values()), 1.0)
+    assert _wait(lambda: any("operator commands refused (decode)" in e for e in c.events), 2.0)
+    _no_service_errors(caplog)
+    print(
+        f"operator refusals {op_counts} of {n_op} sent; queries answered with a refusal "
+        f"{answered}; trajectory refusals {len(refusals())}; status operator_refused "
+        f"{c.status[-1].operator_refused}; state {hz:.0f} Hz afterwards"
+    )
+
+
+# --- 1b. bad operator commands from the lease holder, in contact ------------------------------
+
+
+def test_bad_operator_commands_from_the_holder_are_refused_in_teleop(
+    rig: Rig, caplog: pytest.LogCaptureFixture
+) -> None:
+    caplog.set_level(logging.WARNING)
+    c = rig.console
+    _into_contact(c)  # lease held, in teleop, streaming a zero base command
+    c.stop_stream()  # from here this thread numbers c1's commands itself
+    before = _refused(rig)
+    start = time.monotonic()
+    absurd: list[tuple[tuple[float, float, float], tuple[float, float]]] = []
+    for v in (math.nan, math.inf, -math.inf, 1e6, -1e6, 1e300):
+        absurd += [((v, 0.0, 0.0), (0.0, 0.0)), ((0.0, v, 0.0), (0.0, 0.0))]
+        absurd += [((0.0, 0.0, v), (0.0, 0.0)), ((0.0, 0.0, 0.0), (v, 0.0))]
+    # One publisher that never drops (the console's own drops under load would turn a "replay"
+    # into a first delivery): the valid and the bad commands arrive in the order sent.
+    pub = c.session.declare_publisher(
+        keys.operator(ROBOT),
+        encoding=codec.encoding_of(t.OPERATOR_COMMAND),
+        congestion_control=zenoh.CongestionControl.BLOCK,
+    )
+    n_seq = 0
+    for i, (base, tool) in enumerate(absurd):
+        c.seq += 1  # valid: keeps the input fresh and the lease held
+        pub.put(codec.encode(_operator(c.seq, (0.0, 0.0, 0.0), "c1")))
+        pub.put(codec.encode(_operator(c.seq + 1000 + i, base, "c1", tool)))
+        replay = (c.seq, c.seq - 3, 0)[i % 3]  # repeated, reordered, a restarted console
+        pub.put(codec.encode(_operator(replay, (0.5, 0.0, 0.0), "c1", (0.05, 0.0))))
+        n_seq += 1
+        time.sleep(0.02)
+    pub.undeclare()
+    n_bad = len(absurd)
+    diff = lambda: {k: v - before.get(k, 0) for k, v in _refused(rig).items()}  # noqa: E731
+    expected = {"decode": n_bad, "sequence": n_seq}
+    assert _wait(lambda: {k: v for k, v in diff().items() if v} == expected, 2.0), diff()
+    _, reasons = rig.service.gate.snapshot()
+    assert "not after" in reasons["sequence"] and "replayed" in reasons["sequence"]
+
+    c.stream((0.0, 0.0, 0.0))
+    time.sleep(0.2)
+    states = _states_since(c, start)
+    assert {m.mode for m in states} == {"teleop"}, {m.mode for m in states}
+    for m in states:
+        base = _base(m)
+        assert np.isfinite(base).all() and np.abs(base).max() < 1e-3, base
+        op = m.operator_base_command
+        assert (op.linear.x, op.linear.y, op.angular.z) == (0.0, 0.0, 0.0)
+        assert np.isfinite(np.asarray(m.joint_velocity_command)).all()
+        assert abs(m.tool_twist.linear.x) < 0.02 and abs(m.tool_twist.linear.y) < 0.02
+    assert _wait(lambda: c.status[-1].operator_refused == sum(_refused(rig).values()), 1.0)
+    _assert_alive(rig, c)
+    # ... and still obeys the holder.
+    c.stream((0.0, 0.05, 0.0))
+    assert _wait(lambda: abs(c.state().base_command.linear.y - 0.05) < 0.003, 1.5)
+    c.stream((0.0, 0.0, 0.0))
+    _no_service_errors(caplog)
+    print(f"refused from the holder in teleop: {diff()}")
+
+
+# --- 2. a console process killed mid-stream --------------------------------------------------
+
+CONSOLE_SCRIPT = textwrap.dedent(
+    """
+    import sys, time
+    from transport import codec, keys, qos
+    from transport import msgtypes as t
+    from transport.session import open_session
+
+    endpoint, robot, cid = sys.argv[1:4]
+    s = open_session(connect=[endpoint])
+
+    def query(key, msg, reply_type):
+        for _ in range(200):
+            replies = list(s.get(key, payload=codec.encode(msg),
+                                 encoding=codec.encoding_of(msg.__msgtype__), timeout=2.0))
+            if replies:
+                reply, reason = codec.decode_sample(replies[0].ok, reply_type)
+                assert reply is not None and reply.accepted, (reason, reply)
+                return reply
+            time.sleep(0.02)
+        raise SystemExit("no reply on " + key)
+
+    pub = s.declare_publisher(keys.operator(robot),
+                              encoding=codec.encoding_of(t.OPERATOR_COMMAND),
+                              **qos.OPERATOR.publisher_options())
+    seq = 0
+
+    def send(base):
+        global seq
+        seq += 1
+        msg = codec.operator_command_to_msg((0.0, 0.0), base, stamp=time.monotonic(), seq=seq,
+                                            console_id=cid)
+        pub.put(codec.encode(msg))
+
+    query(keys.lease(robot), codec.lease_request_to_msg(
+        "acquire", stamp=time.monotonic(), seq=0, console_id=cid), t.LEASE_REPLY)
+    query(keys.mode(robot), codec.mode_request_to_msg(
+        "tare", stamp=time.monotonic(), seq=1, console_id=cid), t.MODE_REPLY)
+    next_t = time.monotonic()
+    for _ in range(20):  # 0.4 s of zeros while the tare averages
+        send((0.0, 0.0, 0.0))
+        next_t += 0.02
+        time.sleep(max(0.0, next_t - time.monotonic()))
+    query(keys.mode(robot), codec.mode_request_to_msg(
+        "approach", stamp=time.monotonic(), seq=2, console_id=cid), t.MODE_REPLY)
+    print("streaming", flush=True)
+    while True:  # 50 Hz until killed
+        send((0.0, 0.05, 0.0))
+        next_t += 0.02
+        time.sleep(max(0.0, next_t - time.monotonic()))
+    """
+)
+
+
+@pytest.fixture
+def console_script(tmp_path: Path) -> Iterator[Path]:
+    path = tmp_path / "kill_me_console.py"
+    path.write_text(CONSOLE_SCRIPT)
+    yield path
+
+
+def test_a_killed_console_process_stops_the_base_within_the_deadman(
+    rig: Rig, console_script: Path
+) -> None:
+    c = rig.console  # the watcher: its own session, never takes the lease
+    env = {
+        **os.environ,
+        "PYTHONPATH": os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")]),
+    }
+    proc = subprocess.Popen(
+        [sys.executable, str(console_script), rig.endpoint, ROBOT, "killme"],
+        cwd=REPO,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        moving = lambda: (  # noqa: E731
+            c.state().mode == "teleop" and c.state().base_command.linear.y > 0.04
+        )
+        if not _wait(moving, 20.0):
+            proc.kill()
+            out, err = proc.communicate(timeout=5.0)
+            pytest.fail(f"the console never moved the base: {out} {err} {c.events[-5:]}")
+        assert c.status[-1].lease_holder == "killme"
+        assert proc.poll() is None
+        proc.send_signal(signal.SIGKILL)
+        killed = time.monotonic()
+        proc.wait(timeout=5.0)
+
+        stopped = lambda: np.abs(_base(c.state())).max() < 1e-3  # noqa: E731
+        assert _wait(stopped, 1.5)
+        arrival = next(
+            a for a, m in list(c.states) if a >= killed and np.abs(_base(m)).max() < 1e-3
+        )
+        stop_time = arrival - killed
+        after = [(a, m) for a, m in list(c.states) if a >= killed]
+        peak = max(np.abs(_base(m)).max() for _, m in after)
+        print(f"base command below 1e-3 {stop_time:.3f} s after SIGKILL (peak {peak:.4f} m/s)")
+        assert stop_time < 1.0
+        assert peak <= 0.05 + 1e-3  # it only ramps down
+        s = c.state()
+        assert s.mode == "teleop" and "stale_input" in s.flags
+        assert np.allclose(s.joint_velocity_command[:3], 0.0, atol=1e-3)
+        _assert_alive(rig, c)
+        assert np.abs(_base(c.state())).max() < 1e-3  # stays stopped
+        assert _wait(lambda: c.status[-1].lease_holder == "", 1.5)  # silent holder: expired
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
