@@ -119,7 +119,10 @@ class TuningPanel:
             )
             self.apply_button = gui.add_button("Apply", disabled=True)
             self.message = gui.add_markdown("waiting for the controller's parameters")
-        self.apply_button.on_click(lambda _: self.apply())
+
+        @self.apply_button.on_click
+        def _(_event: Any) -> None:
+            self.apply()
 
     def input(self, key: str, element: int | None = None) -> Any:
         """The number input of ``key`` (and list ``element``)."""
@@ -139,9 +142,9 @@ class TuningPanel:
             return
         self.params = params
         for handle, value in zip(self.inputs, values, strict=True):
-            handle.value = value
+            handle.value = value  # type: ignore[misc]  # viser 1.1's stub: setter exists at run time
             handle.disabled = False
-        self.weights.value = weights_option(params.get(WEIGHTS_KEY))
+        self.weights.value = weights_option(params.get(WEIGHTS_KEY))  # type: ignore[misc]
         self.weights.disabled = False
         self.apply_button.disabled = False
         if not self.result:
