@@ -181,3 +181,24 @@ def replay_command(
     finally:
         session.close()
     typer.echo(format_stats(stats), err=True)
+
+
+@recording_app.command("repair")
+def recording_repair_command(
+    file: Path = typer.Argument(..., exists=True, dir_okay=False, help="A damaged recording."),
+    out: Path | None = typer.Option(
+        None, "--out", dir_okay=False, help="Output file (default: FILE with .repaired.mcap)."
+    ),
+) -> None:
+    """Recovers every complete record of a recording whose writer was killed into a valid file."""
+    import json
+
+    from transport.recording_repair import repair_recording
+
+    target = out or file.with_suffix(".repaired.mcap")
+    try:
+        report = repair_recording(file, target)
+    except (OSError, ValueError) as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2) from None
+    typer.echo(json.dumps(report))

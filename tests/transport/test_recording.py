@@ -192,3 +192,29 @@ def test_headless_run_writes_session_mcap(tmp_path: Path) -> None:
     out = CliRunner().invoke(app, ["recording", "info", str(session)])
     assert out.exit_code == 0, out.output
     assert "/omnisurf/state" in out.output and "500." in out.output
+
+
+def test_repair_turns_a_killed_recording_into_a_valid_file(tmp_path: Path) -> None:
+    from transport.recording_repair import repair_recording
+
+    path, n = tmp_path / "k.mcap", 3000
+    proc = subprocess.Popen(
+        [sys.executable, "-c", textwrap.dedent(_KILLED), str(path), str(n)],
+        cwd=REPO, stdout=subprocess.PIPE, text=True,
+        env={**os.environ, "PYTHONPATH": str(REPO)},
+    )  # fmt: skip
+    try:
+        assert proc.stdout is not None and proc.stdout.readline().strip() == "ready"
+    finally:
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=10)
+    readable = [r for r in _records(path) if isinstance(r, Message)]
+    report = repair_recording(path, tmp_path / "fixed.mcap")
+    assert report["truncated"] and report["messages"] == len(readable) > 0
+    with (tmp_path / "fixed.mcap").open("rb") as f:  # the seeking reader accepts it now
+        reader = make_reader(f, decoder_factories=[mcap_ros2_decoder.DecoderFactory()])
+        assert reader.get_summary() is not None
+        decoded = list(reader.iter_decoded_messages())
+    assert len(decoded) == len(readable)
+    assert [m.log_time for _, _, m, _ in decoded] == [m.log_time for m in readable]
+    assert reader.get_summary().statistics.message_count == len(readable)
