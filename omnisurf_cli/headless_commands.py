@@ -53,7 +53,7 @@ def run(
     sc = load_or_exit(scenario, set_, seed)
     recorder = None
     if record:
-        from transport.recorder import headless_recorder
+        from transport.tick_recorder import headless_recorder
 
         out.mkdir(parents=True, exist_ok=True)
         recorder = headless_recorder(out / "session.mcap.part", sc)

@@ -27,7 +27,7 @@ from sim.scenario import Scenario, TrajectorySpec
 from sim.world import build_world
 
 if TYPE_CHECKING:
-    from transport.recorder import TickRecorder
+    from transport.tick_recorder import TickRecorder
 
 ProgressCallback = Callable[[float, float], None]  # (simulated seconds done, total)
 

@@ -155,7 +155,7 @@ def test_headless_run_writes_session_mcap(tmp_path: Path) -> None:
     from omnisurf_cli.main import app
     from sim.headless import run_scenario, write_outputs
     from sim.scenario import load_scenario
-    from transport.recorder import headless_recorder
+    from transport.tick_recorder import headless_recorder
 
     sc = load_scenario(REPO / "scenarios" / "flat_panel.toml", ["scenario.duration=3"])
     rec = headless_recorder(tmp_path / "spool.mcap", sc)

@@ -31,7 +31,7 @@ ROBOT = "replaybot"
 def session_mcap(tmp_path_factory: pytest.TempPathFactory) -> Path:
     from sim.headless import run_scenario, write_outputs
     from sim.scenario import load_scenario
-    from transport.recorder import headless_recorder
+    from transport.tick_recorder import headless_recorder
 
     tmp = tmp_path_factory.mktemp("rec")
     sc = load_scenario(REPO / "scenarios" / "flat_panel.toml", ["scenario.duration=2"])

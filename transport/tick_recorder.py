@@ -1,0 +1,210 @@
+"""Recording of headless runs, one tick at a time: what the controller received and sent, the
+robot's feedback, the controller state and events, as ROS 2 messages into a SessionRecorder."""
+
+from __future__ import annotations
+
+import datetime
+import json
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from transport import msgtypes as t
+from transport.codec import (
+    event_msg,
+    joint_state_msg,
+    operator_command_to_msg,
+    step_result_to_state_msg,
+    twist_stamped_msg,
+    wrench_stamped_msg,
+)
+
+if TYPE_CHECKING:
+    from controller.robot import Feedback
+    from controller.tracker import StepResult
+
+from transport.recorder import (
+    TOPIC_BASE_CMD,
+    TOPIC_EVENTS,
+    TOPIC_JOINT_STATES,
+    TOPIC_OPERATOR,
+    TOPIC_STATE,
+    TOPIC_WRENCH,
+    SessionRecorder,
+)
+
+
+def session_metadata(
+    *, robot: str, scenario: str = "", seed: int | None = None, **extra: str
+) -> dict[str, str]:
+    """The ``session`` metadata: robot, start time (UTC, ISO 8601), omnisurf version, scenario."""
+    try:
+        from importlib.metadata import version
+
+        omnisurf_version = version("omnisurf")
+    except Exception:  # not installed (source tree)
+        omnisurf_version = "unknown"
+    data = {
+        "robot": robot,
+        "start_time": datetime.datetime.now(datetime.UTC).isoformat(),
+        "omnisurf_version": omnisurf_version,
+        "scenario": scenario,
+        "seed": "" if seed is None else str(seed),
+    }
+    data.update(extra)
+    return data
+
+
+def parameters_metadata(params: Any) -> dict[str, str]:
+    """A dataclass of parameters as metadata: one string per field (JSON for non-scalars)."""
+    import dataclasses
+
+    out: dict[str, str] = {}
+    for name, value in dataclasses.asdict(params).items():
+        out[name] = value if isinstance(value, str) else json.dumps(value, default=_jsonable)
+    return out
+
+
+class TickRecorder:
+    """Records the topics of each control tick into a ``SessionRecorder``.
+
+    Per tick: ``/omnisurf/state`` (every ``state_every``-th tick), the operator command as
+    received, ``/joint_states``, the F/T wrench, the base command, and one
+    ``/omnisurf/events`` message per event. Log times are the feedback's stamp [ns].
+
+    Args:
+        recorder: where to write.
+        arm_joints: names of the arm joints, in ``Feedback.q_arm`` order.
+        state_every: record the ControllerState every n-th tick (1: every tick).
+    """
+
+    def __init__(
+        self, recorder: SessionRecorder, arm_joints: Sequence[str], state_every: int = 1
+    ) -> None:
+        self.recorder = recorder
+        self.arm_joints = tuple(arm_joints)
+        self.state_every = max(1, int(state_every))
+
+    def tick(
+        self,
+        tick: int,
+        feedback: Feedback,
+        result: StepResult,
+        *,
+        T_odom_contact: np.ndarray,
+        force_setpoint: float,
+        tool_velocity: np.ndarray,
+        base_velocity: np.ndarray,
+        operator_stamp: float,
+        operator_seq: int,
+    ) -> None:
+        """Records one tick (see the class)."""
+        stamp = float(feedback.stamp)
+        ns = int(round(stamp * 1e9))
+        rec = self.recorder.record
+        if tick % self.state_every == 0:
+            state = step_result_to_state_msg(
+                feedback,
+                result,
+                T_odom_contact=T_odom_contact,
+                force_setpoint=force_setpoint,
+                operator_base_velocity=base_velocity,
+                tick=tick,
+            )
+            rec(TOPIC_STATE, t.CONTROLLER_STATE, state, ns)
+        op = operator_command_to_msg(
+            tool_velocity, base_velocity, stamp=operator_stamp, seq=operator_seq
+        )
+        rec(TOPIC_OPERATOR, t.OPERATOR_COMMAND, op, ns)
+        joints = joint_state_msg(self.arm_joints, feedback.q_arm, feedback.qd_arm, stamp=stamp)
+        rec(TOPIC_JOINT_STATES, t.JOINT_STATE, joints, ns)
+        rec(
+            TOPIC_WRENCH,
+            t.WRENCH_STAMPED,
+            wrench_stamped_msg(feedback.wrench_sensor, stamp=stamp),
+            ns,
+        )
+        rec(
+            TOPIC_BASE_CMD,
+            t.TWIST_STAMPED,
+            twist_stamped_msg(result.command.base_velocity, stamp=stamp),
+            ns,
+        )
+        for text in result.events:
+            rec(TOPIC_EVENTS, t.CONTROLLER_EVENT, event_msg(text, stamp=stamp), ns)
+
+    def tick_sim(
+        self,
+        tick: int,
+        robot: Any,
+        feedback: Feedback,
+        result: StepResult,
+        op: Any,
+        force_setpoint: float,
+    ) -> None:
+        """Records one tick of a headless run: ``robot`` a ``sim.robot.SimRobot`` (its pad pose
+        stands for the contact pose), ``op`` the operator script's tick (``tool``, ``base``), sent
+        with the tick's stamp and the tick as its sequence number."""
+        self.tick(
+            tick,
+            feedback,
+            result,
+            T_odom_contact=site_pose(robot.data, robot.world.contact_site_id),
+            force_setpoint=force_setpoint,
+            tool_velocity=op.tool,
+            base_velocity=op.base,
+            operator_stamp=feedback.stamp,
+            operator_seq=tick,
+        )
+
+    def close(self) -> None:
+        """Closes the recording (``SessionRecorder.close``)."""
+        self.recorder.close()
+
+    def close_into(self, path: str | Path) -> Path:
+        """Closes the recording and moves it to ``path`` (if elsewhere); returns ``path``."""
+        self.recorder.close()
+        target = Path(path)
+        if self.recorder.path.resolve() != target.resolve():
+            target.parent.mkdir(parents=True, exist_ok=True)
+            self.recorder.path.replace(target)
+            self.recorder.path = target
+        return target
+
+
+def _jsonable(value: Any) -> Any:
+    return value.tolist() if isinstance(value, np.ndarray) else str(value)
+
+
+def site_pose(data: Any, site_id: int) -> np.ndarray:
+    """The (4, 4) pose of a MuJoCo site in the world frame (``mujoco.MjData``, site index): the
+    simulator's pad pose, cheaper than the controller's forward kinematics."""
+    T = np.eye(4)
+    T[:3, :3] = np.asarray(data.site_xmat[site_id]).reshape(3, 3)
+    T[:3, 3] = data.site_xpos[site_id]
+    return T
+
+
+def headless_recorder(path: str | Path, scenario: Any, state_every: int = 1) -> TickRecorder:
+    """A ``TickRecorder`` for a headless run of ``scenario`` (a ``sim.scenario.Scenario``): the
+    session metadata, the controller parameters (metadata ``parameters``) and the scenario TOML
+    (attachment ``scenario.toml``)."""
+    from controller.description import ARM_JOINTS
+
+    meta = session_metadata(
+        robot="rb-kairos-ur5e (sim)",
+        scenario=str(getattr(scenario, "name", "")),
+        seed=getattr(getattr(scenario, "disturbances", None), "seed", None),
+        target="sim",
+        duration_s=str(getattr(scenario, "duration", "")),
+        state_every=str(state_every),
+    )
+    rec = SessionRecorder(path, meta)
+    rec.add_metadata("parameters", parameters_metadata(scenario.controller))
+    source = getattr(scenario, "source", "")
+    if source:
+        rec.attach("scenario.toml", source.encode(), "application/toml")
+        rec.add_metadata("scenario_toml", {"text": source})
+    return TickRecorder(rec, ARM_JOINTS, state_every=state_every)
