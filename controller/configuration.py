@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from controller import description
+from controller import description, wrench
 from controller.spatial import rot_z
 
 _LOCAL = pin.ReferenceFrame.LOCAL
@@ -50,7 +50,9 @@ class RobotModel:
         q0 = pin.neutral(self.model)
         pin.framesForwardKinematics(self.model, self.data, q0)
         oMf = self.data.oMf
-        self.R_flange_contact = oMf[self.flange_frame].rotation.T @ oMf[self.contact_frame].rotation
+        R = oMf[self.flange_frame].rotation.T @ oMf[self.contact_frame].rotation
+        # A coaxial tool shares the flange's axes: the wrench chain can skip the rotation.
+        self.R_flange_contact = wrench.IDENTITY if np.allclose(R, np.eye(3), atol=1e-12) else R
 
     def configuration(self, q: np.ndarray) -> Configuration:
         """Runs forward kinematics at q (9,) and returns the result."""

@@ -52,7 +52,9 @@ def limit_weights(
         (factors (6,) ≥ 1 to multiply W's arm entries with, or None when no joint is inside its
         margin; near (6,) bool: inside the margin).
     """
-    if min((q - lower).min(), (upper - q).min()) >= params.margin:
+    m = params.margin
+    rows = zip(q.tolist(), lower.tolist(), upper.tolist(), strict=True)
+    if all(lo + m <= x <= hi - m for x, lo, hi in rows):
         return None, _FALSE  # the common case, cheaply
     d_upper = np.maximum(upper - q, 1e-9)
     d_lower = np.maximum(q - lower, 1e-9)

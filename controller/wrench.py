@@ -18,6 +18,8 @@ from controller.description import ToolInertial
 from controller.errors import TareRefused
 
 GRAVITY_ODOM = np.array([0.0, 0.0, -9.81])  # [m/s^2], REP-103 z up
+IDENTITY = np.eye(3)  # pass this very object for a coaxial tool: the rotation is skipped
+IDENTITY.flags.writeable = False
 
 
 class ContactWrench(NamedTuple):
@@ -78,7 +80,9 @@ def contact_wrench(
     tx = w[3] - g[3] - (py * fz - pz * fy)
     ty = w[4] - g[4] - (pz * fx - px * fz)
     tz = w[5] - g[5] - (px * fy - py * fx)
-    # Into contact-frame axes: Rᵀ f, Rᵀ τ.
+    # Into contact-frame axes: Rᵀ f, Rᵀ τ (nothing to do for a tool coaxial with the flange).
+    if R_flange_contact is IDENTITY:
+        return ContactWrench(wrench_contact=np.array((fx, fy, fz, tx, ty, tz)), press_force=-fz)
     out = np.array(((fx, fy, fz), (tx, ty, tz))) @ R_flange_contact
     return ContactWrench(wrench_contact=out.reshape(6), press_force=-float(out[0, 2]))
 
