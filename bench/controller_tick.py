@@ -25,9 +25,10 @@ from controller.tracker import SurfaceTracker, TrackerState
 from sim.ideal_plane import SpringPlane
 
 
-def run(ticks: int = 20_000, warmup: int = 2_000, pin_cpu: bool = True) -> dict[str, object]:
+def run(ticks: int = 20_000, warmup: int = 2_000, pin_cpu: bool = False) -> dict[str, object]:
     """Runs the benchmark; ``pin_cpu`` keeps the process on one core (as a real-time control
-    loop would be), which removes migrations from the tail."""
+    loop on an isolated core would be): it removes migrations from the tail on an idle machine
+    and makes the tail far worse when other work shares that core."""
     cpu = None
     if pin_cpu and hasattr(os, "sched_setaffinity"):
         cpu = max(os.sched_getaffinity(0))

@@ -6,6 +6,14 @@ in its own process, a console-like client in this one, real Zenoh on loopback.
   runs with its state at 500 Hz here (``--state-rate 500``), one state per control tick, so the
   figure is the command's trip, the wait for the next tick and the state's trip back (an upper
   bound of command → applied);
+- operator-command-to-applied latency, precise: every ControllerState carries, for the operator
+  input in force, its ``header.stamp`` as the service received it (``operator_sent_stamp``, the
+  console's monotonic clock) and the controller's monotonic clock at the first control tick that
+  used it (``operator_applied_stamp``, that tick's feedback reading). For each distinct command
+  that changed the value, latency = applied − sent: the command's trip plus the wait for the next
+  tick, with no state trip and no decimation in it. Assumption: the bench and the service run on
+  one machine, so both stamps are the same CLOCK_MONOTONIC (``time.monotonic`` on Linux); across
+  machines the figure would carry the clocks' offset;
 - the achieved state rate; the loop's overruns and tick timing from its status.
 
 Prints one JSON line.
@@ -51,7 +59,8 @@ def run(
         stderr=subprocess.PIPE,
     )
     session = open_session(connect=[endpoint])
-    states: list[tuple[float, float, int]] = []  # (arrival, operator base v_y, tick)
+    # (arrival, operator base v_y, tick, operator_sent_stamp, operator_applied_stamp)
+    states: list[tuple[float, float, int, float, float]] = []
     status: list[Any] = []
     lock = threading.Lock()
 
@@ -59,7 +68,15 @@ def run(
         msg, _ = codec.decode_sample(sample, t.CONTROLLER_STATE)
         if msg is not None:
             with lock:
-                states.append((time.monotonic(), msg.operator_base_command.linear.y, msg.tick))
+                states.append(
+                    (
+                        time.monotonic(),
+                        msg.operator_base_command.linear.y,
+                        msg.tick,
+                        msg.operator_sent_stamp,
+                        msg.operator_applied_stamp,
+                    )
+                )
 
     def on_status(sample: Any) -> None:
         msg, _ = codec.decode_sample(sample, t.CONTROLLER_STATUS)
@@ -118,11 +135,21 @@ def run(
             got = list(states)
         latencies = []
         for put_time, value in changes[1:]:
-            for arrival, vy, _ in got:
+            for arrival, vy, *_ in got:
                 if arrival >= put_time and abs(vy - value) < 1e-9:
                     latencies.append(arrival - put_time)
                     break
         lat_ms = np.array(latencies) * 1e3
+        # Precise: applied − sent of each distinct command that changed the value. Commands are
+        # stamped with their put time, so the command of a change is the one stamped put_time
+        # (within 1 µs: the stamp travels as sec + nanosec). A change command superseded before
+        # any published state showed it (states are decimated) is counted as missed.
+        change_stamps = np.array([put_time for put_time, _ in changes[1:]])
+        applied: dict[float, float] = {}  # sent stamp -> applied stamp, distinct commands
+        for _, _, _, sent, at in got:
+            if sent > 0.0 and len(change_stamps) and np.min(np.abs(change_stamps - sent)) < 1e-6:
+                applied.setdefault(sent, at)
+        applied_ms = np.array([at - sent for sent, at in applied.items()]) * 1e3
         span = got[-1][0] - got[0][0] if len(got) > 1 else float("nan")
         last = status[-1] if status else None
         return {
@@ -131,6 +158,12 @@ def run(
             "command_to_state_latency_p50_ms": round(float(np.percentile(lat_ms, 50)), 2),
             "command_to_state_latency_p99_ms": round(float(np.percentile(lat_ms, 99)), 2),
             "latency_samples": len(latencies),
+            "command_to_applied_latency_p50_ms": _pct(applied_ms, 50),
+            "command_to_applied_latency_p99_ms": _pct(applied_ms, 99),
+            "command_to_applied_latency_max_ms": _pct(applied_ms, 100),
+            "applied_samples": len(applied_ms),
+            "applied_changes_missed": len(change_stamps) - len(applied_ms),
+            "applied_clock": "CLOCK_MONOTONIC, bench and service on one machine",
             "state_rate_hz": round((len(got) - 1) / span, 1),
             "state_rate_requested_hz": state_rate,
             "loop_ticks": int(last.ticks) if last else None,
@@ -148,6 +181,10 @@ def run(
             service.wait(timeout=10)
         except subprocess.TimeoutExpired:
             service.kill()
+
+
+def _pct(x_ms: np.ndarray, q: float) -> float | None:
+    return round(float(np.percentile(x_ms, q)), 3) if len(x_ms) else None
 
 
 def main() -> None:

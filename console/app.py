@@ -3,9 +3,9 @@ over Zenoh.
 
 Threads: Zenoh's (state, status, event callbacks: they only store the newest message), viser's
 (GUI callbacks: lease, mode queries, operator commands while Enable is held) and the app's
-own loop (``ConsoleApp.run``): the scene and the release watch at ``SCENE_HZ``, the plot at
-``PLOT_HZ``, the status text at ``STATUS_HZ``, the description fetched once the controller
-answers.
+own loop (``ConsoleApp.run``): the scene, the release watch and the status-flag hysteresis at
+``SCENE_HZ``, the plots (force, base velocity, tilt) at ``PLOT_HZ``, the status text at
+``STATUS_HZ``, the description fetched once the controller answers.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ import viser
 
 from console.controls import Controls
 from console.link import ControllerLink
-from console.plot import ForcePlot
+from console.plot import ConsolePlots
 from console.security import secure_viser_server
 from console.tuning import TuningPanel
 from console.view import SceneView
@@ -64,7 +64,7 @@ class ConsoleApp:
         self.server.initial_camera.look_at = (0.5, 0.0, 0.7)
         self.controls = Controls(self.server, self.link)
         self.tuning = TuningPanel(self.server, self.link)
-        self.plot = ForcePlot(self.server)
+        self.plot = ConsolePlots(self.server)
         self.view = SceneView(self.server)
         self.url = f"http://{host}:{self.server.get_port()}"
 
@@ -79,6 +79,7 @@ class ConsoleApp:
                 state = self.link.state
                 self.view.update(state)
                 self.plot.add(state)
+                self.controls.observe_flags(state, now)
                 if self.link.description is None and now >= next_description:
                     next_description = now + DESCRIPTION_RETRY
                     description = self.link.fetch_description(timeout=0.5)

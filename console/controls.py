@@ -18,6 +18,7 @@ from typing import Any, TypedDict
 
 import viser
 
+from console.flags import FlagHysteresis
 from console.link import ControllerLink
 
 log = logging.getLogger(__name__)
@@ -54,6 +55,7 @@ class Controls:
         self.last_result = ""
         self._hold_lock = threading.Lock()
         self._last_hold: float | None = None
+        self.flag_filter = FlagHysteresis(on_after=0.1, off_after=0.5)  # status flags, debounced
         gui = server.gui
         self.estop = gui.add_button("E-STOP", color="red", icon=viser.Icon.ALERT_OCTAGON)
         self.connection = gui.add_markdown("**Connection:** starting")
@@ -137,6 +139,12 @@ class Controls:
             for slider in self.sliders:
                 slider.value = 0.0
 
+    def observe_flags(self, state: Any, now: float) -> None:
+        """Feeds the state's flags to the status hysteresis (call at the loop rate, not just
+        at ``STATUS_HZ``, so that short runs are seen); ``now``: console monotonic time [s]."""
+        if state is not None:
+            self.flag_filter.update(state.flags, now)
+
     def refresh(self) -> None:
         """Updates the connection and status texts and the lease button."""
         link = self.link
@@ -145,7 +153,7 @@ class Controls:
         s, st = link.state, link.status
         lines = []
         if s is not None:
-            flags = ", ".join(s.flags) or "none"
+            flags = ", ".join(self.flag_filter.shown) or "none"
             lines += [
                 f"**Mode:** {s.mode} &nbsp; **Fault:** {s.fault}",
                 f"**Force:** {s.press_force:.1f} N / setpoint {s.force_setpoint:.1f} N",

@@ -12,13 +12,14 @@ from omnisurf_cli.app import app, bench_app, load_or_exit, run_with_progress
 @bench_app.command("controller")
 def bench_controller(
     ticks: int = typer.Option(20_000, min=100, help="Timed ticks."),
+    pin_cpu: bool = typer.Option(False, "--pin-cpu", help="Pin the benchmark to one core."),
 ) -> None:
     """Times the full control-law step() at 9 DOF (target p99 <= 200 us)."""
     import json
 
     from bench.controller_tick import run
 
-    typer.echo(json.dumps(run(ticks=ticks)))
+    typer.echo(json.dumps(run(ticks=ticks, pin_cpu=pin_cpu)))
 
 
 @bench_app.command("transport")

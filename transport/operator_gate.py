@@ -16,11 +16,16 @@ Order. ``seq`` must increase per console; an old or repeated number is refused h
 or a reordered packet). The loop receives its own increasing numbers, so a console that takes
 the lease after another, or re-acquires after a restart, starts over without being refused by
 the tracker's own order check (which stays as a backstop).
+
+Latency. For each admitted input the gate remembers the console's original ``header.stamp`` under
+the loop seq it handed on (the last ``SENT_KEPT``), so the service can report, for the input in
+force, when the console sent it and when the loop first used it (``sent_stamp``).
 """
 
 from __future__ import annotations
 
 import threading
+from collections import OrderedDict
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -29,6 +34,7 @@ from transport.commands import msg_to_operator_input
 from transport.geometry import seconds
 
 OFFSET_WINDOW = 5.0  # one bucket of the windowed minimum [s]; the minimum spans 1-2 buckets
+SENT_KEPT = 64  # console stamps remembered by loop seq (the loop takes the newest)
 
 
 @dataclass
@@ -63,6 +69,7 @@ class OperatorGate:
     _consoles: dict[str, _ConsoleClock] = field(default_factory=dict)
     _loop_seq: int = 0
     _last_stamp: float = float("-inf")
+    _sent: OrderedDict[int, float] = field(default_factory=OrderedDict)
     _lock: threading.Lock = field(default_factory=threading.Lock)
 
     def forget(self, console_id: str) -> None:
@@ -104,7 +111,16 @@ class OperatorGate:
             mapped = max(op.stamp, self._last_stamp)
             self._last_stamp = mapped
             self._loop_seq += 1
+            self._sent[self._loop_seq] = stamp
+            if len(self._sent) > SENT_KEPT:
+                self._sent.popitem(last=False)
             return OperatorInput(op.tool_velocity, op.base_velocity, mapped, self._loop_seq), ""
+
+    def sent_stamp(self, loop_seq: int) -> float | None:
+        """The console's original ``header.stamp`` [s] (its own clock) of the input handed to the
+        loop as ``loop_seq``; None if unknown (not from this gate, or long gone)."""
+        with self._lock:
+            return self._sent.get(loop_seq)
 
     def refuse(self, kind: str, reason: str) -> None:
         """Counts a sample refused before the gate (decode, lease, shutdown)."""

@@ -21,6 +21,7 @@ import os
 import secrets
 import threading
 import time
+from dataclasses import dataclass
 from typing import Any
 
 import zenoh
@@ -40,6 +41,27 @@ from transport.service_status import StatusReporter
 log = logging.getLogger(__name__)
 
 NEAR_SURFACE = frozenset({Mode.APPROACH, Mode.TELEOP, Mode.AUTO, Mode.HOLD})
+
+
+@dataclass(frozen=True, slots=True)
+class _StampedSnapshot(StateSnapshot):
+    """A ``StateSnapshot`` plus the operator input in force: its console stamp as received and
+    the controller clock of the first tick that used it [s] (0, 0: none applied yet)."""
+
+    operator_sent_stamp: float = 0.0
+    operator_applied_stamp: float = 0.0
+
+    def message(self) -> Any:
+        return codec.step_result_to_state_msg(
+            self.feedback,
+            self.result,
+            T_odom_contact=self.T_odom_contact,
+            force_setpoint=self.force_setpoint,
+            operator_base_velocity=self.operator_base,
+            tick=self.tick,
+            operator_sent_stamp=self.operator_sent_stamp,
+            operator_applied_stamp=self.operator_applied_stamp,
+        )
 
 
 class ControllerService:
@@ -83,6 +105,11 @@ class ControllerService:
         self.mode = Mode.IDLE  # of the last tick
         self.loop_error: BaseException | None = None
         self.failed = threading.Event()  # the loop thread died
+        # The operator input in force (loop thread only): its loop seq, console stamp as received
+        # and the controller clock of the first tick that used it [s].
+        self._op_seq = -1
+        self._op_sent = 0.0
+        self._op_applied = 0.0
         self._stopping = False
         self._stop_loop = threading.Event()
         self._started = False
@@ -181,17 +208,25 @@ class ControllerService:
         self.mode = result.mode
         for text in result.events:
             self.outbox.add_event(Event(text, feedback.stamp))
+        op = loop.state.operator
+        if op.seq != self._op_seq:  # this tick took a new input: tick() takes it, then reads
+            self._op_seq = op.seq
+            sent = self.gate.sent_stamp(op.seq)
+            if sent is not None:
+                self._op_sent, self._op_applied = sent, feedback.stamp
         tick = loop.stats.ticks
         if tick % self.state_decimation == 0:
             cfg = loop.tracker.robot.configuration(feedback.q())  # loop thread: shared pin data
             self.outbox.offer_state(
-                StateSnapshot(
+                _StampedSnapshot(
                     feedback=feedback,
                     result=result,
                     T_odom_contact=cfg.T_odom_contact.copy(),
                     force_setpoint=loop.tracker.params.force_setpoint,
                     operator_base=loop.state.operator.base_velocity,
                     tick=tick,
+                    operator_sent_stamp=self._op_sent,
+                    operator_applied_stamp=self._op_applied,
                 )
             )
 

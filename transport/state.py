@@ -30,6 +30,8 @@ def step_result_to_state_msg(
     force_setpoint: float,
     operator_base_velocity: Sequence[float] | np.ndarray | None = None,
     tick: int = 0,
+    operator_sent_stamp: float = 0.0,
+    operator_applied_stamp: float = 0.0,
 ) -> Any:
     """The ``ControllerState`` of one control tick.
 
@@ -42,6 +44,10 @@ def step_result_to_state_msg(
         operator_base_velocity: the operator's base command as received (v_x, v_y [m/s],
             ω [rad/s]); None: zero.
         tick: ticks since the controller started.
+        operator_sent_stamp: the operator command in force, its ``header.stamp`` as received
+            (the console's monotonic clock) [s]; 0: none applied yet.
+        operator_applied_stamp: the controller's monotonic clock at the first tick that used
+            that command [s]; 0: none applied yet.
     """
     d = result.diagnostics
     cmd = result.command
@@ -57,6 +63,8 @@ def step_result_to_state_msg(
         tool_twist=twist6(d.tool_twist),
         base_command=planar_twist(cmd.base_velocity),
         operator_base_command=planar_twist(op),
+        operator_sent_stamp=float(operator_sent_stamp),
+        operator_applied_stamp=float(operator_applied_stamp),
         joint_positions=np.asarray(feedback.q(), dtype=np.float64),
         joint_velocity_command=np.concatenate((cmd.base_velocity, cmd.qd_arm)).astype(np.float64),
         contact_pose=pose(T_odom_contact),

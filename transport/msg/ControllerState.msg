@@ -29,6 +29,12 @@ geometry_msgs/Twist tool_twist
 geometry_msgs/Twist base_command
 # The operator's base command as received (before shaping), base_link, same units.
 geometry_msgs/Twist operator_base_command
+# The operator input in force: its OperatorCommand header.stamp as received (the console's
+# monotonic clock) [s], and the controller's monotonic clock at the first control tick that used
+# it (that tick's feedback reading) [s]. 0 for both until a command has been applied. On one
+# machine both are CLOCK_MONOTONIC, so applied - sent is the command -> applied latency.
+float64 operator_sent_stamp 0.0
+float64 operator_applied_stamp 0.0
 
 # Whole-body configuration, 9: base x, y [m], yaw [rad] in odom, then the six arm joints [rad]
 # (shoulder_pan ... wrist_3).
