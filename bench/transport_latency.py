@@ -54,6 +54,8 @@ def run(
             endpoint,
             "--robot",
             ROBOT,
+            "--state-rate",
+            str(state_rate),
         ],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,

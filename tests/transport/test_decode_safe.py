@@ -43,6 +43,8 @@ def _state_bytes() -> bytes:
         tool_twist=twist6(np.zeros(6)),
         base_command=planar_twist((0.0, 0.0, 0.0)),
         operator_base_command=planar_twist((0.0, 0.0, 0.0)),
+        operator_sent_stamp=0.0,
+        operator_applied_stamp=0.0,
         joint_positions=np.zeros(9),
         joint_velocity_command=np.zeros(9),
         contact_pose=pose(np.eye(4)),

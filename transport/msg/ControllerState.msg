@@ -33,8 +33,8 @@ geometry_msgs/Twist operator_base_command
 # monotonic clock) [s], and the controller's monotonic clock at the first control tick that used
 # it (that tick's feedback reading) [s]. 0 for both until a command has been applied. On one
 # machine both are CLOCK_MONOTONIC, so applied - sent is the command -> applied latency.
-float64 operator_sent_stamp 0.0
-float64 operator_applied_stamp 0.0
+float64 operator_sent_stamp
+float64 operator_applied_stamp
 
 # Whole-body configuration, 9: base x, y [m], yaw [rad] in odom, then the six arm joints [rad]
 # (shoulder_pan ... wrist_3).
