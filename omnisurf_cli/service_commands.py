@@ -172,7 +172,8 @@ def _controller_ros(
     from controller.tracker import SurfaceTracker
     from transport.errors import TransportError
     from transport.keys import RosTopics, check_name
-    from transport.ros_robot import RosControlLoop, RosRobot, RosRobotConfig
+    from transport.ros_loop import RosControlLoop
+    from transport.ros_robot import RosRobot, RosRobotConfig
     from transport.service import ControllerService
     from transport.session import open_session
     from transport.sim_target import load_params_file

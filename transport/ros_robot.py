@@ -40,75 +40,19 @@ import logging
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 import zenoh
 
-from controller.loop import ControlLoop
 from controller.robot import Command, Feedback
 from transport import codec, qos
 from transport import msgtypes as t
 from transport.errors import CodecError
 from transport.geometry import planar_twist
-from transport.keys import RosTopics
+from transport.ros_config import SAFETY_NORMAL, RosRobotConfig, _Latest
 
 log = logging.getLogger(__name__)
-
-SAFETY_NORMAL = 1
-ROBOT_RUNNING = 7
-
-
-@dataclass(frozen=True, slots=True)
-class RosRobotConfig:
-    """How ``RosRobot`` talks to the bridge.
-
-    Attributes:
-        topics: topic names and the bridge's namespace.
-        joint_prefix: prefix of the arm joint names in joint_states (RB-Kairos: e.g. ``arm_``).
-        wrench_is_reaction: the driver reports what the tool applies to the outside (negate);
-            False (the assumption, see the module docstring): it reports what the outside
-            applies to the tool, as ``controller.wrench`` does.
-        base_stamped: base command as TwistStamped (``cmd_vel``); False: Twist (set
-            ``topics.base_command`` to ``cmd_vel_unstamped`` too).
-        base_decimation: put the base command every this many writes (5: 100 Hz at 500 Hz).
-        stale_after: joint states or wrench older than this are a fault [s] (5 ticks)...
-        stale_ticks: ...once also this many consecutive reads saw no new sample of them (so a
-            late loop thread alone, which still finds a new sample, is no fault).
-        odom_stale_after: odometry older than this is a fault [s] (odom comes at ~100 Hz).
-        require_safety_mode: no safety mode received yet counts as not NORMAL.
-        speed_scaling_percent: speed scaling published in percent (ROS 2 driver) or 0..1.
-    """
-
-    topics: RosTopics = field(default_factory=RosTopics)
-    joint_prefix: str = ""
-    wrench_is_reaction: bool = False
-    base_stamped: bool = True
-    base_decimation: int = 5
-    stale_after: float = 0.010
-    stale_ticks: int = 5
-    odom_stale_after: float = 0.100
-    require_safety_mode: bool = True
-    speed_scaling_percent: bool = True
-
-
-class _Latest:
-    """The newest value of one stream and when it arrived (controller clock)."""
-
-    __slots__ = ("value", "arrived", "count", "seen", "idle_reads")
-
-    def __init__(self) -> None:
-        self.value: Any = None
-        self.arrived = -float("inf")
-        self.count = 0
-        self.seen = 0  # count at the last read
-        self.idle_reads = 0  # consecutive reads without a new sample
-
-    def tick(self) -> None:
-        """One read: counts reads that found no new sample."""
-        self.idle_reads = 0 if self.count != self.seen else self.idle_reads + 1
-        self.seen = self.count
 
 
 class RosRobot:
@@ -411,35 +355,3 @@ class RosRobot:
                 entity.undeclare()
             except Exception as exc:
                 log.debug("ros robot: undeclare failed: %s", exc)
-
-
-class RosControlLoop(ControlLoop):
-    """A ``ControlLoop`` whose tare first zeroes the UR's F/T sensor through the driver's
-    ``zero_ftsensor`` service, then captures the software bias (tool weight) as usual.
-
-    Attributes:
-        on_event: called with (text, level) for the outcome of the sensor zeroing.
-    """
-
-    on_event: Callable[[str, str], None] | None = None
-
-    def submit_tare(self, samples: int | None = None) -> None:
-        """Zeroes the sensor on the robot (in a thread), then tares over ``samples`` ticks
-        (None: ``ControlLoop.submit_tare``'s default)."""
-        robot = self.robot
-        args = () if samples is None else (samples,)
-        if not isinstance(robot, RosRobot):
-            super().submit_tare(*args)
-            return
-
-        def run() -> None:
-            ok, message = robot.zero_ftsensor()
-            if self.on_event is not None:
-                text = f"zero_ftsensor: {'done' if ok else 'failed'}" + (
-                    f" ({message})" if message else ""
-                )
-                self.on_event(text, "info" if ok else "warn")
-            time.sleep(0.02)  # let a zeroed reading arrive
-            ControlLoop.submit_tare(self, *args)
-
-        threading.Thread(target=run, name="ros-zero-ftsensor", daemon=True).start()
