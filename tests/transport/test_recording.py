@@ -123,8 +123,8 @@ time.sleep(60)
 """
 
 
-def test_killed_recorder_loses_at_most_the_open_chunk(tmp_path: Path) -> None:
-    path, n = tmp_path / "k.mcap", 3000
+def _record_then_sigkill(path: Path, n: int) -> None:
+    """Records n messages in a subprocess, waits until they are written, SIGKILLs it."""
     proc = subprocess.Popen(
         [sys.executable, "-c", textwrap.dedent(_KILLED), str(path), str(n)],
         cwd=REPO, stdout=subprocess.PIPE, text=True,
@@ -135,6 +135,11 @@ def test_killed_recorder_loses_at_most_the_open_chunk(tmp_path: Path) -> None:
     finally:
         proc.send_signal(signal.SIGKILL)
         proc.wait(timeout=10)
+
+
+def test_killed_recorder_loses_at_most_the_open_chunk(tmp_path: Path) -> None:
+    path, n = tmp_path / "k.mcap", 3000
+    _record_then_sigkill(path, n)
 
     with path.open("rb") as f, pytest.raises(Exception):  # noqa: B017 - no footer: refused
         make_reader(f).get_summary()
@@ -198,16 +203,7 @@ def test_repair_turns_a_killed_recording_into_a_valid_file(tmp_path: Path) -> No
     from transport.recording_repair import repair_recording
 
     path, n = tmp_path / "k.mcap", 3000
-    proc = subprocess.Popen(
-        [sys.executable, "-c", textwrap.dedent(_KILLED), str(path), str(n)],
-        cwd=REPO, stdout=subprocess.PIPE, text=True,
-        env={**os.environ, "PYTHONPATH": str(REPO)},
-    )  # fmt: skip
-    try:
-        assert proc.stdout is not None and proc.stdout.readline().strip() == "ready"
-    finally:
-        proc.send_signal(signal.SIGKILL)
-        proc.wait(timeout=10)
+    _record_then_sigkill(path, n)
     readable = [r for r in _records(path) if isinstance(r, Message)]
     report = repair_recording(path, tmp_path / "fixed.mcap")
     assert report["truncated"] and report["messages"] == len(readable) > 0
