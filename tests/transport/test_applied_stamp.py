@@ -6,17 +6,17 @@ from __future__ import annotations
 
 import time
 
-from tests.transport.test_service import Rig, _wait, rig  # noqa: F401  (the fixture)
+from tests.transport.service_rig import Rig, wait_for
 
 
-def test_applied_stamp_follows_the_streamed_commands(rig: Rig) -> None:  # noqa: F811
+def test_applied_stamp_follows_the_streamed_commands(rig: Rig) -> None:
     c = rig.console
     s = c.state()
     assert s.operator_sent_stamp == 0.0 and s.operator_applied_stamp == 0.0  # none applied yet
     assert c.lease("acquire").accepted
     start = time.monotonic()
     c.stream((0.0, 0.0, 0.0))  # 50 Hz, each command stamped with time.monotonic() at its put
-    assert _wait(lambda: c.state().operator_sent_stamp >= start, 2.0)
+    assert wait_for(lambda: c.state().operator_sent_stamp >= start, 2.0)
     n = len(c.states)
     time.sleep(1.0)
     last_put = c.stop_stream()

@@ -10,8 +10,6 @@ import sys
 import threading
 import time
 import tomllib
-from collections.abc import Callable, Iterator
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -20,214 +18,18 @@ import pytest
 import zenoh
 
 from controller.params import ControllerParams, from_dict
-from controller.raster import RasterParams
-from transport import codec, keys, qos
-from transport import msgtypes as t
+from tests.transport.service_rig import (
+    REPO,
+    ROBOT,
+    Rig,
+    into_contact,
+    wait_for,
+)
+from transport import codec, keys
 from transport.lease import Lease
 from transport.operator_gate import OperatorGate
 from transport.params_toml import params_to_toml
-from transport.service import ControllerService
 from transport.session import free_tcp_endpoint, open_session
-from transport.sim_target import DEFAULT_SCENARIO, SimTarget, build_sim_target
-
-ROBOT = "svc"
-REPO = Path(__file__).resolve().parents[2]
-
-
-def _wait(predicate: Callable[[], bool], timeout: float) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if predicate():
-            return True
-        time.sleep(0.005)
-    return predicate()
-
-
-class Console:
-    """A test console: queries, a 50 Hz operator stream and subscriptions to what comes back."""
-
-    def __init__(self, session: zenoh.Session, console_id: str) -> None:
-        self.session, self.id = session, console_id
-        self.states: list[tuple[float, Any]] = []
-        self.status: list[Any] = []
-        self.events: list[str] = []
-        self.seq = 0
-        self.base = (0.0, 0.0, 0.0)
-        self.last_put = 0.0
-        self._stream: threading.Thread | None = None
-        self._halt = threading.Event()
-        s = session
-        s.declare_subscriber(keys.state(ROBOT), lambda x: self._got(x, t.CONTROLLER_STATE))
-        s.declare_subscriber(keys.status(ROBOT), lambda x: self._got(x, t.CONTROLLER_STATUS))
-        s.declare_subscriber(keys.events(ROBOT), lambda x: self._got(x, t.CONTROLLER_EVENT))
-        self.pub = s.declare_publisher(
-            keys.operator(ROBOT),
-            encoding=codec.encoding_of(t.OPERATOR_COMMAND),
-            **qos.OPERATOR.publisher_options(),
-        )
-
-    def _got(self, sample: Any, type_name: str) -> None:
-        msg, reason = codec.decode_sample(sample, type_name)
-        assert msg is not None, reason
-        if type_name == t.CONTROLLER_STATE:
-            self.states.append((time.monotonic(), msg))
-        elif type_name == t.CONTROLLER_STATUS:
-            self.status.append(msg)
-        else:
-            self.events.append(msg.text)
-
-    def ready(self) -> bool:
-        """Waits until state and status arrive and the controller hears the operator key."""
-        return _wait(
-            lambda: bool(self.states and self.status and self.pub.matching_status.matching), 5.0
-        )
-
-    def state(self) -> Any:
-        return self.states[-1][1] if self.states else None
-
-    def query(self, key: str, msg: Any, reply_type: str) -> Any:
-        for _ in range(100):  # a queryable's declaration may still be on its way
-            replies = list(
-                self.session.get(
-                    key,
-                    payload=codec.encode(msg),
-                    encoding=codec.encoding_of(msg.__msgtype__),
-                    timeout=2.0,
-                )
-            )
-            if replies:
-                reply, reason = codec.decode_sample(replies[0].ok, reply_type)
-                assert reply is not None, reason
-                return reply
-            time.sleep(0.02)
-        raise AssertionError(f"no reply on {key}")
-
-    def lease(self, action: str) -> Any:
-        msg = codec.lease_request_to_msg(action, stamp=time.monotonic(), seq=0, console_id=self.id)
-        return self.query(keys.lease(ROBOT), msg, t.LEASE_REPLY)
-
-    def mode(self, request: str) -> Any:
-        self.seq += 1
-        msg = codec.mode_request_to_msg(
-            request, stamp=time.monotonic(), seq=self.seq, console_id=self.id
-        )
-        return self.query(keys.mode(ROBOT), msg, t.MODE_REPLY)
-
-    def params(self, overrides: dict[str, Any]) -> Any:
-        msg = codec.parameter_change_to_msg(
-            overrides, stamp=time.monotonic(), seq=0, console_id=self.id
-        )
-        return self.query(keys.params(ROBOT), msg, t.PARAMETER_REPLY)
-
-    def description(self) -> Any:
-        for _ in range(100):
-            replies = list(self.session.get(keys.description(ROBOT), timeout=2.0))
-            if replies:
-                return codec.decode_sample(replies[0].ok, t.ROBOT_DESCRIPTION)[0]
-            time.sleep(0.02)
-        raise AssertionError("no description reply")
-
-    def trajectory(self) -> None:
-        params = RasterParams(width=0.2, step_over=0.03, passes=4, speed=0.05)
-        msg = codec.trajectory_request_to_msg(
-            params, stamp=time.monotonic(), seq=0, console_id=self.id
-        )
-        self.session.put(
-            keys.trajectory(ROBOT),
-            codec.encode(msg),
-            encoding=codec.encoding_of(t.TRAJECTORY_REQUEST),
-            **qos.TRAJECTORY.put_options(),
-        )
-
-    def send(self, base: tuple[float, float, float]) -> None:
-        self.seq += 1
-        self.last_put = time.monotonic()
-        msg = codec.operator_command_to_msg(
-            (0.0, 0.0), base, stamp=self.last_put, seq=self.seq, console_id=self.id
-        )
-        self.pub.put(codec.encode(msg))
-
-    def stream(self, base: tuple[float, float, float]) -> None:
-        """Sends ``base`` at 50 Hz from now on (until ``stop_stream``)."""
-        self.base = base
-        if self._stream is None:
-            self._halt.clear()
-            self._stream = threading.Thread(target=self._run, daemon=True)
-            self._stream.start()
-
-    def _run(self) -> None:
-        while not self._halt.wait(0.02):
-            self.send(self.base)
-
-    def stop_stream(self) -> float:
-        """Stops the stream; returns when its last command was put."""
-        self._halt.set()
-        if self._stream is not None:
-            self._stream.join()
-            self._stream = None
-        return self.last_put
-
-
-@dataclass
-class Rig:
-    target: SimTarget
-    service: ControllerService
-    console: Console
-    endpoint: str
-    sessions: list[zenoh.Session] = field(default_factory=list)
-    consoles: list[Console] = field(default_factory=list)
-
-    def open_console(self, console_id: str) -> Console:
-        session = open_session(connect=[self.endpoint])
-        self.sessions.append(session)
-        console = Console(session, console_id)
-        self.consoles.append(console)
-        assert console.ready()
-        return console
-
-
-@pytest.fixture
-def rig() -> Iterator[Rig]:
-    endpoint = free_tcp_endpoint()
-    target = build_sim_target(DEFAULT_SCENARIO)
-    sessions = [open_session(listen=[endpoint])]
-    service = None
-    consoles: list[Console] = []
-    try:
-        sessions.append(open_session(connect=[endpoint]))
-        service = ControllerService(
-            target.loop,
-            sessions[0],
-            ROBOT,
-            mjcf=target.mjcf,
-            scenario_toml=target.scenario_toml,
-        )
-        service.start()
-        console = Console(sessions[1], "c1")
-        consoles.append(console)
-        rig = Rig(target, service, console, endpoint, sessions, consoles)
-        assert console.ready()
-        yield rig
-    finally:
-        for c in consoles:
-            c.stop_stream()
-        if service is not None:
-            service.stop(retract_timeout=0.0)
-        for s in reversed(sessions):
-            s.close()
-
-
-def _into_contact(c: Console) -> float:
-    """Lease, tare, approach; returns the seconds from the approach request to teleop."""
-    assert c.lease("acquire").accepted
-    assert c.mode("tare").accepted
-    c.stream((0.0, 0.0, 0.0))  # keeps the lease while the tare averages (0.2 s)
-    time.sleep(0.35)
-    reply = c.mode("approach")
-    assert reply.accepted and reply.reason == "" and reply.mode == "idle"
-    start = time.monotonic()
-    assert _wait(lambda: c.state().mode == "teleop", 4.0), c.events
-    return time.monotonic() - start
 
 
 def test_description_and_publication_rates(rig: Rig) -> None:
@@ -236,7 +38,7 @@ def test_description_and_publication_rates(rig: Rig) -> None:
     assert d.robot == ROBOT and "<mujoco" in d.mjcf
     assert d.scenario_toml == rig.target.scenario_toml and "pipe" in d.scenario_toml
     assert from_dict(tomllib.loads(d.params_toml)) == rig.target.loop.tracker.params
-    assert _wait(lambda: len(c.status) > 0, 2.0)
+    assert wait_for(lambda: len(c.status) > 0, 2.0)
     n_state, n_status = len(c.states), len(c.status)
     time.sleep(2.0)
     state_hz, status_hz = (len(c.states) - n_state) / 2.0, (len(c.status) - n_status) / 2.0
@@ -254,18 +56,18 @@ def test_description_and_publication_rates(rig: Rig) -> None:
 def test_approach_teleop_base_following_and_deadman(rig: Rig) -> None:
     c = rig.console
     c.stream((0.0, 0.05, 0.0))  # along the pipe, streamed before and through the approach
-    seconds = _into_contact(c)
+    seconds = into_contact(c)
     c.stream((0.0, 0.05, 0.0))
     modes = [m.mode for _, m in c.states]
     assert "approach" in modes and modes.index("approach") < modes.index("teleop")
     assert seconds < 3.0 and any("contact established" in e for e in c.events)
-    assert _wait(lambda: abs(c.state().base_command.linear.y - 0.05) < 0.003, 1.5)
+    assert wait_for(lambda: abs(c.state().base_command.linear.y - 0.05) < 0.003, 1.5)
     s = c.state()
     assert s.operator_base_command.linear.y == pytest.approx(0.05) and s.press_force > 5.0
     assert "stale_input" not in s.flags
 
     last_put = c.stop_stream()  # the deadman: no more input
-    assert _wait(lambda: abs(c.state().base_command.linear.y) < 1e-3, 1.0)
+    assert wait_for(lambda: abs(c.state().base_command.linear.y) < 1e-3, 1.0)
     arrival, s = c.states[-1]
     print(f"base command zero {arrival - last_put:.3f} s after the last operator command")
     assert arrival - last_put < 0.6
@@ -275,13 +77,13 @@ def test_approach_teleop_base_following_and_deadman(rig: Rig) -> None:
 
 def test_stop_retracts_from_contact(rig: Rig) -> None:
     c = rig.console
-    _into_contact(c)
+    into_contact(c)
     start = time.monotonic()
     rig.service.stop()
     elapsed = time.monotonic() - start
     assert elapsed < 3.5
     assert not rig.target.sim.truth().in_contact
-    assert _wait(lambda: any("retracted; idle" in e for e in c.events), 1.0), c.events
+    assert wait_for(lambda: any("retracted; idle" in e for e in c.events), 1.0), c.events
     assert any(e.startswith("shutting down: retracting") for e in c.events)
 
 
@@ -296,19 +98,19 @@ def test_console_without_the_lease_is_refused_but_may_estop(rig: Rig) -> None:
         assert not reply.accepted and "held by console 'c1'" in reply.reason
     for _ in range(5):
         c2.send((0.1, 0.0, 0.0))
-    assert _wait(lambda: rig.service.gate.refusals.get("lease", 0) >= 5, 2.0)
-    assert _wait(lambda: c1.status[-1].operator_refused >= 5, 1.0)
+    assert wait_for(lambda: rig.service.gate.refusals.get("lease", 0) >= 5, 2.0)
+    assert wait_for(lambda: c1.status[-1].operator_refused >= 5, 1.0)
     assert c1.status[-1].lease_holder == "c1"
     c2.trajectory()
     c1.trajectory()
-    assert _wait(lambda: any("trajectory set by console 'c1'" in e for e in c1.events), 1.0)
+    assert wait_for(lambda: any("trajectory set by console 'c1'" in e for e in c1.events), 1.0)
     assert any(e.startswith("trajectory refused: console 'c2'") for e in c1.events)
 
     reply = c2.mode("estop")
     assert reply.accepted and reply.reason == ""
-    assert _wait(lambda: c1.state().mode == "stopped", 1.0)
+    assert wait_for(lambda: c1.state().mode == "stopped", 1.0)
     assert c1.state().fault == "estop"
-    assert _wait(lambda: any(e.startswith("E-STOP") for e in c2.events), 1.0)
+    assert wait_for(lambda: any(e.startswith("E-STOP") for e in c2.events), 1.0)
 
 
 def test_parameter_changes_are_all_or_nothing(rig: Rig) -> None:
@@ -327,7 +129,7 @@ def test_parameter_changes_are_all_or_nothing(rig: Rig) -> None:
     assert reply.accepted and reply.reason == ""
     table = tomllib.loads(c.description().params_toml)
     assert table["admittance"]["damping"] == 70.0 and table["force_setpoint"] == 20.0
-    assert _wait(lambda: c.state().force_setpoint == 20.0, 1.0)
+    assert wait_for(lambda: c.state().force_setpoint == 20.0, 1.0)
     assert rig.target.loop.tracker.params.admittance.damping == 70.0
 
 
@@ -339,9 +141,9 @@ def test_random_bytes_on_the_operator_key_are_counted(rig: Rig) -> None:
         junk = rng.integers(0, 256, int(rng.integers(0, 600)), dtype=np.uint8).tobytes()
         raw.put(b"\x07" + junk if i % 2 else junk[:3])
     c.session.put(keys.operator(ROBOT), b"\x00\x01\x00\x00", encoding="text/plain")
-    assert _wait(lambda: rig.service.gate.refusals.get("decode", 0) == 21, 2.0)
-    assert _wait(lambda: c.status[-1].operator_refused == 21, 1.0)
-    assert _wait(lambda: any("refused (decode)" in e for e in c.events), 2.0)
+    assert wait_for(lambda: rig.service.gate.refusals.get("decode", 0) == 21, 2.0)
+    assert wait_for(lambda: c.status[-1].operator_refused == 21, 1.0)
+    assert wait_for(lambda: any("refused (decode)" in e for e in c.events), 2.0)
     ticks, n_states = c.status[-1].ticks, len(c.states)
     time.sleep(0.3)
     assert c.status[-1].ticks > ticks + 100 and len(c.states) > n_states + 10

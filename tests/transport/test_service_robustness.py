@@ -21,14 +21,12 @@ import pytest
 import zenoh
 
 from controller.raster import RasterParams
-from tests.transport.test_service import REPO, ROBOT, Console, Rig, _into_contact, _wait, rig
+from tests.transport.service_rig import REPO, ROBOT, Console, Rig, into_contact, wait_for
 from transport import codec, keys, qos
 from transport import msgtypes as t
 from transport.geometry import header
 from transport.msgtypes import msg_class
 from transport.validate import max_size
-
-__all__ = ["rig"]  # the fixture, imported from test_service
 
 INTRUDER = "intruder"
 N_RANDOM = 50  # random payloads per key
@@ -142,7 +140,7 @@ def test_junk_on_every_key_is_refused_counted_and_harmless(
     rng = np.random.default_rng(20240607)
     assert c.lease("acquire").accepted
     c.stream((0.0, 0.0, 0.0))  # the holder keeps the lease through all of it
-    assert _wait(lambda: c.status[-1].lease_holder == "c1", 1.0)
+    assert wait_for(lambda: c.status[-1].lease_holder == "c1", 1.0)
     params_before = c.description().params_toml
     start = time.monotonic()
     now = time.monotonic()
@@ -183,7 +181,7 @@ def test_junk_on_every_key_is_refused_counted_and_harmless(
         time.sleep(0.001)
     n_op = len(sent)
     total = lambda: sum(_refused(rig).values()) - sum(before.values())  # noqa: E731
-    assert _wait(lambda: total() == n_op, 3.0), (total(), n_op, _refused(rig))
+    assert wait_for(lambda: total() == n_op, 3.0), (total(), n_op, _refused(rig))
     op_counts = {k: v - before.get(k, 0) for k, v in _refused(rig).items()}
     assert op_counts.get("decode", 0) >= n_op - 20  # bit flips may decode: then "lease"
     assert set(op_counts) <= {"decode", "lease"}, op_counts
@@ -270,7 +268,7 @@ def test_junk_on_every_key_is_refused_counted_and_harmless(
         new = c.events[n_events:]
         return [e for e in new if "trajectory refused" in e or "(console 'c1')" in e]
 
-    assert _wait(lambda: len(refusals()) == len(bad_trajectories), 3.0), (
+    assert wait_for(lambda: len(refusals()) == len(bad_trajectories), 3.0), (
         len(refusals()),
         len(bad_trajectories),
         c.events[n_events:][-5:],
@@ -286,8 +284,8 @@ def test_junk_on_every_key_is_refused_counted_and_harmless(
     assert c.description().params_toml == params_before
     assert c.status[-1].lease_holder == "c1"
     hz = _assert_alive(rig, c)
-    assert _wait(lambda: c.status[-1].operator_refused == sum(_refused(rig).values()), 1.0)
-    assert _wait(lambda: any("operator commands refused (decode)" in e for e in c.events), 2.0)
+    assert wait_for(lambda: c.status[-1].operator_refused == sum(_refused(rig).values()), 1.0)
+    assert wait_for(lambda: any("operator commands refused (decode)" in e for e in c.events), 2.0)
     _no_service_errors(caplog)
     print(
         f"operator refusals {op_counts} of {n_op} sent; queries answered with a refusal "
@@ -304,7 +302,7 @@ def test_bad_operator_commands_from_the_holder_are_refused_in_teleop(
 ) -> None:
     caplog.set_level(logging.WARNING)
     c = rig.console
-    _into_contact(c)  # lease held, in teleop, streaming a zero base command
+    into_contact(c)  # lease held, in teleop, streaming a zero base command
     c.stop_stream()  # from here this thread numbers c1's commands itself
     before = _refused(rig)
     start = time.monotonic()
@@ -332,7 +330,7 @@ def test_bad_operator_commands_from_the_holder_are_refused_in_teleop(
     n_bad = len(absurd)
     diff = lambda: {k: v - before.get(k, 0) for k, v in _refused(rig).items()}  # noqa: E731
     expected = {"decode": n_bad, "sequence": n_seq}
-    assert _wait(lambda: {k: v for k, v in diff().items() if v} == expected, 2.0), diff()
+    assert wait_for(lambda: {k: v for k, v in diff().items() if v} == expected, 2.0), diff()
     _, reasons = rig.service.gate.snapshot()
     assert "not after" in reasons["sequence"] and "replayed" in reasons["sequence"]
 
@@ -347,11 +345,11 @@ def test_bad_operator_commands_from_the_holder_are_refused_in_teleop(
         assert (op.linear.x, op.linear.y, op.angular.z) == (0.0, 0.0, 0.0)
         assert np.isfinite(np.asarray(m.joint_velocity_command)).all()
         assert abs(m.tool_twist.linear.x) < 0.02 and abs(m.tool_twist.linear.y) < 0.02
-    assert _wait(lambda: c.status[-1].operator_refused == sum(_refused(rig).values()), 1.0)
+    assert wait_for(lambda: c.status[-1].operator_refused == sum(_refused(rig).values()), 1.0)
     _assert_alive(rig, c)
     # ... and still obeys the holder.
     c.stream((0.0, 0.05, 0.0))
-    assert _wait(lambda: abs(c.state().base_command.linear.y - 0.05) < 0.003, 1.5)
+    assert wait_for(lambda: abs(c.state().base_command.linear.y - 0.05) < 0.003, 1.5)
     c.stream((0.0, 0.0, 0.0))
     _no_service_errors(caplog)
     print(f"refused from the holder in teleop: {diff()}")
@@ -439,7 +437,7 @@ def test_a_killed_console_process_stops_the_base_within_the_deadman(
         moving = lambda: (  # noqa: E731
             c.state().mode == "teleop" and c.state().base_command.linear.y > 0.04
         )
-        if not _wait(moving, 20.0):
+        if not wait_for(moving, 20.0):
             proc.kill()
             out, err = proc.communicate(timeout=5.0)
             pytest.fail(f"the console never moved the base: {out} {err} {c.events[-5:]}")
@@ -450,7 +448,7 @@ def test_a_killed_console_process_stops_the_base_within_the_deadman(
         proc.wait(timeout=5.0)
 
         stopped = lambda: np.abs(_base(c.state())).max() < 1e-3  # noqa: E731
-        assert _wait(stopped, 1.5)
+        assert wait_for(stopped, 1.5)
         arrival = next(
             a for a, m in list(c.states) if a >= killed and np.abs(_base(m)).max() < 1e-3
         )
@@ -465,7 +463,7 @@ def test_a_killed_console_process_stops_the_base_within_the_deadman(
         assert np.allclose(s.joint_velocity_command[:3], 0.0, atol=1e-3)
         _assert_alive(rig, c)
         assert np.abs(_base(c.state())).max() < 1e-3  # stays stopped
-        assert _wait(lambda: c.status[-1].lease_holder == "", 1.5)  # silent holder: expired
+        assert wait_for(lambda: c.status[-1].lease_holder == "", 1.5)  # silent holder: expired
     finally:
         if proc.poll() is None:
             proc.kill()

@@ -1,0 +1,219 @@
+"""A controller service in this process (real MuJoCo world in wall-clock time, real Zenoh on
+loopback) and a console client that talks to it: shared by the service tests."""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import zenoh
+
+from controller.raster import RasterParams
+from transport import codec, keys, qos
+from transport import msgtypes as t
+from transport.service import ControllerService
+from transport.session import free_tcp_endpoint, open_session
+from transport.sim_target import DEFAULT_SCENARIO, SimTarget, build_sim_target
+
+ROBOT = "svc"
+REPO = Path(__file__).resolve().parents[2]
+
+
+def wait_for(predicate: Callable[[], bool], timeout: float) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        time.sleep(0.005)
+    return predicate()
+
+
+class Console:
+    """A test console: queries, a 50 Hz operator stream and subscriptions to what comes back."""
+
+    def __init__(self, session: zenoh.Session, console_id: str) -> None:
+        self.session, self.id = session, console_id
+        self.states: list[tuple[float, Any]] = []
+        self.status: list[Any] = []
+        self.events: list[str] = []
+        self.seq = 0
+        self.base = (0.0, 0.0, 0.0)
+        self.last_put = 0.0
+        self._stream: threading.Thread | None = None
+        self._halt = threading.Event()
+        s = session
+        s.declare_subscriber(keys.state(ROBOT), lambda x: self._got(x, t.CONTROLLER_STATE))
+        s.declare_subscriber(keys.status(ROBOT), lambda x: self._got(x, t.CONTROLLER_STATUS))
+        s.declare_subscriber(keys.events(ROBOT), lambda x: self._got(x, t.CONTROLLER_EVENT))
+        self.pub = s.declare_publisher(
+            keys.operator(ROBOT),
+            encoding=codec.encoding_of(t.OPERATOR_COMMAND),
+            **qos.OPERATOR.publisher_options(),
+        )
+
+    def _got(self, sample: Any, type_name: str) -> None:
+        msg, reason = codec.decode_sample(sample, type_name)
+        assert msg is not None, reason
+        if type_name == t.CONTROLLER_STATE:
+            self.states.append((time.monotonic(), msg))
+        elif type_name == t.CONTROLLER_STATUS:
+            self.status.append(msg)
+        else:
+            self.events.append(msg.text)
+
+    def ready(self) -> bool:
+        """Waits until state and status arrive and the controller hears the operator key."""
+        return wait_for(
+            lambda: bool(self.states and self.status and self.pub.matching_status.matching), 5.0
+        )
+
+    def state(self) -> Any:
+        return self.states[-1][1] if self.states else None
+
+    def query(self, key: str, msg: Any, reply_type: str) -> Any:
+        for _ in range(100):  # a queryable's declaration may still be on its way
+            replies = list(
+                self.session.get(
+                    key,
+                    payload=codec.encode(msg),
+                    encoding=codec.encoding_of(msg.__msgtype__),
+                    timeout=2.0,
+                )
+            )
+            if replies:
+                reply, reason = codec.decode_sample(replies[0].ok, reply_type)
+                assert reply is not None, reason
+                return reply
+            time.sleep(0.02)
+        raise AssertionError(f"no reply on {key}")
+
+    def lease(self, action: str) -> Any:
+        msg = codec.lease_request_to_msg(action, stamp=time.monotonic(), seq=0, console_id=self.id)
+        return self.query(keys.lease(ROBOT), msg, t.LEASE_REPLY)
+
+    def mode(self, request: str) -> Any:
+        self.seq += 1
+        msg = codec.mode_request_to_msg(
+            request, stamp=time.monotonic(), seq=self.seq, console_id=self.id
+        )
+        return self.query(keys.mode(ROBOT), msg, t.MODE_REPLY)
+
+    def params(self, overrides: dict[str, Any]) -> Any:
+        msg = codec.parameter_change_to_msg(
+            overrides, stamp=time.monotonic(), seq=0, console_id=self.id
+        )
+        return self.query(keys.params(ROBOT), msg, t.PARAMETER_REPLY)
+
+    def description(self) -> Any:
+        for _ in range(100):
+            replies = list(self.session.get(keys.description(ROBOT), timeout=2.0))
+            if replies:
+                return codec.decode_sample(replies[0].ok, t.ROBOT_DESCRIPTION)[0]
+            time.sleep(0.02)
+        raise AssertionError("no description reply")
+
+    def trajectory(self) -> None:
+        params = RasterParams(width=0.2, step_over=0.03, passes=4, speed=0.05)
+        msg = codec.trajectory_request_to_msg(
+            params, stamp=time.monotonic(), seq=0, console_id=self.id
+        )
+        self.session.put(
+            keys.trajectory(ROBOT),
+            codec.encode(msg),
+            encoding=codec.encoding_of(t.TRAJECTORY_REQUEST),
+            **qos.TRAJECTORY.put_options(),
+        )
+
+    def send(self, base: tuple[float, float, float]) -> None:
+        self.seq += 1
+        self.last_put = time.monotonic()
+        msg = codec.operator_command_to_msg(
+            (0.0, 0.0), base, stamp=self.last_put, seq=self.seq, console_id=self.id
+        )
+        self.pub.put(codec.encode(msg))
+
+    def stream(self, base: tuple[float, float, float]) -> None:
+        """Sends ``base`` at 50 Hz from now on (until ``stop_stream``)."""
+        self.base = base
+        if self._stream is None:
+            self._halt.clear()
+            self._stream = threading.Thread(target=self._run, daemon=True)
+            self._stream.start()
+
+    def _run(self) -> None:
+        while not self._halt.wait(0.02):
+            self.send(self.base)
+
+    def stop_stream(self) -> float:
+        """Stops the stream; returns when its last command was put."""
+        self._halt.set()
+        if self._stream is not None:
+            self._stream.join()
+            self._stream = None
+        return self.last_put
+
+
+@dataclass
+class Rig:
+    target: SimTarget
+    service: ControllerService
+    console: Console
+    endpoint: str
+    sessions: list[zenoh.Session] = field(default_factory=list)
+    consoles: list[Console] = field(default_factory=list)
+
+    def open_console(self, console_id: str) -> Console:
+        session = open_session(connect=[self.endpoint])
+        self.sessions.append(session)
+        console = Console(session, console_id)
+        self.consoles.append(console)
+        assert console.ready()
+        return console
+
+
+def running_rig() -> Iterator[Rig]:
+    """The service and a first console "c1"; stops and closes everything afterwards."""
+    endpoint = free_tcp_endpoint()
+    target = build_sim_target(DEFAULT_SCENARIO)
+    sessions = [open_session(listen=[endpoint])]
+    service = None
+    consoles: list[Console] = []
+    try:
+        sessions.append(open_session(connect=[endpoint]))
+        service = ControllerService(
+            target.loop,
+            sessions[0],
+            ROBOT,
+            mjcf=target.mjcf,
+            scenario_toml=target.scenario_toml,
+        )
+        service.start()
+        console = Console(sessions[1], "c1")
+        consoles.append(console)
+        rig = Rig(target, service, console, endpoint, sessions, consoles)
+        assert console.ready()
+        yield rig
+    finally:
+        for c in consoles:
+            c.stop_stream()
+        if service is not None:
+            service.stop(retract_timeout=0.0)
+        for s in reversed(sessions):
+            s.close()
+
+
+def into_contact(c: Console) -> float:
+    """Lease, tare, approach; returns the seconds from the approach request to teleop."""
+    assert c.lease("acquire").accepted
+    assert c.mode("tare").accepted
+    c.stream((0.0, 0.0, 0.0))  # keeps the lease while the tare averages (0.5 s)
+    time.sleep(0.7)
+    reply = c.mode("approach")
+    assert reply.accepted and reply.reason == "" and reply.mode == "idle"
+    start = time.monotonic()
+    assert wait_for(lambda: c.state().mode == "teleop", 4.0), c.events
+    return time.monotonic() - start
