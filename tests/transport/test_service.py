@@ -136,7 +136,10 @@ def test_parameter_changes_are_all_or_nothing(rig: Rig) -> None:
 def test_random_bytes_on_the_operator_key_are_counted(rig: Rig) -> None:
     c = rig.console
     rng = np.random.default_rng(7)
-    raw = c.session.declare_publisher(keys.operator(ROBOT))
+    # Blocking congestion control: none of the 21 junk samples may be dropped on the way.
+    raw = c.session.declare_publisher(
+        keys.operator(ROBOT), congestion_control=zenoh.CongestionControl.BLOCK
+    )
     for i in range(20):
         junk = rng.integers(0, 256, int(rng.integers(0, 600)), dtype=np.uint8).tobytes()
         raw.put(b"\x07" + junk if i % 2 else junk[:3])
