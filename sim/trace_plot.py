@@ -105,26 +105,8 @@ def trajectory_panel(ax: Axes, d: RunData, norm: TwoSlopeNorm) -> None:
             zorder=2,
         )
         kind = seg.trajectory.get("kind", "auto")
-        ax.plot(
-            *xy[0],
-            marker="^",
-            ms=8,
-            color="tab:green",
-            mec="black",
-            ls="none",
-            zorder=3,
-            label="auto start" if i == 0 else None,
-        )
-        ax.plot(
-            *xy[-1],
-            marker="s",
-            ms=7,
-            color="tab:red",
-            mec="black",
-            ls="none",
-            zorder=3,
-            label="auto end" if i == 0 else None,
-        )
+        segment_marker(ax, xy[0], start=True, labelled=i == 0)
+        segment_marker(ax, xy[-1], start=False, labelled=i == 0)
         ax.annotate(
             f"{kind} #{i + 1}", xy[0], textcoords="offset points", xytext=(6, 6), fontsize=7
         )
@@ -140,24 +122,29 @@ def mark_segments(ax: Axes, d: RunData, rows: np.ndarray, uv: np.ndarray) -> Non
     """Marks where each automatic segment starts and ends (nearest in-contact row)."""
     t_rows = d.t[rows]
     for i, seg in enumerate(d.log.segments):
-        for when, marker, colour, label, ms in (
-            (seg.start, "^", "tab:green", "auto start", 8),
-            (seg.end, "s", "tab:red", "auto end", 7),
-        ):
+        for when, start in ((seg.start, True), (seg.end, False)):
             j = int(np.clip(np.searchsorted(t_rows, when), 0, len(rows) - 1))
             if j > 0 and abs(t_rows[j - 1] - when) < abs(t_rows[j] - when):
                 j -= 1
-            ax.plot(
-                uv[j, 0],
-                uv[j, 1],
-                marker=marker,
-                ms=ms,
-                color=colour,
-                mec="black",
-                ls="none",
-                zorder=3,
-                label=label if i == 0 else None,
-            )
+            segment_marker(ax, uv[j], start=start, labelled=i == 0)
+
+
+def segment_marker(ax: Axes, xy: np.ndarray, start: bool, labelled: bool) -> None:
+    """The marker of an automatic segment's start (green triangle) or end (red square)."""
+    marker, ms, colour, label = (
+        ("^", 8, "tab:green", "auto start") if start else ("s", 7, "tab:red", "auto end")
+    )
+    ax.plot(
+        xy[0],
+        xy[1],
+        marker=marker,
+        ms=ms,
+        color=colour,
+        mec="black",
+        ls="none",
+        zorder=3,
+        label=label if labelled else None,
+    )
 
 
 # --- helpers -----------------------------------------------------------------------------------
