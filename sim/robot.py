@@ -91,6 +91,7 @@ class SimRobot:
         self.odom_pose = self.data.qpos[world.base_qpos_adr].copy()  # odom starts on the truth
         self.base_command = np.zeros(3)
         self.odom_velocity = np.zeros(3)
+        self.base_velocity_true = np.zeros(3)
         self.t = 0.0
         self._wall_start: float | None = None
         self._pad_body = self.model.body(PAD_BODY).id
@@ -132,7 +133,8 @@ class SimRobot:
             d.ctrl[arm_act] = self.servo.step(qd_arm, self.physics_dt)
             mujoco.mj_step(m, d)
         self._update_contact()
-        self.odom_velocity = self.chassis_velocity() + self.drive.slip_velocity
+        self.base_velocity_true = self.chassis_velocity()  # after this period's physics
+        self.odom_velocity = self.base_velocity_true + self.drive.slip_velocity
         oy = float(self.odom_pose[2])
         co, so = math.cos(oy), math.sin(oy)
         ov = self.odom_velocity

@@ -138,7 +138,7 @@ class RunLog:
         c["pad_force_world"][i] = robot.pad_force_world
         c["pad_surface"][i] = robot.pad_surface
         c["base_pose_true"][i] = data.qpos[world.base_qpos_adr]
-        c["base_true"][i] = robot.chassis_velocity()
+        c["base_true"][i] = robot.base_velocity_true
         self.rows = i + 1
         if result.events:
             t = feedback.stamp
