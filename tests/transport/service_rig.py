@@ -3,6 +3,7 @@ loopback) and a console client that talks to it: shared by the service tests."""
 
 from __future__ import annotations
 
+import os
 import threading
 import time
 from collections.abc import Callable, Iterator
@@ -10,6 +11,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import zenoh
 
 from controller.raster import RasterParams
@@ -217,3 +219,33 @@ def into_contact(c: Console) -> float:
     start = time.monotonic()
     assert wait_for(lambda: c.state().mode == "teleop", 4.0), c.events
     return time.monotonic() - start
+
+
+def base_command_of(s: Any) -> np.ndarray:
+    """The base command sent, (v_x, v_y, ω), of a ControllerState."""
+    b = s.base_command
+    return np.array((b.linear.x, b.linear.y, b.angular.z))
+
+
+def states_since(c: Console, since: float) -> list[Any]:
+    """The states that arrived at or after ``since`` (monotonic clock)."""
+    return [m for arrival, m in list(c.states) if arrival >= since]
+
+
+def assert_alive(rig: Rig, c: Console) -> float:
+    """The service still runs: state at >= 40 Hz over 1.5 s, the loop ticking, nothing failed.
+
+    On an overloaded machine the 500 Hz loop itself may fall behind (its rate is in the status);
+    then the state must still keep up with every 10th tick (>= 90 % of loop rate / 10)."""
+    n_states, ticks = len(c.states), c.status[-1].ticks
+    time.sleep(1.5)
+    hz = (len(c.states) - n_states) / 1.5
+    loop_hz = (c.status[-1].ticks - ticks) / 1.5
+    if os.environ.get("ROBUST_DEBUG"):
+        print(f"DEBUG state {hz:.1f} Hz, loop {loop_hz:.0f} Hz, overruns {c.status[-1].overruns}")
+    assert loop_hz > 200.0, f"the loop ticks at {loop_hz:.0f} Hz"
+    assert hz >= min(40.0, 0.9 * loop_hz / rig.service.state_decimation), (
+        f"state at {hz:.1f} Hz after the abuse (loop {loop_hz:.0f} Hz)"
+    )
+    assert not rig.service.failed.is_set() and rig.service.loop_error is None
+    return hz

@@ -1,19 +1,12 @@
 """The controller service against hostile and broken input, over real Zenoh on loopback with the
 real MuJoCo world: junk on every key it subscribes to or answers, bad operator commands from the
-lease holder in contact, and a console process killed mid-stream (the deadman)."""
+lease holder in contact (a console killed mid-stream: test_console_killed.py)."""
 
 from __future__ import annotations
 
 import logging
 import math
-import os
-import signal
-import subprocess
-import sys
-import textwrap
 import time
-from collections.abc import Iterator
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -21,7 +14,15 @@ import pytest
 import zenoh
 
 from controller.raster import RasterParams
-from tests.transport.service_rig import REPO, ROBOT, Console, Rig, into_contact, wait_for
+from tests.transport.service_rig import (
+    ROBOT,
+    Rig,
+    assert_alive,
+    base_command_of,
+    into_contact,
+    states_since,
+    wait_for,
+)
 from transport import codec, keys, qos
 from transport import msgtypes as t
 from transport.geometry import header
@@ -85,34 +86,6 @@ def _reply_of(replies: list[Any], reply_type: str) -> Any:
     msg, reason = codec.decode_sample(replies[0].ok, reply_type)
     assert msg is not None, reason
     return msg
-
-
-def _base(s: Any) -> np.ndarray:
-    b = s.base_command
-    return np.array((b.linear.x, b.linear.y, b.angular.z))
-
-
-def _states_since(c: Console, since: float) -> list[Any]:
-    return [m for arrival, m in list(c.states) if arrival >= since]
-
-
-def _assert_alive(rig: Rig, c: Console) -> float:
-    """The service still runs: state at >= 40 Hz over 1.5 s, the loop ticking, nothing failed.
-
-    On an overloaded machine the 500 Hz loop itself may fall behind (its rate is in the status);
-    then the state must still keep up with every 10th tick (>= 90 % of loop rate / 10)."""
-    n_states, ticks = len(c.states), c.status[-1].ticks
-    time.sleep(1.5)
-    hz = (len(c.states) - n_states) / 1.5
-    loop_hz = (c.status[-1].ticks - ticks) / 1.5
-    if os.environ.get("ROBUST_DEBUG"):
-        print(f"DEBUG state {hz:.1f} Hz, loop {loop_hz:.0f} Hz, overruns {c.status[-1].overruns}")
-    assert loop_hz > 200.0, f"the loop ticks at {loop_hz:.0f} Hz"
-    assert hz >= min(40.0, 0.9 * loop_hz / rig.service.state_decimation), (
-        f"state at {hz:.1f} Hz after the abuse (loop {loop_hz:.0f} Hz)"
-    )
-    assert not rig.service.failed.is_set() and rig.service.loop_error is None
-    return hz
 
 
 def _no_service_errors(caplog: pytest.LogCaptureFixture) -> None:
@@ -276,14 +249,14 @@ def test_junk_on_every_key_is_refused_counted_and_harmless(
     assert not any("trajectory set" in e for e in c.events)
 
     # --- the robot stayed safe, the service runs on ---
-    states = _states_since(c, start)
+    states = states_since(c, start)
     assert len(states) >= 10  # the whole barrage takes under a second
     assert {m.mode for m in states} == {"idle"}, {m.mode for m in states}
-    assert max(np.abs(_base(m)).max() for m in states) == 0.0
+    assert max(np.abs(base_command_of(m)).max() for m in states) == 0.0
     assert all(m.fault == "none" for m in states)
     assert c.description().params_toml == params_before
     assert c.status[-1].lease_holder == "c1"
-    hz = _assert_alive(rig, c)
+    hz = assert_alive(rig, c)
     assert wait_for(lambda: c.status[-1].operator_refused == sum(_refused(rig).values()), 1.0)
     assert wait_for(lambda: any("operator commands refused (decode)" in e for e in c.events), 2.0)
     _no_service_errors(caplog)
@@ -336,135 +309,20 @@ def test_bad_operator_commands_from_the_holder_are_refused_in_teleop(
 
     c.stream((0.0, 0.0, 0.0))
     time.sleep(0.2)
-    states = _states_since(c, start)
+    states = states_since(c, start)
     assert {m.mode for m in states} == {"teleop"}, {m.mode for m in states}
     for m in states:
-        base = _base(m)
+        base = base_command_of(m)
         assert np.isfinite(base).all() and np.abs(base).max() < 1e-3, base
         op = m.operator_base_command
         assert (op.linear.x, op.linear.y, op.angular.z) == (0.0, 0.0, 0.0)
         assert np.isfinite(np.asarray(m.joint_velocity_command)).all()
         assert abs(m.tool_twist.linear.x) < 0.02 and abs(m.tool_twist.linear.y) < 0.02
     assert wait_for(lambda: c.status[-1].operator_refused == sum(_refused(rig).values()), 1.0)
-    _assert_alive(rig, c)
+    assert_alive(rig, c)
     # ... and still obeys the holder.
     c.stream((0.0, 0.05, 0.0))
     assert wait_for(lambda: abs(c.state().base_command.linear.y - 0.05) < 0.003, 1.5)
     c.stream((0.0, 0.0, 0.0))
     _no_service_errors(caplog)
     print(f"refused from the holder in teleop: {diff()}")
-
-
-# --- 2. a console process killed mid-stream --------------------------------------------------
-
-CONSOLE_SCRIPT = textwrap.dedent(
-    """
-    import sys, time
-    from transport import codec, keys, qos
-    from transport import msgtypes as t
-    from transport.session import open_session
-
-    endpoint, robot, cid = sys.argv[1:4]
-    s = open_session(connect=[endpoint])
-
-    def query(key, msg, reply_type):
-        for _ in range(200):
-            replies = list(s.get(key, payload=codec.encode(msg),
-                                 encoding=codec.encoding_of(msg.__msgtype__), timeout=2.0))
-            if replies:
-                reply, reason = codec.decode_sample(replies[0].ok, reply_type)
-                assert reply is not None and reply.accepted, (reason, reply)
-                return reply
-            time.sleep(0.02)
-        raise SystemExit("no reply on " + key)
-
-    pub = s.declare_publisher(keys.operator(robot),
-                              encoding=codec.encoding_of(t.OPERATOR_COMMAND),
-                              **qos.OPERATOR.publisher_options())
-    seq = 0
-
-    def send(base):
-        global seq
-        seq += 1
-        msg = codec.operator_command_to_msg((0.0, 0.0), base, stamp=time.monotonic(), seq=seq,
-                                            console_id=cid)
-        pub.put(codec.encode(msg))
-
-    query(keys.lease(robot), codec.lease_request_to_msg(
-        "acquire", stamp=time.monotonic(), seq=0, console_id=cid), t.LEASE_REPLY)
-    query(keys.mode(robot), codec.mode_request_to_msg(
-        "tare", stamp=time.monotonic(), seq=1, console_id=cid), t.MODE_REPLY)
-    next_t = time.monotonic()
-    for _ in range(20):  # 0.4 s of zeros while the tare averages
-        send((0.0, 0.0, 0.0))
-        next_t += 0.02
-        time.sleep(max(0.0, next_t - time.monotonic()))
-    query(keys.mode(robot), codec.mode_request_to_msg(
-        "approach", stamp=time.monotonic(), seq=2, console_id=cid), t.MODE_REPLY)
-    print("streaming", flush=True)
-    while True:  # 50 Hz until killed
-        send((0.0, 0.05, 0.0))
-        next_t += 0.02
-        time.sleep(max(0.0, next_t - time.monotonic()))
-    """
-)
-
-
-@pytest.fixture
-def console_script(tmp_path: Path) -> Iterator[Path]:
-    path = tmp_path / "kill_me_console.py"
-    path.write_text(CONSOLE_SCRIPT)
-    yield path
-
-
-def test_a_killed_console_process_stops_the_base_within_the_deadman(
-    rig: Rig, console_script: Path
-) -> None:
-    c = rig.console  # the watcher: its own session, never takes the lease
-    env = {
-        **os.environ,
-        "PYTHONPATH": os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")]),
-    }
-    proc = subprocess.Popen(
-        [sys.executable, str(console_script), rig.endpoint, ROBOT, "killme"],
-        cwd=REPO,
-        env=env,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    try:
-        moving = lambda: (  # noqa: E731
-            c.state().mode == "teleop" and c.state().base_command.linear.y > 0.04
-        )
-        if not wait_for(moving, 20.0):
-            proc.kill()
-            out, err = proc.communicate(timeout=5.0)
-            pytest.fail(f"the console never moved the base: {out} {err} {c.events[-5:]}")
-        assert c.status[-1].lease_holder == "killme"
-        assert proc.poll() is None
-        proc.send_signal(signal.SIGKILL)
-        killed = time.monotonic()
-        proc.wait(timeout=5.0)
-
-        stopped = lambda: np.abs(_base(c.state())).max() < 1e-3  # noqa: E731
-        assert wait_for(stopped, 1.5)
-        arrival = next(
-            a for a, m in list(c.states) if a >= killed and np.abs(_base(m)).max() < 1e-3
-        )
-        stop_time = arrival - killed
-        after = [(a, m) for a, m in list(c.states) if a >= killed]
-        peak = max(np.abs(_base(m)).max() for _, m in after)
-        print(f"base command below 1e-3 {stop_time:.3f} s after SIGKILL (peak {peak:.4f} m/s)")
-        assert stop_time < 1.0
-        assert peak <= 0.05 + 1e-3  # it only ramps down
-        s = c.state()
-        assert s.mode == "teleop" and "stale_input" in s.flags
-        assert np.allclose(s.joint_velocity_command[:3], 0.0, atol=1e-3)
-        _assert_alive(rig, c)
-        assert np.abs(_base(c.state())).max() < 1e-3  # stays stopped
-        assert wait_for(lambda: c.status[-1].lease_holder == "", 1.5)  # silent holder: expired
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
