@@ -16,6 +16,7 @@ import numpy as np
 import pinocchio as pin
 
 from controller import description, wrench
+from controller.dexterity import ArmReach
 from controller.spatial import rot_z
 
 _LOCAL = pin.ReferenceFrame.LOCAL
@@ -53,6 +54,15 @@ class RobotModel:
         R = oMf[self.flange_frame].rotation.T @ oMf[self.contact_frame].rotation
         # A coaxial tool shares the flange's axes: the wrench chain can skip the rotation.
         self.R_flange_contact = wrench.IDENTITY if np.allclose(R, np.eye(3), atol=1e-12) else R
+        # The arm's planar chain (shoulder lift, elbow, wrist 1) for the dexterity assistant; at
+        # the neutral configuration base_link is odom and the arm is straight.
+        lift, elbow, wrist = (
+            self.data.oMi[self.model.getJointId(n)].translation.copy()
+            for n in description.ARM_JOINTS[1:4]
+        )
+        self.arm_reach = ArmReach(
+            lift, float(np.linalg.norm(elbow - lift)), float(np.linalg.norm(wrist - elbow))
+        )
 
     def configuration(self, q: np.ndarray) -> Configuration:
         """Runs forward kinematics at q (9,) and returns the result."""

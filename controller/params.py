@@ -12,6 +12,7 @@ from typing import Any
 from controller.admittance import AdmittanceParams
 from controller.alignment import AlignmentParams
 from controller.base_shaping import BaseShapingParams
+from controller.dexterity import DexterityParams
 from controller.errors import ParameterError
 from controller.joint_limits import JointLimitParams
 from controller.modes import ContactParams
@@ -45,6 +46,8 @@ class ControllerParams:
         force_cutoff_hz: first-order low-pass on the pressing force before the admittance and
             the mode machine [Hz]; the UR5e's sensor noise (σ ≈ 1.75 N) would otherwise fake
             contacts and feed the admittance.
+        dexterity: the dexterity assistant (reach, joint-limit margin, suggested base
+            direction, optional assist); ``controller.dexterity``.
     """
 
     dt: float = 0.002
@@ -66,6 +69,7 @@ class ControllerParams:
     base: BaseShapingParams = field(default_factory=BaseShapingParams)
     joint_limits: JointLimitParams = field(default_factory=JointLimitParams)
     contact: ContactParams = field(default_factory=ContactParams)
+    dexterity: DexterityParams = field(default_factory=DexterityParams)
 
     def __post_init__(self) -> None:
         if not 0.0005 <= self.dt <= 0.05:

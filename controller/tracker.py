@@ -19,6 +19,7 @@ from controller.admittance import admittance_step
 from controller.alignment import alignment_rates_xy, lowpass_coefficient, scheduled_gain
 from controller.base_shaping import shape_base_command
 from controller.configuration import RobotModel
+from controller.dexterity import Dexterity, assist_base_command, dexterity
 from controller.errors import TareRefused
 from controller.hybrid_task import odometry_correction, ramp_vector
 from controller.joint_limits import limit_weights, speed_scale
@@ -179,9 +180,28 @@ class SurfaceTracker:
             gain = scheduled_gain(math.hypot(v_x, v_y), p.alignment)
             w_x, w_y = alignment_rates_xy(tau_x, tau_y, gain, p.alignment)
 
+        # Dexterity assistant, every few ticks (held in between).
+        dex, dex_due = state.dexterity, state.dexterity_due - 1
+        if dex_due <= 0:
+            limits = self.robot.limits
+            dex = dexterity(
+                self.robot.arm_reach,
+                cfg.q,
+                cfg.T_odom_contact[:3, 3],
+                limits.lower,
+                limits.upper,
+                p.dexterity,
+            )
+            dex_due = p.dexterity.every
+
         # Base: the operator's command, shaped (13)-(15), carried by the null space (10).
         J_tool = cfg.J_tool  # (6, 9)
         base_target = _ZERO3 if stale else op.base_velocity
+        if in_contact and not stale:
+            assisted = assist_base_command(base_target, dex, p.dexterity)
+            if assisted is not base_target:
+                flags.append("dexterity_assist")
+                base_target = assisted
         shaped = shape_base_command(
             base_target, state.base_cmd, J_tool[2, :3], p.base, dt, mode in _NEAR_SURFACE
         )
@@ -265,6 +285,8 @@ class SurfaceTracker:
             traj_time=traj_time,
             traj_rate=traj_rate,
             p_ref=p_ref,
+            dexterity=dex,
+            dexterity_due=dex_due,
         )
         diag = Diagnostics(
             press_force=press,
@@ -281,6 +303,10 @@ class SurfaceTracker:
             alignment_gain=gain,
             trajectory_progress=progress,
             flags=frozenset(flags),
+            reach_margin=dex.reach_margin,
+            joint_limit_margin=dex.joint_limit_margin,
+            dexterity_direction=dex.direction,
+            dexterity_magnitude=dex.magnitude,
         )
         return new_state, StepResult(command, mode, modes.fault.value, tuple(events), diag)
 
@@ -308,6 +334,8 @@ class SurfaceTracker:
             operator_refused=refused,
             traj_rate=0.0,
             p_ref=None,
+            dexterity=Dexterity.unknown(),
+            dexterity_due=0,
         )
         diag = Diagnostics(
             press_force=press,

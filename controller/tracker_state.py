@@ -7,9 +7,13 @@ from typing import NamedTuple
 
 import numpy as np
 
+from controller.dexterity import Dexterity
 from controller.modes import Mode, ModeState
 from controller.robot import Command, OperatorInput
 from controller.trajectory import Trajectory
+
+_NO_DIRECTION = np.zeros(2)
+_NO_DIRECTION.flags.writeable = False
 
 
 @dataclass(frozen=True, slots=True)
@@ -32,6 +36,8 @@ class TrackerState:
     traj_time: float = 0.0  # trajectory time [s]
     traj_rate: float = 0.0  # 0..1, trajectory time per real time (ramps for pauses)
     p_ref: np.ndarray | None = None  # odometry-feedback reference of the contact point, odom
+    dexterity: Dexterity = field(default_factory=Dexterity.unknown)  # held between updates
+    dexterity_due: int = 0  # ticks until the dexterity assistant is computed again
 
 
 class Diagnostics(NamedTuple):
@@ -51,6 +57,11 @@ class Diagnostics(NamedTuple):
     alignment_gain: float
     trajectory_progress: float
     flags: frozenset[str]
+    # The dexterity assistant (``controller.dexterity``), computed every few ticks.
+    reach_margin: float = float("nan")  # max reach − shoulder-to-wrist distance [m]
+    joint_limit_margin: float = float("nan")  # smallest arm joint distance to a limit [rad]
+    dexterity_direction: np.ndarray = _NO_DIRECTION  # suggested base direction, base_link (2,)
+    dexterity_magnitude: float = 0.0  # [0, 1]
 
 
 class StepResult(NamedTuple):

@@ -11,7 +11,7 @@ import numpy as np
 
 from transport import msgtypes as t
 from transport.errors import CodecError
-from transport.geometry import header, planar_twist, pose, twist6, wrench
+from transport.geometry import header, planar_twist, pose, twist6, vector3, wrench
 from transport.msgtypes import msg_class
 from transport.validate import EVENT_LEVELS, TARGETS
 
@@ -75,6 +75,10 @@ def step_result_to_state_msg(
         tilt_estimate=float(d.tilt_estimate),
         trajectory_progress=float(d.trajectory_progress),
         flags=sorted(d.flags),
+        reach_margin=float(d.reach_margin),
+        joint_limit_margin=float(d.joint_limit_margin),
+        dexterity_direction=vector3(d.dexterity_direction),
+        dexterity_magnitude=float(d.dexterity_magnitude),
     )
 
 

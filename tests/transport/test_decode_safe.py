@@ -14,7 +14,7 @@ from tests.transport.test_roundtrip import ALL_TYPES
 from transport import codec
 from transport import msgtypes as t
 from transport.errors import CodecError
-from transport.geometry import header, planar_twist, pose, twist6, wrench
+from transport.geometry import header, planar_twist, pose, twist6, vector3, wrench
 from transport.validate import check, max_size
 
 
@@ -55,6 +55,10 @@ def _state_bytes() -> bytes:
         tilt_estimate=0.0,
         trajectory_progress=0.0,
         flags=["stale_input"],
+        reach_margin=math.nan,
+        joint_limit_margin=math.nan,
+        dexterity_direction=vector3((0.0, 0.0)),
+        dexterity_magnitude=0.0,
     )
     return codec.encode(msg)
 

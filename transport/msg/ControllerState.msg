@@ -61,3 +61,14 @@ float64 trajectory_progress
 
 # Limits that acted this tick, e.g. stale_input, base_scaled, near_singularity, contact_lost.
 string[] flags
+
+# Dexterity assistant (computed every few control ticks, held in between; NaN / 0 when stopped).
+# Reach margin: the UR's max shoulder-to-wrist distance minus the current one [m].
+float64 reach_margin
+# Smallest distance of an arm joint to its position limit [rad].
+float64 joint_limit_margin
+# Suggested base direction in base_link (x, y; z = 0), a unit vector or zero: toward the tool when
+# the arm is stretched, away from it when folded [-].
+geometry_msgs/Vector3 dexterity_direction
+# How much the suggestion matters, in [0, 1] (0: the arm is comfortable) [-].
+float64 dexterity_magnitude

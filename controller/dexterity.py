@@ -1,0 +1,185 @@
+"""The dexterity assistant: how close the arm is to its workspace edge, and where the base
+should go to give it room again.
+
+The UR's shoulder-lift, elbow and wrist-1 axes are parallel, so the distance from the shoulder
+(the shoulder-lift origin, on the shoulder-pan axis) to the wrist (the wrist-1 origin) depends on
+the elbow angle alone: ``d² = a² + b² + 2ab cos q_elbow`` with the upper-arm and forearm lengths
+``a``, ``b`` read from the robot description (``RobotModel.arm_reach``). Its reach ratio
+``d / (a + b)`` is 1 with the arm straight (stretched) and near 0 with the arm folded.
+
+The suggestion is a planar direction in base_link: the horizontal direction from the shoulder to
+the contact point when the arm is stretched (the base should come closer), its opposite when
+folded (the base should back off), nothing in between. Its magnitude in [0, 1] ramps from the
+band's edge to the end of the range and is scaled by how horizontal the shoulder-to-contact line
+is (base motion does not help an arm stretched straight down).
+
+``assist_base_command`` blends the suggestion into the operator's base command before it is
+shaped; it only acts while the operator drives the base, so the base never moves by itself.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from controller.errors import ParameterError
+
+_MIN_HORIZONTAL = 1e-3  # [m] shoulder-to-contact horizontal distance below which no direction
+_OPERATOR_DRIVING = 1e-3  # [m/s] operator base speed above which the operator drives the base
+
+
+@dataclass(frozen=True, slots=True)
+class DexterityParams:
+    """Attributes:
+    every: compute the assistant every this many control ticks (it is held in between) [-].
+    stretched_ratio: reach ratio above which the arm counts as stretched [-].
+    folded_ratio: reach ratio below which the arm counts as folded [-].
+    assist: share of the suggestion blended into the operator's base command, 0 = off [-].
+    assist_speed: base speed added at full assist and full magnitude [m/s].
+    """
+
+    every: int = 10
+    stretched_ratio: float = 0.9
+    folded_ratio: float = 0.35
+    assist: float = 0.0
+    assist_speed: float = 0.05
+
+    def __post_init__(self) -> None:
+        if isinstance(self.every, bool) or not 1 <= self.every <= 500:
+            raise ParameterError(f"dexterity.every = {self.every}: allowed 1 ... 500 ticks")
+        checks = {
+            "stretched_ratio": (0.5, 0.99),
+            "folded_ratio": (0.05, 0.8),
+            "assist": (0.0, 1.0),
+            "assist_speed": (0.0, 0.2),
+        }
+        for name, (lo, hi) in checks.items():
+            v = getattr(self, name)
+            if not (math.isfinite(v) and lo <= v <= hi):
+                raise ParameterError(f"dexterity.{name} = {v}: allowed [{lo}, {hi}]")
+        if self.folded_ratio >= self.stretched_ratio:
+            raise ParameterError(
+                f"dexterity.folded_ratio = {self.folded_ratio} must stay below"
+                f" dexterity.stretched_ratio = {self.stretched_ratio}"
+            )
+
+
+class ArmReach(NamedTuple):
+    """The arm's planar chain, read from the description.
+
+    Attributes:
+        shoulder_base: the shoulder-lift origin in base_link [m], (3,) (fixed: it lies on the
+            shoulder-pan axis).
+        upper_arm: shoulder-lift to elbow [m].
+        forearm: elbow to wrist-1 [m].
+    """
+
+    shoulder_base: np.ndarray
+    upper_arm: float
+    forearm: float
+
+    @property
+    def max_reach(self) -> float:
+        """Shoulder-to-wrist distance with the arm straight [m]."""
+        return self.upper_arm + self.forearm
+
+
+class Dexterity(NamedTuple):
+    """The assistant's figures at one configuration.
+
+    Attributes:
+        reach_margin: max reach − shoulder-to-wrist distance [m] (0: straight arm).
+        reach_ratio: shoulder-to-wrist distance / max reach [-].
+        joint_limit_margin: the smallest distance of an arm joint to its limit [rad].
+        direction: suggested base direction (x, y) in base_link, unit or zero, (2,).
+        magnitude: how much the suggestion matters, [0, 1] (0 in the comfortable band).
+    """
+
+    reach_margin: float
+    reach_ratio: float
+    joint_limit_margin: float
+    direction: np.ndarray
+    magnitude: float
+
+    @staticmethod
+    def unknown() -> Dexterity:
+        """Before the first computation (and while stopped): margins NaN, no suggestion."""
+        nan = float("nan")
+        return Dexterity(nan, nan, nan, np.zeros(2), 0.0)
+
+
+def shoulder_to_wrist(reach: ArmReach, q_elbow: float) -> float:
+    """Shoulder-to-wrist distance at elbow angle ``q_elbow`` [rad] (0: straight) [m]."""
+    a, b = reach.upper_arm, reach.forearm
+    return math.sqrt(max(a * a + b * b + 2.0 * a * b * math.cos(q_elbow), 0.0))
+
+
+def dexterity(
+    reach: ArmReach,
+    q: np.ndarray,
+    p_odom_contact: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    params: DexterityParams,
+) -> Dexterity:
+    """The assistant's figures and suggestion.
+
+    Args:
+        reach: the arm's chain (``RobotModel.arm_reach``).
+        q: whole-body configuration [x, y, yaw, q_arm] (9,).
+        p_odom_contact: contact point in odom [m], (3,).
+        lower, upper: arm joint limits [rad], (6,).
+        params: the assistant's parameters.
+    """
+    # Plain floats: a handful of scalars is cheaper in Python than in small numpy calls.
+    x, y, yaw, *q_arm = q.tolist()
+    d = shoulder_to_wrist(reach, q_arm[2])
+    ratio = d / reach.max_reach
+    joint_margin = min(
+        min(qi - lo, hi - qi)
+        for qi, lo, hi in zip(q_arm, lower.tolist(), upper.tolist(), strict=True)
+    )
+    # Contact point relative to the shoulder, base_link axes.
+    px, py, pz = p_odom_contact.tolist()
+    sx, sy, sz = reach.shoulder_base.tolist()
+    c, s = math.cos(yaw), math.sin(yaw)
+    dx, dy = px - x, py - y
+    rel_x = c * dx + s * dy - sx
+    rel_y = -s * dx + c * dy - sy
+    rel_z = pz - sz
+    horizontal = math.hypot(rel_x, rel_y)
+    magnitude, sign = 0.0, 0.0
+    if ratio > params.stretched_ratio:
+        magnitude = (ratio - params.stretched_ratio) / (1.0 - params.stretched_ratio)
+        sign = 1.0
+    elif ratio < params.folded_ratio:
+        r_min = abs(reach.upper_arm - reach.forearm) / reach.max_reach
+        magnitude = (params.folded_ratio - ratio) / max(params.folded_ratio - r_min, 1e-6)
+        sign = -1.0
+    direction = np.zeros(2)
+    if magnitude > 0.0 and horizontal > _MIN_HORIZONTAL:
+        direction = np.array((sign * rel_x / horizontal, sign * rel_y / horizontal))
+        magnitude = min(magnitude, 1.0) * horizontal / math.hypot(horizontal, rel_z)
+    else:
+        magnitude = 0.0
+    return Dexterity(reach.max_reach - d, ratio, joint_margin, direction, magnitude)
+
+
+def assist_base_command(
+    operator_base: np.ndarray, dex: Dexterity, params: DexterityParams
+) -> np.ndarray:
+    """The operator's base command (v_x, v_y [m/s], ω [rad/s]) with the suggestion blended in:
+    ``+ assist · magnitude · assist_speed · direction`` on the linear part.
+
+    Unchanged (the same array) when assist is 0, there is no suggestion, or the operator is not
+    driving the base (so the assist never moves the base by itself).
+    """
+    gain = params.assist * dex.magnitude * params.assist_speed
+    if gain <= 0.0 or math.hypot(operator_base[0], operator_base[1]) <= _OPERATOR_DRIVING:
+        return operator_base
+    out = np.array(operator_base, dtype=float)
+    out[:2] += gain * dex.direction
+    return out
