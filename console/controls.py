@@ -162,6 +162,11 @@ class Controls:
         holder = st.lease_holder if st is not None else "?"
         mine = " (this console)" if link.holding else ""
         lines.append(f"**Lease holder:** {holder or 'nobody'}{mine}")
+        if st is not None:  # robot fault kept until a reset; modes as last received
+            modes = f"{st.safety_mode or '?'} / {st.robot_mode or '?'}"
+            lines.append(
+                f"**Robot:** {modes}, fault {st.robot_fault} {st.robot_fault_reason}".strip()
+            )
         rtt = f"{link.last_rtt * 1e3:.2f} ms" if link.last_rtt is not None else "-"
         lines.append(f"**Mode query round trip:** {rtt}")
         if self.last_result:

@@ -167,7 +167,6 @@ def _controller_ros(
     from controller import description
     from controller.configuration import RobotModel
     from controller.errors import ParameterError
-    from controller.modes import Request
     from controller.params import ControllerParams
     from controller.tracker import SurfaceTracker
     from transport.errors import TransportError
@@ -192,17 +191,6 @@ def _controller_ros(
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(2) from None
     clock = time.monotonic
-    holder: dict[str, ControllerService] = {}
-
-    def on_fault(text: str) -> None:
-        loop.submit_request(Request.ESTOP)
-        if "service" in holder:
-            holder["service"].emit(text, "fault")
-
-    def on_clear(text: str) -> None:
-        if "service" in holder:
-            holder["service"].emit(f"{text}; reset to continue", "info")
-
     cfg = RosRobotConfig(
         topics=topics,
         joint_prefix=joint_prefix,
@@ -211,7 +199,7 @@ def _controller_ros(
         stale_ticks=stale_ticks,
         odom_stale_after=odom_stale_after,
     )
-    ros = RosRobot(session, cfg, clock=clock, on_fault=on_fault, on_clear=on_clear)
+    ros = RosRobot(session, cfg, clock=clock)
     model = RobotModel()
     loop = RosControlLoop(SurfaceTracker(params, model), ros, clock=clock)
     stop = threading.Event()
@@ -231,7 +219,7 @@ def _controller_ros(
             mjcf=Path(model.path or description.MJCF_PATH).read_text(),
             target="ros",
         )
-        holder["service"] = service
+        ros.on_fault, ros.on_clear = service.on_robot_fault, service.on_robot_clear
         loop.on_event = service.emit
         service.start()
         typer.echo(

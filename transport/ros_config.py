@@ -29,6 +29,7 @@ class RosRobotConfig:
             late loop thread alone, which still finds a new sample, is no fault).
         odom_stale_after: odometry older than this is a fault [s] (odom comes at ~100 Hz).
         require_safety_mode: no safety mode received yet counts as not NORMAL.
+        require_robot_mode: no robot mode received yet counts as not RUNNING.
         speed_scaling_percent: speed scaling published in percent (ROS 2 driver) or 0..1.
     """
 
@@ -41,6 +42,7 @@ class RosRobotConfig:
     stale_ticks: int = 5
     odom_stale_after: float = 0.100
     require_safety_mode: bool = True
+    require_robot_mode: bool = True
     speed_scaling_percent: bool = True
 
 

@@ -15,13 +15,16 @@ every call and the base twist on ``robotnik_base_control/cmd_vel`` every ``base_
 calls (and at once when the command becomes zero). While the robot is not ready or faulted,
 the values put are explicit zeros.
 
-Faults: joint states or the wrench older than ``stale_after`` (10 ms: 5 ticks at 500 Hz),
-odometry older than ``odom_stale_after``, a safety mode other than NORMAL, or (with
-``require_safety_mode``) no safety mode at all, once the robot has been ready. A fault zeroes
-every command, sets ``fault`` and calls ``on_fault`` once (the CLI turns it into a fault event
-and an E-stop of the loop). It clears only when the feedback is fresh again, the safety mode is
-NORMAL and the loop itself has commanded zero (after the E-stop), so motion never resumes by
-itself; ``on_clear`` reports it.
+Faults (``transport.robot_health``): joint states or the wrench with no new sample for
+``stale_ticks`` reads *and* ``stale_after`` of the controller clock (receive times; see
+``RosRobotConfig`` for the defaults and why), odometry older than ``odom_stale_after``, a safety
+mode other than NORMAL, a robot mode other than RUNNING, or (with ``require_safety_mode`` /
+``require_robot_mode``) none received, once the robot has been ready. A fault zeroes every
+command, sets ``fault``, is kept in ``report`` and calls ``on_fault`` once (the CLI turns it
+into a fault event and an E-stop of the loop). The command hold clears only when the feedback is
+fresh again, both modes are fine and the loop itself has commanded zero (after the E-stop), so
+motion never resumes by itself; ``on_clear`` reports it. The report stays until a reset
+(``reset_fault``) once the hold has cleared, so the status shows it.
 
 Wrench sign (``controller.wrench``: a wrench is what the outside applies to the tool): the UR
 ROS 2 driver's ``force_torque_sensor_broadcaster/wrench`` (frame ``tool0_controller``) is
@@ -50,7 +53,15 @@ from transport import codec, qos
 from transport import msgtypes as t
 from transport.errors import CodecError
 from transport.geometry import planar_twist
-from transport.ros_config import SAFETY_NORMAL, RosRobotConfig, _Latest
+from transport.robot_health import (
+    FEEDBACK_STALE,
+    ROBOT_MODE,
+    SAFETY_MODE,
+    FaultReport,
+    RobotFault,
+    RobotHealth,
+)
+from transport.ros_config import ROBOT_RUNNING, SAFETY_NORMAL, RosRobotConfig, _Latest
 
 log = logging.getLogger(__name__)
 
@@ -63,11 +74,12 @@ class RosRobot:
             ``close``.
         config: topics, sign and staleness settings.
         clock: the controller's monotonic clock [s] (feedback stamps, staleness).
-        on_fault: called once with the reason when a fault appears (from the loop thread).
-        on_clear: called once when a fault clears.
+        on_fault: called once with the fault when one appears (from the loop thread).
+        on_clear: called once with a text when the command hold clears.
 
     Attributes:
         fault: why the commands are held at zero, or None.
+        report: the fault kept for the status until a reset.
         robot_mode: (mode, name) of the last RobotMode, or None.
         safety_mode: (mode, name) of the last SafetyMode, or None.
         speed_scaling: the last speed scaling as a fraction, or None.
@@ -80,7 +92,7 @@ class RosRobot:
         config: RosRobotConfig | None = None,
         *,
         clock: Callable[[], float] = time.monotonic,
-        on_fault: Callable[[str], None] | None = None,
+        on_fault: Callable[[RobotFault], None] | None = None,
         on_clear: Callable[[str], None] | None = None,
     ) -> None:
         self.session = session
@@ -88,7 +100,8 @@ class RosRobot:
         self.clock = clock
         self.on_fault = on_fault
         self.on_clear = on_clear
-        self.fault: str | None = None
+        self.fault: RobotFault | None = None
+        self.report = FaultReport()
         self.robot_mode: tuple[int, str] | None = None
         self.safety_mode: tuple[int, str] | None = None
         self.speed_scaling: float | None = None
@@ -101,7 +114,7 @@ class RosRobot:
         self._writes = 0
         self._last_base = np.zeros(3)
         self._closed = False
-        self._problem_now: str | None = "waiting for feedback"
+        self._problem_now: tuple[str, str] | None = (FEEDBACK_STALE, "waiting for feedback")
         topics = self.config.topics
         self.keys = topics.keys()
         base_type = t.TWIST_STAMPED if self.config.base_stamped else t.TWIST
@@ -214,18 +227,23 @@ class RosRobot:
         have been seen by ``read``; commands are zero until then."""
         return self._ready
 
-    def _safety_problem(self) -> str | None:
-        mode = self.safety_mode
-        if mode is None:
-            return "no safety mode received" if self.config.require_safety_mode else None
-        if mode[0] != SAFETY_NORMAL:
-            return f"safety mode {mode[1]} ({mode[0]})"
+    def _mode_problem(self) -> tuple[str, str] | None:
+        cfg = self.config
+        safety, mode = self.safety_mode, self.robot_mode
+        if safety is None and cfg.require_safety_mode:
+            return SAFETY_MODE, f"no safety mode received on {self.keys['safety_mode']}"
+        if safety is not None and safety[0] != SAFETY_NORMAL:
+            return SAFETY_MODE, f"safety mode {safety[1]} ({safety[0]}): allowed NORMAL"
+        if mode is None and cfg.require_robot_mode:
+            return ROBOT_MODE, f"no robot mode received on {self.keys['robot_mode']}"
+        if mode is not None and mode[0] != ROBOT_RUNNING:
+            return ROBOT_MODE, f"robot mode {mode[1]} ({mode[0]}): allowed RUNNING"
         return None
 
-    def _problem(self, now: float) -> str | None:
+    def _problem(self, now: float) -> tuple[str, str] | None:
         cfg = self.config
         streams = (
-            ("joint states", self._joints, cfg.stale_after, cfg.stale_ticks),
+            ("joint_states", self._joints, cfg.stale_after, cfg.stale_ticks),
             ("wrench", self._wrench, cfg.stale_after, cfg.stale_ticks),
             ("odometry", self._odom, cfg.odom_stale_after, 0),
         )
@@ -233,11 +251,11 @@ class RosRobot:
             slot.tick()
             age = now - slot.arrived
             if age > limit and slot.idle_reads >= ticks:
-                return (
-                    f"{name} stale: none for {age * 1e3:.1f} ms and {slot.idle_reads} ticks "
-                    f"(allowed {limit * 1e3:.0f} ms, {ticks} ticks)"
+                return FEEDBACK_STALE, (
+                    f"{name} ({self.keys[name]}) stale: no new sample for {age * 1e3:.1f} ms "
+                    f"and {slot.idle_reads} ticks (allowed {limit * 1e3:.0f} ms or {ticks} ticks)"
                 )
-        return self._safety_problem()
+        return self._mode_problem()
 
     def read(self) -> Feedback:
         """The newest feedback, stamped now on the controller clock; never blocks. Zeros for
@@ -246,12 +264,13 @@ class RosRobot:
         with self._lock:
             joints, wrench, odom = self._joints.value, self._wrench.value, self._odom.value
             seen = self._all_seen()
-            problem = self._problem(now) if seen else "waiting for feedback"
+            problem = self._problem(now) if seen else (FEEDBACK_STALE, "waiting for feedback")
         if not self._ready and problem is None:
             self._ready = True
         if self._ready and problem is not None and self.fault is None:
-            self.fault = f"robot fault: {problem}; commands zeroed"
-            log.warning("ros robot: %s", self.fault)
+            self.fault = RobotFault(problem[0], problem[1], now)
+            self.report.raise_fault(self.fault)
+            log.warning("ros robot: fault %s: %s; commands zeroed", *problem)
             if self.on_fault is not None:
                 self.on_fault(self.fault)
         self._problem_now = problem
@@ -280,7 +299,10 @@ class RosRobot:
             cleared, self.fault = self.fault, None
             log.warning("ros robot: fault cleared (%s)", cleared)
             if self.on_clear is not None:
-                self.on_clear(f"robot fault cleared: feedback fresh and safety NORMAL ({cleared})")
+                self.on_clear(
+                    f"robot fault cleared: feedback fresh, safety NORMAL, robot RUNNING "
+                    f"({cleared.kind}: {cleared.reason})"
+                )
         if self.fault is not None or not self._ready:
             qd, vb = np.zeros(6), np.zeros(3)
         self._put(qd, vb)
@@ -299,6 +321,24 @@ class RosRobot:
         if self._base_type == t.TWIST_STAMPED:
             return codec.twist_stamped_msg(vb, stamp=time.time())
         return planar_twist(vb)
+
+    # --- health (any thread) -----------------------------------------------------------------
+
+    def health(self) -> RobotHealth:
+        """The fault kept until a reset and the modes and speed scaling as last received."""
+        safety, mode, scaling = self.safety_mode, self.robot_mode, self.speed_scaling
+        return RobotHealth(
+            fault=self.report.fault,
+            active=self.fault is not None,
+            safety_mode=safety[1] if safety is not None else "",
+            robot_mode=mode[1] if mode is not None else "",
+            speed_scaling=scaling if scaling is not None else float("nan"),
+        )
+
+    def reset_fault(self) -> bool:
+        """A reset request: forgets the kept fault once the command hold has cleared; True
+        when no fault is kept now."""
+        return self.report.reset(active=self.fault is not None)
 
     # --- services and lifecycle ---------------------------------------------------------------
 

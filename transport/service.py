@@ -34,6 +34,7 @@ from transport import codec, keys, qos
 from transport import msgtypes as t
 from transport.lease import DEFAULT_TIMEOUT, Lease
 from transport.operator_gate import OperatorGate
+from transport.robot_health import SIM_HEALTH, HealthSource, RobotFault, RobotHealth
 from transport.service_commands import CommandHandlers, ServiceContext
 from transport.service_io import Event, Outbox, StatePublisher, StateSnapshot
 from transport.service_status import StatusReporter
@@ -78,6 +79,9 @@ class ControllerService:
         lease_timeout: silence after which the lease holder loses it [s].
         state_decimation: publish the state every this many ticks (10: 50 Hz at 500 Hz).
         status_period: status period [s].
+        robot_health: where the status reads the robot's fault and modes; None: the loop's
+            robot if it reports them (``RosRobot``), else the simulated robot's NORMAL and
+            RUNNING (``sim``) or nothing known (``ros``).
     """
 
     def __init__(
@@ -92,6 +96,7 @@ class ControllerService:
         lease_timeout: float = DEFAULT_TIMEOUT,
         state_decimation: int = 10,
         status_period: float = 0.1,
+        robot_health: HealthSource | None = None,
     ) -> None:
         self.loop = loop
         self.session = session
@@ -113,6 +118,9 @@ class ControllerService:
         self._stopping = False
         self._stop_loop = threading.Event()
         self._started = False
+        if robot_health is None and isinstance(loop.robot, HealthSource):
+            robot_health = loop.robot
+        self.robot_health = robot_health
         ctx = ServiceContext(
             loop,
             self.robot,
@@ -121,6 +129,7 @@ class ControllerService:
             self.emit,
             lambda: self.mode,
             lambda: self._stopping,
+            self._reset_robot_fault,
         )
         self.commands = CommandHandlers(ctx, mjcf, scenario_toml)
         self.status = StatusReporter(self, target, status_period)
@@ -184,6 +193,29 @@ class ControllerService:
             self.publisher.join(timeout=2.0)
         for pub in self._publishers:
             _undeclare(pub)
+
+    def health(self) -> RobotHealth:
+        """The robot's fault (kept until a reset) and modes, as the status reports them."""
+        if self.robot_health is not None:
+            return self.robot_health.health()
+        return SIM_HEALTH if self.status.target == "sim" else RobotHealth()
+
+    def on_robot_fault(self, fault: RobotFault) -> None:
+        """A robot fault (the robot has zeroed its commands): E-stops the loop and reports it
+        (any thread; ``RosRobot.on_fault``)."""
+        self.loop.submit_request(Request.ESTOP)
+        self.emit(f"robot fault ({fault.kind}): {fault.reason}; commands zeroed, E-stop", "fault")
+
+    def on_robot_clear(self, text: str) -> None:
+        """The robot's command hold cleared (``RosRobot.on_clear``)."""
+        self.emit(f"{text}; reset to continue", "info")
+
+    def _reset_robot_fault(self) -> str:
+        source = self.robot_health
+        if source is None or source.reset_fault():
+            return ""
+        h = source.health()
+        return f"reset refused: the robot fault still holds ({h.fault_kind}: {h.fault_reason})"
 
     def emit(self, text: str, level: str | None = None) -> None:
         """Publishes a ControllerEvent (from any thread)."""

@@ -43,6 +43,8 @@ class ServiceContext:
         emit: publishes a ControllerEvent.
         mode: the mode of the last tick.
         stopping: true once the service is shutting down (only E-stop is still obeyed).
+        reset_robot_fault: a reset request arrived: forgets the robot fault kept for the status;
+            returns "" or, while the fault still holds, the reason to refuse the reset.
     """
 
     loop: ControlLoop
@@ -52,6 +54,7 @@ class ServiceContext:
     emit: Emit
     mode: Callable[[], Mode]
     stopping: Callable[[], bool]
+    reset_robot_fault: Callable[[], str] = lambda: ""
 
 
 class CommandHandlers:
@@ -122,9 +125,12 @@ class CommandHandlers:
             elif not (reason := self._refusal(msg.console_id)):
                 if request == TARE:
                     ctx.loop.submit_tare()
+                    accepted = True
+                elif request is Request.RESET and (reason := ctx.reset_robot_fault()):
+                    pass  # the robot still faults: the loop stays stopped
                 else:
                     ctx.loop.submit_request(request)
-                accepted = True
+                    accepted = True
         seq = int(msg.seq) if msg is not None else 0
         reply = codec.mode_reply(seq, accepted, reason, str(ctx.mode()))
         _reply(query, self._key("mode"), reply, t.MODE_REPLY, qos.MODE)

@@ -85,6 +85,7 @@ class StatusReporter(threading.Thread):
     def _publish(self, ticks: int) -> None:
         svc, stats = self.service, self.service.loop.stats
         pct = stats.percentiles_us()
+        health = svc.health()
         msg = codec.status_msg(
             stamp=svc.clock(),
             controller_id=svc.controller_id,
@@ -97,6 +98,11 @@ class StatusReporter(threading.Thread):
             tick_p50_us=pct["tick_p50_us"],
             tick_p99_us=pct["tick_p99_us"],
             loop_rate_hz=self.loop_rate_hz,
+            robot_fault=health.fault_kind,
+            robot_fault_reason=health.fault_reason,
+            safety_mode=health.safety_mode,
+            robot_mode=health.robot_mode,
+            speed_scaling=health.speed_scaling,
         )
         if self.publisher is not None:
             self.publisher.put(codec.encode(msg))

@@ -78,6 +78,8 @@ class SimGateway:
     Attributes:
         sim: the simulated robot (ground truth for tests).
         arm_command, base_command: the commands applied now (after the watchdogs).
+        silenced: feedback streams not published (``joint_states``, ``wrench``, ``odometry``):
+            a stream that stops, as a broken driver or link would show it.
     """
 
     def __init__(
@@ -104,6 +106,7 @@ class SimGateway:
         self._halt = threading.Event()
         self.refused = 0
         self.periods = 0
+        self.silenced: set[str] = set()
         self._thread = threading.Thread(target=self._run, name="sim-gateway", daemon=True)
         self._entities: list[Any] = []
 
@@ -206,15 +209,16 @@ class SimGateway:
     def _publish(self, fb: Any) -> None:
         stamp = time.time()
         self.periods += 1
-        n = self.periods
-        self._joints_pub.put(
-            codec.encode(codec.joint_state_msg(self.names, fb.q_arm, fb.qd_arm, stamp=stamp))
-        )
+        n, silenced = self.periods, self.silenced
+        if "joint_states" not in silenced:
+            joints = codec.joint_state_msg(self.names, fb.q_arm, fb.qd_arm, stamp=stamp)
+            self._joints_pub.put(codec.encode(joints))
         with self._lock:
             self._last_wrench = fb.wrench_sensor
             wrench = fb.wrench_sensor - self._ft_offset
-        self._wrench_pub.put(codec.encode(codec.wrench_stamped_msg(wrench, stamp=stamp)))
-        if n % max(1, self.config.odom_decimation) == 0:
+        if "wrench" not in silenced:
+            self._wrench_pub.put(codec.encode(codec.wrench_stamped_msg(wrench, stamp=stamp)))
+        if n % max(1, self.config.odom_decimation) == 0 and "odometry" not in silenced:
             odom = codec.odometry_msg(fb.base_pose, fb.base_velocity, stamp=stamp)
             self._odom_pub.put(codec.encode(odom))
         if n % 20 == 1:

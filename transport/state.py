@@ -13,6 +13,7 @@ from transport import msgtypes as t
 from transport.errors import CodecError
 from transport.geometry import header, planar_twist, pose, twist6, vector3, wrench
 from transport.msgtypes import msg_class
+from transport.robot_health import FAULT_KINDS
 from transport.validate import EVENT_LEVELS, TARGETS
 
 if TYPE_CHECKING:
@@ -95,14 +96,25 @@ def status_msg(
     tick_p50_us: float = 0.0,
     tick_p99_us: float = 0.0,
     loop_rate_hz: float = 0.0,
+    robot_fault: str = "none",
+    robot_fault_reason: str = "",
+    safety_mode: str = "",
+    robot_mode: str = "",
+    speed_scaling: float = float("nan"),
+    recording_path: str = "",
+    recording_dropped: int = 0,
 ) -> Any:
-    """A ``ControllerStatus``; ``target`` sim or ros, times [µs], rate [Hz].
+    """A ``ControllerStatus``; ``target`` sim or ros, times [µs], rate [Hz]; ``robot_fault``
+    one of ``transport.robot_health.FAULT_KINDS``, ``speed_scaling`` a fraction (NaN: none
+    received).
 
     Raises:
-        CodecError: unknown target.
+        CodecError: unknown target or robot fault kind.
     """
     if target not in TARGETS:
         raise CodecError(f"target {target!r}: allowed {', '.join(TARGETS)}")
+    if robot_fault not in FAULT_KINDS:
+        raise CodecError(f"robot fault {robot_fault!r}: allowed {', '.join(FAULT_KINDS)}")
     return msg_class(t.CONTROLLER_STATUS)(
         header=header(stamp),
         controller_id=controller_id,
@@ -115,6 +127,13 @@ def status_msg(
         tick_p50_us=float(tick_p50_us),
         tick_p99_us=float(tick_p99_us),
         loop_rate_hz=float(loop_rate_hz),
+        robot_fault=robot_fault,
+        robot_fault_reason=robot_fault_reason,
+        safety_mode=safety_mode,
+        robot_mode=robot_mode,
+        speed_scaling=float(speed_scaling),
+        recording_path=recording_path,
+        recording_dropped=int(recording_dropped),
     )
 
 

@@ -23,7 +23,8 @@ from controller.robot import Command
 from transport import codec, keys, qos
 from transport import msgtypes as t
 from transport.keys import RosTopics
-from transport.ros import safety_mode_msg
+from transport.robot_health import RobotFault
+from transport.ros import robot_mode_msg, safety_mode_msg
 from transport.ros_robot import RosRobot, RosRobotConfig
 from transport.session import free_tcp_endpoint, open_session
 
@@ -230,7 +231,7 @@ def test_ros_robot_staleness_fault_with_a_fake_publisher() -> None:
     ep = free_tcp_endpoint()
     robot_side = open_session(listen=[ep])
     ctl_side = open_session(connect=[ep])
-    faults: list[str] = []
+    faults: list[RobotFault] = []
     clears: list[str] = []
     arm: list[np.ndarray] = []
     topics = RosTopics(namespace="ns1")
@@ -247,6 +248,8 @@ def test_ros_robot_staleness_fault_with_a_fake_publisher() -> None:
         )
         safety = codec.encode(safety_mode_msg(1))
         robot_side.declare_queryable(k["safety_mode"], lambda q: q.reply(k["safety_mode"], safety))
+        running = codec.encode(robot_mode_msg(7))
+        robot_side.declare_queryable(k["robot_mode"], lambda q: q.reply(k["robot_mode"], running))
         robot = RosRobot(
             ctl_side,
             RosRobotConfig(topics=topics, joint_prefix="arm_"),
@@ -275,6 +278,7 @@ def test_ros_robot_staleness_fault_with_a_fake_publisher() -> None:
             robot.write(command)
             time.sleep(0.002)
         assert robot.ready and robot.safety_mode == (1, "NORMAL")
+        assert robot.robot_mode == (7, "RUNNING")
         fb = robot.read()
         np.testing.assert_allclose(fb.q_arm, np.arange(6.0))  # reordered to the UR names
         np.testing.assert_allclose(fb.wrench_sensor, (1.0, 2.0, -3.0, 0.1, 0.2, 0.3))
@@ -288,7 +292,8 @@ def test_ros_robot_staleness_fault_with_a_fake_publisher() -> None:
             robot.write(command)
             time.sleep(0.002)
         after = time.monotonic() - silent
-        assert robot.fault is not None and "stale" in robot.fault, robot.fault
+        assert robot.fault is not None and robot.fault.kind == "feedback_stale", robot.fault
+        assert robot.fault.reason.startswith("joint_states (ns1/joint_states) stale")
         assert 0.009 <= after <= 0.1, after
         assert faults == [robot.fault]
         robot.write(command)
