@@ -70,6 +70,35 @@ def run(
     )
 
 
+@app.command("plot")
+def plot(
+    file: Path = typer.Argument(..., exists=True, dir_okay=False, help="An MCAP recording."),
+    out: Path = typer.Option(..., "--out", help="Output directory (created)."),
+) -> None:
+    """Writes the plots, metrics.json and the log of a recorded run into OUT, as `omnisurf run`
+    did: exactly the run's figures when the recording carries the simulator's truth; from
+    measured data otherwise (the figures that need the truth are null)."""
+    import json
+
+    from transport.recording_run import load_recorded_run, write_recorded_outputs
+
+    try:
+        run_ = load_recorded_run(file)
+    except (OSError, ValueError) as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2) from None
+    metrics = write_recorded_outputs(run_, out)
+    typer.echo(json.dumps(metrics, indent=2))
+    if not run_.has_truth:
+        missing = ", ".join(str(k) for k in metrics.get("needs_sim_truth") or [])
+        typer.echo(
+            f"{file.name} carries no simulator truth (/omnisurf/sim/truth): measured data only; "
+            f"these need it and are null: {missing}",
+            err=True,
+        )
+    typer.echo(f"wrote {out}/metrics.json, plots and log", err=True)
+
+
 @app.command("ablate")
 def ablate(
     scenario: Path = typer.Argument(..., exists=True, dir_okay=False, help="Scenario TOML file."),

@@ -2,18 +2,17 @@
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from controller.configuration import RobotModel
 from controller.loop import ControlLoop
-from controller.modes import Mode, Request
+from controller.modes import Request
 from controller.params import with_overrides
 from controller.raster import Raster, RasterParams
 from controller.robot import OperatorInput
@@ -22,7 +21,7 @@ from controller.tracker import SurfaceTracker
 from controller.trajectory import Trajectory
 from sim.operator_script import OperatorScript
 from sim.robot import SimRobot
-from sim.run_log import AutoSegment, RunLog
+from sim.run_log import RunLog, auto_segments, raw_truth
 from sim.scenario import Scenario, TrajectorySpec
 from sim.world import build_world
 
@@ -69,8 +68,7 @@ def run_scenario(
     script = OperatorScript(scenario.timeline)
     ticks = int(round(scenario.duration / robot.control_dt))
     log = RunLog(n=ticks)
-    trajectory_spec: TrajectorySpec | None = None
-    segment_start: float | None = None
+    submitted: list[tuple[float, TrajectorySpec]] = []  # (stamp [s], trajectory)
     report_every = max(1, ticks // 200)
     start = time.perf_counter()
     for i in range(ticks):
@@ -81,8 +79,10 @@ def run_scenario(
                 params = with_overrides(loop.tracker.params, dict(entry.set))
                 loop.submit_params(params)
             if entry.trajectory is not None:
-                trajectory_spec = entry.trajectory
+                submitted.append((t, entry.trajectory))
                 loop.submit_trajectory(make_trajectory(entry.trajectory))
+                if recorder is not None:
+                    recorder.trajectory(entry.trajectory, t)
             for action in entry.actions:
                 if action == "tare":
                     loop.submit_tare()
@@ -92,29 +92,17 @@ def run_scenario(
         result = loop.tick()
         feedback = loop.last_feedback
         assert feedback is not None
-        log.record(feedback, result, robot, op.base, loop.tracker.params.force_setpoint)
+        truth = raw_truth(robot)
+        setpoint = loop.tracker.params.force_setpoint
+        log.record(feedback, result, robot, op.base, setpoint, truth=truth)
         if recorder is not None:
-            recorder.tick_sim(i, robot, feedback, result, op, loop.tracker.params.force_setpoint)
-        if result.mode is Mode.AUTO and segment_start is None:
-            segment_start = feedback.stamp
-        elif result.mode is not Mode.AUTO and segment_start is not None:
-            log.segments.append(_segment(segment_start, feedback.stamp, trajectory_spec))
-            segment_start = None
+            recorder.tick_sim(i, robot, feedback, result, op, setpoint, truth=truth)
         if on_progress is not None and (i % report_every == 0 or i == ticks - 1):
             on_progress(robot.t, scenario.duration)
-    if segment_start is not None:
-        log.segments.append(_segment(segment_start, robot.t, trajectory_spec))
+    log.segments = auto_segments(log, submitted, end=robot.t)
     log.finalize(scenario.surfaces)
     wall = time.perf_counter() - start
     return RunResult(scenario, log, wall, loop.stats.percentiles_us())
-
-
-def _segment(start: float, end: float, spec: TrajectorySpec | None) -> AutoSegment:
-    info: dict[str, Any] = {}
-    if spec is not None:
-        info = {"kind": "raster" if isinstance(spec, RasterParams) else "spiral"}
-        info.update(dataclasses.asdict(spec))
-    return AutoSegment(start=start, end=end, trajectory=info)
 
 
 def write_outputs(
@@ -139,6 +127,7 @@ def write_outputs(
     result.log.save(out)
     write_plots(result.log, out, title=result.scenario.name)
     if recorder is not None:
+        recorder.run_summary(result.wall_seconds, result.tick_percentiles_us)
         recorder.close_into(out / "session.mcap")
     return metrics
 

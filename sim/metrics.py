@@ -38,7 +38,13 @@ def compute_metrics(
     wall_seconds: float,
     tick_percentiles_us: dict[str, float],
 ) -> dict[str, float | int | list[str] | None]:
-    """The run's figures (see the module docstring); None where a figure does not apply."""
+    """The run's figures (see the module docstring); None where a figure does not apply.
+
+    A log without the simulator's truth (``log.has_truth`` False: a recording of a real robot)
+    gets ``measured_metrics`` instead.
+    """
+    if not log.has_truth:
+        return measured_metrics(log, wall_seconds, tick_percentiles_us)
     t = log["t"]
     dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.002
     phase = in_contact_phase(log)
@@ -72,11 +78,79 @@ def compute_metrics(
         "tick_p99_us": float(tick_percentiles_us.get("tick_p99_us", math.nan)),
         "faults": [text for _, text in log.events if text.startswith(("fault", "E-STOP"))],
     }
-    # Not applicable (no automatic segment, no timing) is null in JSON, never NaN.
+    return _json_ready(metrics)
+
+
+# Figures of ``compute_metrics`` that only the simulator's truth gives.
+NEEDS_SIM_TRUTH = (
+    "force_rmse_n",
+    "force_mean_abs_error_n",
+    "force_p99_abs_error_n",
+    "force_peak_abs_error_n",
+    "force_mean_n",
+    "contact_losses",
+    "time_in_contact_s",
+    "tilt_rms_deg",
+    "tilt_max_deg",
+    "tangential_speed_rmse_pct",
+    "coverage_pct",
+    "base_cmd_tracking_rmse",
+    "approach_peak_force_n",
+)
+
+
+def measured_metrics(
+    log: RunLog, wall_seconds: float, tick_percentiles_us: dict[str, float]
+) -> dict[str, float | int | list[str] | None]:
+    """The figures a log of measured data alone gives (a real robot's recording).
+
+    The keys of ``compute_metrics`` stay, those in ``NEEDS_SIM_TRUTH`` null and listed under
+    ``needs_sim_truth``; the measured counterparts are added: the force figures on the measured
+    (low-passed) force, the tilt on the controller's estimate, the base tracking on odometry.
+    """
+    t = log["t"]
+    dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.002
+    phase = in_contact_phase(log)
+    force = log["press_measured"][phase]
+    abs_error = np.abs(force - log["setpoint"][phase])
+    tilt = np.degrees(log["tilt_estimate"][phase])
+    some = len(force) > 0
+    sim_seconds = float(t[-1] + dt) if len(t) else 0.0
+    metrics: dict[str, float | int | list[str] | None] = dict.fromkeys(NEEDS_SIM_TRUTH)
+    metrics.update(
+        {
+            "phase_seconds": float(np.count_nonzero(phase) * dt),
+            "sim_seconds": sim_seconds,
+            "wall_seconds": float(wall_seconds),
+            "real_time_factor": sim_seconds / wall_seconds if wall_seconds > 0 else math.nan,
+            "tick_p50_us": float(tick_percentiles_us.get("tick_p50_us", math.nan)),
+            "tick_p99_us": float(tick_percentiles_us.get("tick_p99_us", math.nan)),
+            "faults": [text for _, text in log.events if text.startswith(("fault", "E-STOP"))],
+            "measured_force_rmse_n": _rms(abs_error),
+            "measured_force_mean_abs_error_n": float(abs_error.mean()) if some else math.nan,
+            "measured_force_p99_abs_error_n": float(np.percentile(abs_error, 99))
+            if some
+            else math.nan,
+            "measured_force_peak_abs_error_n": float(abs_error.max()) if some else math.nan,
+            "measured_force_mean_n": float(force.mean()) if some else math.nan,
+            "estimated_tilt_rms_deg": _rms(tilt),
+            "estimated_tilt_max_deg": float(np.abs(tilt).max()) if some else math.nan,
+            "base_cmd_tracking_odometry_rmse": _rms(
+                log["base_operator"][:, :2] - log["base_odometry"][:, :2]
+            ),
+            "needs_sim_truth": list(NEEDS_SIM_TRUTH),
+        }
+    )
+    return _json_ready(metrics)
+
+
+def _json_ready(
+    metrics: dict[str, Any],
+) -> dict[str, float | int | list[str] | None]:
+    """Floats rounded to 6 decimals; not applicable (NaN: no automatic segment, no timing) is
+    null in JSON, never NaN."""
     return {
-        k: (None if isinstance(v, float) and not math.isfinite(v) else round(v, 6))
-        if isinstance(v, float)
-        else v
+        k: (None if not math.isfinite(v) else round(v, 6)) if isinstance(v, float) else v
         for k, v in metrics.items()
     }
 

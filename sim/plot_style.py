@@ -51,9 +51,16 @@ class RunData:
         self.log = log
         self.t = np.asarray(log["t"], dtype=float)
         self.mode = np.asarray(log["mode"]).astype(np.int64)
-        self.contact = np.asarray(log["in_contact_true"]) > 0.5
         self.setpoint = np.asarray(log["setpoint"], dtype=float)
-        self.press = np.asarray(log["press_true"], dtype=float)
+        # Without the simulator's truth (a robot's recording) the figures draw what was
+        # measured: the measured force, and contact as the controller saw it.
+        self.truth = log.has_truth
+        if self.truth:
+            self.contact = np.asarray(log["in_contact_true"]) > 0.5
+            self.press = np.asarray(log["press_true"], dtype=float)
+        else:
+            self.contact = log.measured_contact()
+            self.press = np.asarray(log["press_measured"], dtype=float)
 
     @property
     def empty(self) -> bool:

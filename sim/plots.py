@@ -74,8 +74,12 @@ def _force_figure(d: RunData) -> Figure:
     modes = shade_modes(ax, d)
     shade_modes(err, d)
     log = d.log
-    line(ax, d.t, log["press_measured"], lw=0.6, alpha=0.45, color="tab:orange", label="measured")
-    line(ax, d.t, d.press, lw=1.2, color="tab:blue", label="true")
+    if d.truth:
+        measured = log["press_measured"]
+        line(ax, d.t, measured, lw=0.6, alpha=0.45, color="tab:orange", label="measured")
+        line(ax, d.t, d.press, lw=1.2, color="tab:blue", label="true")
+    else:  # a robot's recording: d.press is the measured force
+        line(ax, d.t, d.press, lw=1.0, color="tab:orange", label="measured")
     line(ax, d.t, d.setpoint, lw=1.2, ls="--", color="black", label="setpoint", decimate=False)
     ax.set_title("Pressing force")
     ax.set_ylabel("force [N]")
@@ -87,7 +91,7 @@ def _force_figure(d: RunData) -> Figure:
         d.in_contact(d.press - d.setpoint),
         lw=0.8,
         color="tab:blue",
-        label="true − setpoint",
+        label=f"{'true' if d.truth else 'measured'} − setpoint",
     )
     err.axhline(0.0, color="black", lw=0.6)
     for sign in (1, -1):
@@ -112,10 +116,11 @@ def _base_velocity_figure(d: RunData) -> Figure:
     fig = Figure(figsize=(10, 5.5), dpi=DPI)
     axes = fig.subplots(2, 1, sharex=True)
     log = d.log
-    operator, command, true = log["base_operator"], log["base_command"], log["base_true"]
+    operator, command = log["base_operator"], log["base_command"]
+    achieved, label = (log["base_true"], "true") if d.truth else (log["base_odometry"], "odometry")
     for k, (ax, axis) in enumerate(zip(axes, ("x_b", "y_b"), strict=True)):
         modes = shade_modes(ax, d)
-        line(ax, d.t, true[:, k], lw=0.8, alpha=0.7, color="tab:blue", label="true", zorder=2)
+        line(ax, d.t, achieved[:, k], lw=0.8, alpha=0.7, color="tab:blue", label=label, zorder=2)
         line(
             ax,
             d.t,
@@ -138,7 +143,7 @@ def _base_velocity_figure(d: RunData) -> Figure:
         ax.set_ylabel(f"{axis} [m/s]")
         ax.set_title(f"Base velocity along {axis}")
         if k == 0:
-            legend(ax, modes, order=("operator command", "shaped command (sent)", "true"))
+            legend(ax, modes, order=("operator command", "shaped command (sent)", label))
     axes[-1].set_xlabel("time [s]")
     no_data_note(axes[0], d)
     return fig
@@ -150,9 +155,10 @@ def _tilt_figure(d: RunData) -> Figure:
     modes = shade_modes(ax, d)
     log = d.log
     estimate = d.in_contact(np.degrees(log["tilt_estimate"]))
-    true = d.in_contact(np.degrees(log["tilt_true"]))
     line(ax, d.t, estimate, lw=0.7, alpha=0.6, color="tab:orange", label="estimated", zorder=2)
-    line(ax, d.t, true, lw=1.3, color="tab:blue", label="true", zorder=3)
+    if d.truth:
+        true = d.in_contact(np.degrees(log["tilt_true"]))
+        line(ax, d.t, true, lw=1.3, color="tab:blue", label="true", zorder=3)
     ax.set_title("Tool tilt from the surface normal (in contact)")
     ax.set_ylabel("tilt [deg]")
     ax.set_xlabel("time [s]")
@@ -167,8 +173,12 @@ def _tangential_speed_figure(d: RunData) -> Figure:
     modes = shade_modes(ax, d)
     log = d.log
     commanded = d.in_contact(np.linalg.norm(log["tool_velocity_cmd"], axis=1) * 1e3)
-    true = d.in_contact(log["tangential_speed_true"] * 1e3)
-    line(ax, d.t, true, lw=0.8, alpha=0.8, color="tab:blue", label="true", zorder=2)
+    if d.truth:
+        true = d.in_contact(log["tangential_speed_true"] * 1e3)
+        line(ax, d.t, true, lw=0.8, alpha=0.8, color="tab:blue", label="true", zorder=2)
+    else:
+        ax.text(0.5, 0.92, "the true speed needs the simulator's truth (not recorded)",
+                ha="center", transform=ax.transAxes, color="tab:red")  # fmt: skip
     line(ax, d.t, commanded, lw=1.2, ls="--", color="black", label="commanded", zorder=3)
     ax.set_title("Tangential speed of the pad on the surface (in contact)")
     ax.set_ylabel("speed [mm/s]")

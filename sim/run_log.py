@@ -6,8 +6,9 @@ events (mode changes, faults, refusals) and the automatic segments ride along.
 
 from __future__ import annotations
 
+import dataclasses
 import json
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -15,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from controller.modes import Mode
+from controller.raster import RasterParams
 from controller.robot import Feedback
 from controller.tracker import StepResult
 from sim.robot import SimRobot
@@ -70,6 +72,49 @@ COLUMNS: dict[str, tuple[int, ...]] = {
     "R_tool": (9,),
     "tip_velocity": (3,),
 }
+# The simulator's raw truth of one tick (``raw_truth``): what a recording carries as SimTruth.
+RAW_TRUTH = (
+    "contact_point",
+    "R_tool",
+    "tip_velocity",
+    "pad_force_world",
+    "pad_surface",
+    "base_pose_true",
+    "base_true",
+)
+# Columns ``finalize`` derives from the raw truth.
+DERIVED_TRUTH = (
+    "press_true",
+    "in_contact_true",
+    "surface_normal",
+    "tilt_true",
+    "tangential_speed_true",
+    "tangential_velocity_true",
+)
+
+
+def flag_bits(flags: Iterable[str]) -> int:
+    """The ``flags`` column's value for a set of flag names (names not in ``FLAGS`` ignored)."""
+    bits = 0
+    for flag in flags:
+        bits |= _FLAG_BIT.get(flag, 0)
+    return bits
+
+
+def raw_truth(robot: SimRobot) -> dict[str, Any]:
+    """The simulator's raw truth now (world frame), one entry per ``RAW_TRUTH`` column: pad tip
+    [m], R_world_tool row-major (9,), tip velocity [m/s], total pad force [N], touched surface
+    index (-1: none), true base pose (x, y [m], yaw [rad]) and twist in base_link."""
+    data, world = robot.data, robot.world
+    return {
+        "contact_point": data.site_xpos[world.contact_site_id].copy(),
+        "R_tool": data.site_xmat[world.contact_site_id].copy(),
+        "tip_velocity": robot.tip_velocity(),
+        "pad_force_world": robot.pad_force_world.copy(),
+        "pad_surface": int(robot.pad_surface),
+        "base_pose_true": data.qpos[world.base_qpos_adr].copy(),
+        "base_true": robot.base_velocity_true.copy(),
+    }
 
 
 @dataclass
@@ -81,6 +126,41 @@ class AutoSegment:
     trajectory: dict[str, object]
 
 
+def auto_segments(
+    log: RunLog, submitted: Sequence[tuple[float, Any]], end: float
+) -> list[AutoSegment]:
+    """The stretches of automatic mode in a log, each with the trajectory in force when it
+    ended (the last one submitted at or before that time).
+
+    Args:
+        log: the run's rows (``t``, ``mode``).
+        submitted: (stamp [s], ``RasterParams`` or ``SpiralParams``) of each trajectory
+            submitted, in time order.
+        end: when the run ended [s] (the end of a segment still open at the last row).
+    """
+    t = log["t"]
+    auto = log["mode"].astype(int) == MODES.index(Mode.AUTO)
+    prev = np.concatenate(([False], auto[:-1]))
+    starts = np.flatnonzero(auto & ~prev)
+    stops = np.flatnonzero(~auto & prev)
+    out = []
+    for s in starts:
+        later = stops[stops > s]
+        stop = float(t[later[0]]) if later.size else float(end)
+        specs = [spec for stamp, spec in submitted if stamp <= stop]
+        out.append(AutoSegment(float(t[s]), stop, trajectory_info(specs[-1] if specs else None)))
+    return out
+
+
+def trajectory_info(spec: Any) -> dict[str, object]:
+    """A segment's ``trajectory``: ``kind`` (raster, spiral) and the parameters; {} for None."""
+    if spec is None:
+        return {}
+    info: dict[str, object] = {"kind": "raster" if isinstance(spec, RasterParams) else "spiral"}
+    info.update(dataclasses.asdict(spec))
+    return info
+
+
 @dataclass
 class RunLog:
     n: int
@@ -88,6 +168,7 @@ class RunLog:
     events: list[tuple[float, str]] = field(default_factory=list)
     segments: list[AutoSegment] = field(default_factory=list)
     rows: int = 0
+    has_truth: bool = True  # False: rebuilt from a recording without SimTruth (truth is NaN)
 
     def __post_init__(self) -> None:
         if not self.columns:
@@ -103,21 +184,19 @@ class RunLog:
         robot: SimRobot,
         base_operator: np.ndarray,
         setpoint: float,
+        truth: dict[str, Any] | None = None,
     ) -> None:
         """One tick: the controller's side, and the world's raw state (cheap copies only; the
-        truth is derived from it after the run by ``finalize``)."""
+        truth is derived from it after the run by ``finalize``). ``truth``: this tick's
+        ``raw_truth(robot)`` when the caller has it already."""
         i = self.rows
         if i >= self.n:
             return
         c = self.columns
         d = result.diagnostics
-        data, world = robot.data, robot.world
         c["t"][i] = feedback.stamp
         c["mode"][i] = MODES.index(result.mode)
-        bits = 0
-        for flag in d.flags:
-            bits |= _FLAG_BIT.get(flag, 0)
-        c["flags"][i] = bits
+        c["flags"][i] = flag_bits(d.flags)
         c["setpoint"][i] = setpoint
         c["press_measured"][i] = d.press_force
         c["tilt_estimate"][i] = d.tilt_estimate
@@ -132,13 +211,8 @@ class RunLog:
         c["sigma_min"][i] = d.sigma_min
         c["manipulability"][i] = d.manipulability
         c["base_normal_scale"][i] = d.base_normal_scale
-        c["contact_point"][i] = data.site_xpos[world.contact_site_id]
-        c["R_tool"][i] = data.site_xmat[world.contact_site_id]
-        c["tip_velocity"][i] = robot.tip_velocity()
-        c["pad_force_world"][i] = robot.pad_force_world
-        c["pad_surface"][i] = robot.pad_surface
-        c["base_pose_true"][i] = data.qpos[world.base_qpos_adr]
-        c["base_true"][i] = robot.base_velocity_true
+        for name, value in (raw_truth(robot) if truth is None else truth).items():
+            c[name][i] = value
         self.rows = i + 1
         if result.events:
             t = feedback.stamp
@@ -176,6 +250,11 @@ class RunLog:
         v_tan = v - normals * np.einsum("ij,ij->i", normals, v)[:, None]
         c["tangential_speed_true"][:n] = np.linalg.norm(v_tan, axis=1)
         c["tangential_velocity_true"][:n] = np.einsum("ij,ijk->ik", v_tan, R)[:, :2]
+
+    def measured_contact(self) -> np.ndarray:
+        """Rows in contact as the controller saw it: teleop or auto, no ``contact_lost`` flag."""
+        codes = [MODES.index(Mode.TELEOP), MODES.index(Mode.AUTO)]
+        return np.isin(self["mode"].astype(int), codes) & ~self.flag("contact_lost")
 
     def mode_names(self) -> list[str]:
         return [MODES[int(m)].value for m in self["mode"]]

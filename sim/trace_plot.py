@@ -38,7 +38,8 @@ def trace_figure(d: RunData) -> Figure:
         )
         return fig
 
-    has_segments = bool(log.segments)
+    # The trajectory panel integrates the true tangential velocity: only with the truth.
+    has_segments = bool(log.segments) and d.truth
     fig = Figure(figsize=(12 if has_segments else 7.5, 5.5), dpi=DPI)
     axes = fig.subplots(1, 2 if has_segments else 1, squeeze=False)[0]
     force = d.press[rows]

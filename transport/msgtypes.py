@@ -37,6 +37,10 @@ CONTROLLER_STATE = _own("ControllerState")
 CONTROLLER_STATUS = _own("ControllerStatus")
 CONTROLLER_EVENT = _own("ControllerEvent")
 ROBOT_DESCRIPTION = _own("RobotDescription")
+SIM_TRUTH = _own("SimTruth")
+REPLAY_CONTROL = _own("ReplayControl")
+REPLAY_REPLY = _own("ReplayReply")
+REPLAY_STATUS = _own("ReplayStatus")
 
 # Standard types the robot gateway speaks (zenoh-bridge-ros2dds carries their DDS CDR bytes).
 HEADER = "std_msgs/msg/Header"

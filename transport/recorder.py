@@ -40,6 +40,9 @@ TOPIC_JOINT_STATES = "/joint_states"
 TOPIC_WRENCH = "/force_torque_sensor_broadcaster/wrench"
 TOPIC_BASE_CMD = "/robot/robotnik_base_control/cmd_vel"
 TOPIC_EVENTS = "/omnisurf/events"
+TOPIC_TRAJECTORY = "/omnisurf/cmd/trajectory"
+TOPIC_ODOMETRY = "/robot/robotnik_base_control/odom"
+TOPIC_SIM_TRUTH = "/omnisurf/sim/truth"  # headless runs only: the simulator's ground truth
 
 _COMPRESSION = {
     "zstd": CompressionType.ZSTD,

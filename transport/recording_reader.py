@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
-from mcap.reader import make_reader
+from mcap.reader import NonSeekingReader, make_reader
 from mcap.stream_reader import StreamReader
 
 
@@ -32,6 +33,36 @@ def recording_info(path: str | Path) -> dict[str, Any]:
     info["channels"].sort(key=lambda c: c["topic"])
     info["path"] = str(path)
     return info
+
+
+def iter_messages(
+    path: str | Path, topics: Sequence[str], start_ns: int | None = None
+) -> Iterator[tuple[str, str, int, bytes]]:
+    """``(topic, type, log_time_ns, data)`` of ``topics`` in log-time order, from ``start_ns``.
+
+    A file without its footer (the recorder was killed) is read in file order up to its last
+    complete chunk.
+    """
+    with Path(path).open("rb") as f:
+        try:
+            reader: Any = make_reader(f)
+            summary = reader.get_summary()
+            if summary is None:
+                raise ValueError("no summary")
+            items = reader.iter_messages(list(topics), start_time=start_ns, log_time_order=True)
+        except Exception:
+            f.seek(0)
+            reader = NonSeekingReader(f)
+            items = reader.iter_messages(list(topics))
+        try:
+            for schema, channel, message in items:
+                if start_ns is not None and message.log_time < start_ns:
+                    continue
+                yield channel.topic, schema.name if schema else "", message.log_time, message.data
+        except Exception:
+            if isinstance(reader, NonSeekingReader):
+                return  # the truncated tail of a killed recording
+            raise
 
 
 def _from_summary(path: Path) -> dict[str, Any]:

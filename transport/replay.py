@@ -28,12 +28,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from mcap.reader import NonSeekingReader, make_reader
-
 from transport import codec, keys, qos
 from transport.errors import TransportError
 from transport.recorder import TOPIC_EVENTS, TOPIC_JOINT_STATES, TOPIC_STATE, TOPIC_WRENCH
-from transport.recording_reader import recording_info
+from transport.recording_reader import iter_messages, recording_info
 
 _SPIN_S = 0.0005  # the last stretch before a message's time is spun, not slept
 _READ_MARGIN_S = 0.0015  # no read-ahead this close to a message's time (a chunk takes ~1 ms)
@@ -101,32 +99,6 @@ def check_not_command(key: str, robot: str) -> None:
             raise ReplayError(f"replay refuses to publish on {key!r}: a command key ({forbidden})")
 
 
-def _messages(
-    path: Path, start_ns: int | None, topics: list[str]
-) -> Iterator[tuple[str, str, int, bytes]]:
-    """``(topic, type, log_time_ns, data)`` of ``topics`` in log-time order, from ``start_ns``."""
-    with path.open("rb") as f:
-        try:
-            reader: Any = make_reader(f)
-            summary = reader.get_summary()
-            if summary is None:
-                raise ValueError("no summary")
-            items = reader.iter_messages(topics, start_time=start_ns, log_time_order=True)
-        except Exception:
-            f.seek(0)
-            reader = NonSeekingReader(f)
-            items = reader.iter_messages(topics)
-        try:
-            for schema, channel, message in items:
-                if start_ns is not None and message.log_time < start_ns:
-                    continue
-                yield channel.topic, schema.name if schema else "", message.log_time, message.data
-        except Exception:
-            if isinstance(reader, NonSeekingReader):
-                return  # the truncated tail of a killed recording
-            raise
-
-
 def replay(
     path: str | Path,
     session: Any,
@@ -176,7 +148,7 @@ def replay(
         _wait_matching(state_pub, wait_subscriber_s)
         wall0: float | None = None
         now = time.perf_counter
-        ahead = _ReadAhead(_messages(path, origin_ns, list(table)))
+        ahead = _ReadAhead(iter_messages(path, list(table), origin_ns))
         while (item := ahead.next()) is not None:
             topic, type_name, log_time, data = item
             if stop is not None and stop():

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import datetime
 import json
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -15,11 +15,14 @@ from transport import msgtypes as t
 from transport.codec import (
     event_msg,
     joint_state_msg,
+    odometry_msg,
     operator_command_to_msg,
     step_result_to_state_msg,
+    trajectory_request_to_msg,
     twist_stamped_msg,
     wrench_stamped_msg,
 )
+from transport.sim_truth import sim_truth_msg
 
 if TYPE_CHECKING:
     from controller.robot import Feedback
@@ -29,8 +32,11 @@ from transport.recorder import (
     TOPIC_BASE_CMD,
     TOPIC_EVENTS,
     TOPIC_JOINT_STATES,
+    TOPIC_ODOMETRY,
     TOPIC_OPERATOR,
+    TOPIC_SIM_TRUTH,
     TOPIC_STATE,
+    TOPIC_TRAJECTORY,
     TOPIC_WRENCH,
     SessionRecorder,
 )
@@ -71,21 +77,30 @@ class TickRecorder:
     """Records the topics of each control tick into a ``SessionRecorder``.
 
     Per tick: ``/omnisurf/state`` (every ``state_every``-th tick), the operator command as
-    received, ``/joint_states``, the F/T wrench, the base command, and one
-    ``/omnisurf/events`` message per event. Log times are the feedback's stamp [ns].
+    received, ``/joint_states``, the F/T wrench, the base odometry, the base command, and one
+    ``/omnisurf/events`` message per event; in a headless run also the simulator's truth
+    (``/omnisurf/sim/truth``, SimTruth, every tick) and each trajectory submitted
+    (``/omnisurf/cmd/trajectory``). Log times are the feedback's stamp [ns].
 
     Args:
         recorder: where to write.
         arm_joints: names of the arm joints, in ``Feedback.q_arm`` order.
         state_every: record the ControllerState every n-th tick (1: every tick).
+        sim_truth: record the simulator's truth (``tick_sim``).
     """
 
     def __init__(
-        self, recorder: SessionRecorder, arm_joints: Sequence[str], state_every: int = 1
+        self,
+        recorder: SessionRecorder,
+        arm_joints: Sequence[str],
+        state_every: int = 1,
+        sim_truth: bool = True,
     ) -> None:
         self.recorder = recorder
         self.arm_joints = tuple(arm_joints)
         self.state_every = max(1, int(state_every))
+        self.sim_truth = bool(sim_truth)
+        self._trajectory_seq = 0
 
     def tick(
         self,
@@ -127,6 +142,12 @@ class TickRecorder:
             ns,
         )
         rec(
+            TOPIC_ODOMETRY,
+            t.ODOMETRY,
+            odometry_msg(feedback.base_pose, feedback.base_velocity, stamp=stamp),
+            ns,
+        )
+        rec(
             TOPIC_BASE_CMD,
             t.TWIST_STAMPED,
             twist_stamped_msg(result.command.base_velocity, stamp=stamp),
@@ -143,10 +164,16 @@ class TickRecorder:
         result: StepResult,
         op: Any,
         force_setpoint: float,
+        truth: Mapping[str, Any] | None = None,
     ) -> None:
         """Records one tick of a headless run: ``robot`` a ``sim.robot.SimRobot`` (its pad pose
         stands for the contact pose), ``op`` the operator script's tick (``tool``, ``base``), sent
-        with the tick's stamp and the tick as its sequence number."""
+        with the tick's stamp and the tick as its sequence number; ``truth`` the tick's
+        ``sim.run_log.raw_truth(robot)``, recorded as SimTruth."""
+        if self.sim_truth and truth is not None:
+            ns = int(round(float(feedback.stamp) * 1e9))
+            msg = sim_truth_msg(float(feedback.stamp), tick, truth)
+            self.recorder.record(TOPIC_SIM_TRUTH, t.SIM_TRUTH, msg, ns)
         self.tick(
             tick,
             feedback,
@@ -158,6 +185,20 @@ class TickRecorder:
             operator_stamp=feedback.stamp,
             operator_seq=tick,
         )
+
+    def trajectory(self, spec: Any, stamp: float) -> None:
+        """Records a trajectory submitted at ``stamp`` [s] (``RasterParams`` or
+        ``SpiralParams``) as the TrajectoryRequest a console would send."""
+        self._trajectory_seq += 1
+        msg = trajectory_request_to_msg(spec, stamp=stamp, seq=self._trajectory_seq)
+        self.recorder.record(TOPIC_TRAJECTORY, t.TRAJECTORY_REQUEST, msg, int(round(stamp * 1e9)))
+
+    def run_summary(self, wall_seconds: float, tick_percentiles_us: Mapping[str, float]) -> None:
+        """Records the run's timing (metadata ``run``: ``wall_seconds`` [s], tick percentiles
+        [µs], as exact float reprs), which only the running process knows."""
+        data = {"wall_seconds": repr(float(wall_seconds))}
+        data.update({k: repr(float(v)) for k, v in tick_percentiles_us.items()})
+        self.recorder.add_metadata("run", data)
 
     def close(self) -> None:
         """Closes the recording (``SessionRecorder.close``)."""
@@ -187,10 +228,13 @@ def site_pose(data: Any, site_id: int) -> np.ndarray:
     return T
 
 
-def headless_recorder(path: str | Path, scenario: Any, state_every: int = 1) -> TickRecorder:
+def headless_recorder(
+    path: str | Path, scenario: Any, state_every: int = 1, sim_truth: bool = True
+) -> TickRecorder:
     """A ``TickRecorder`` for a headless run of ``scenario`` (a ``sim.scenario.Scenario``): the
     session metadata, the controller parameters (metadata ``parameters``) and the scenario TOML
-    (attachment ``scenario.toml``)."""
+    (attachment ``scenario.toml``); ``sim_truth`` False leaves the simulator's truth out (a
+    recording as a real robot's would be)."""
     from controller.description import ARM_JOINTS
 
     meta = session_metadata(
@@ -207,4 +251,4 @@ def headless_recorder(path: str | Path, scenario: Any, state_every: int = 1) -> 
     if source:
         rec.attach("scenario.toml", source.encode(), "application/toml")
         rec.add_metadata("scenario_toml", {"text": source})
-    return TickRecorder(rec, ARM_JOINTS, state_every=state_every)
+    return TickRecorder(rec, ARM_JOINTS, state_every=state_every, sim_truth=sim_truth)

@@ -178,6 +178,8 @@ def test_headless_run_writes_session_mcap(tmp_path: Path) -> None:
         "/joint_states",
         "/force_torque_sensor_broadcaster/wrench",
         "/robot/robotnik_base_control/cmd_vel",
+        "/robot/robotnik_base_control/odom",
+        "/omnisurf/sim/truth",
     ):
         assert rates[topic] == pytest.approx(500.0, rel=0.01), topic
     assert "/omnisurf/events" in rates

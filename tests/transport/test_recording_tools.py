@@ -73,6 +73,8 @@ def test_export_csv_rows_and_values(session_mcap: Path, tmp_path: Path) -> None:
         "/force_torque_sensor_broadcaster/wrench": "force_torque_sensor_broadcaster_wrench.csv",
         "/robot/robotnik_base_control/cmd_vel": "robot_robotnik_base_control_cmd_vel.csv",
         "/omnisurf/events": "omnisurf_events.csv",
+        "/robot/robotnik_base_control/odom": "robot_robotnik_base_control_odom.csv",
+        "/omnisurf/sim/truth": "omnisurf_sim_truth.csv",
     }
     assert set(files) == set(counts)
     decoded = _decoded(session_mcap)

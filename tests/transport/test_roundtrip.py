@@ -28,7 +28,7 @@ ALL_TYPES = t.own_type_names() + STANDARD
 
 def test_every_msg_file_is_registered() -> None:
     names = set(t.own_type_names())
-    assert len(names) == 12
+    assert len(names) == 16
     for required in (
         "OperatorCommand",
         "ModeRequest",
@@ -38,6 +38,10 @@ def test_every_msg_file_is_registered() -> None:
         "ControllerState",
         "ControllerStatus",
         "ControllerEvent",
+        "SimTruth",
+        "ReplayControl",
+        "ReplayReply",
+        "ReplayStatus",
     ):
         assert f"omnisurf_msgs/msg/{required}" in names
 

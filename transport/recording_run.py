@@ -1,0 +1,197 @@
+"""A run rebuilt from its recording: the run log, then the metrics and plots ``omnisurf run``
+wrote (``omnisurf plot``).
+
+One row per recorded ControllerState (every tick in a headless run). The controller's side of a
+row comes from the state, the measured base velocity from the odometry of the same stamp, the
+simulator's raw truth from the SimTruth of the same tick; the scenario (surfaces, coverage
+radius, name) from the recording's ``scenario.toml`` attachment, the trajectories of the
+automatic segments from the recorded TrajectoryRequests, the run's wall time and tick
+percentiles from the metadata ``run``. With all of them the rebuilt log holds the numbers the
+run held, and its metrics equal the run's ``metrics.json``.
+
+A recording without SimTruth (a real robot's session) gives a log of measured data only: the
+truth columns are NaN, ``contact_point`` is the controller's contact pose (odom), and the
+metrics that need the truth are null and listed in ``needs_sim_truth``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from controller.modes import Mode
+from sim.run_log import DERIVED_TRUTH, MODES, RAW_TRUTH, RunLog, auto_segments, flag_bits
+from sim.scenario import Scenario, parse_scenario
+from transport import codec
+from transport import msgtypes as t
+from transport.geometry import vector3_array
+from transport.recorder import (
+    TOPIC_EVENTS,
+    TOPIC_ODOMETRY,
+    TOPIC_SIM_TRUTH,
+    TOPIC_STATE,
+    TOPIC_TRAJECTORY,
+)
+from transport.recording_reader import iter_messages, recording_info
+from transport.sim_truth import read_sim_truth
+
+_TOPICS = (TOPIC_STATE, TOPIC_SIM_TRUTH, TOPIC_EVENTS, TOPIC_TRAJECTORY, TOPIC_ODOMETRY)
+_TIMING = ("tick_p50_us", "tick_p99_us")
+
+
+@dataclass
+class RecordedRun:
+    """What a recording holds of a run.
+
+    Attributes:
+        log: the rebuilt run log (truth columns derived when ``has_truth``).
+        scenario: the scenario as run, None when the recording has none (a robot session).
+        name: the scenario's name, else the recording's file stem.
+        wall_seconds: the run's wall time [s] (metadata ``run``), NaN when absent.
+        tick_percentiles_us: tick time percentiles [µs] (metadata ``run``).
+        has_truth: the recording carries the simulator's truth for every row.
+        coverage_radius: the brush's disc radius for coverage [m] (the scenario's).
+    """
+
+    log: RunLog
+    scenario: Scenario | None
+    name: str
+    wall_seconds: float = math.nan
+    tick_percentiles_us: dict[str, float] = field(default_factory=dict)
+    has_truth: bool = False
+    coverage_radius: float = 0.02
+
+
+def load_recorded_run(path: str | Path) -> RecordedRun:
+    """Rebuilds the run of a recording (see the module).
+
+    Raises:
+        ValueError: the recording holds no ControllerState.
+    """
+    path = Path(path)
+    info = recording_info(path)
+    states: list[Any] = []
+    truth: dict[int, Any] = {}
+    odometry: dict[int, Any] = {}
+    events: list[tuple[int, str]] = []
+    requests: list[tuple[int, Any]] = []
+    for topic, type_name, log_time, data in iter_messages(path, _TOPICS):
+        if topic == TOPIC_STATE:
+            states.append(codec.decode(data, type_name or t.CONTROLLER_STATE))
+        elif topic == TOPIC_SIM_TRUTH:
+            msg = codec.decode(data, t.SIM_TRUTH)
+            truth[int(msg.tick)] = msg
+        elif topic == TOPIC_ODOMETRY:
+            odometry[log_time] = codec.decode(data, t.ODOMETRY)
+        elif topic == TOPIC_EVENTS:
+            events.append((log_time, codec.decode(data, t.CONTROLLER_EVENT).text))
+        elif topic == TOPIC_TRAJECTORY:
+            requests.append((log_time, codec.decode(data, t.TRAJECTORY_REQUEST)))
+    if not states:
+        raise ValueError(f"{path}: no {TOPIC_STATE} messages: nothing to rebuild a run from")
+    states.sort(key=lambda m: int(m.tick))
+    has_truth = all(int(m.tick) in truth for m in states)
+    log = _log(states, truth if has_truth else {}, odometry)
+    scenario = _scenario(info)
+    time_of = {_stamp_ns(m.header.stamp): float(log["t"][i]) for i, m in enumerate(states)}
+    log.events = [(time_of.get(ns, ns / 1e9), text) for ns, text in events]
+    submitted = [
+        (time_of.get(ns, ns / 1e9), codec.msg_to_trajectory(m).params) for ns, m in requests
+    ]
+    dt = float(np.median(np.diff(log["t"]))) if log.rows > 1 else 0.0
+    log.segments = auto_segments(log, submitted, end=float(log["t"][-1]) + dt)
+    if has_truth and scenario is not None:
+        log.finalize(scenario.surfaces)
+    run = info["metadata"].get("run", {})
+    return RecordedRun(
+        log=log,
+        scenario=scenario,
+        name=scenario.name if scenario is not None else path.stem,
+        wall_seconds=float(run.get("wall_seconds", "nan")),
+        tick_percentiles_us={k: float(run[k]) for k in _TIMING if k in run},
+        has_truth=has_truth and scenario is not None,
+        coverage_radius=scenario.coverage_radius if scenario is not None else 0.02,
+    )
+
+
+def write_recorded_outputs(run: RecordedRun, out: Path) -> dict[str, Any]:
+    """Writes metrics.json, the plots and the log of a rebuilt run into ``out``; returns the
+    metrics (see ``sim.metrics.compute_metrics``)."""
+    from sim.metrics import compute_metrics
+    from sim.plots import write_plots
+
+    out.mkdir(parents=True, exist_ok=True)
+    metrics = compute_metrics(
+        run.log,
+        coverage_radius=run.coverage_radius,
+        wall_seconds=run.wall_seconds,
+        tick_percentiles_us=run.tick_percentiles_us,
+    )
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    if run.scenario is not None:
+        (out / "scenario.toml").write_text(run.scenario.source)
+    run.log.save(out)
+    write_plots(run.log, out, title=run.name)
+    return metrics
+
+
+def _log(states: list[Any], truth: dict[int, Any], odometry: dict[int, Any]) -> RunLog:
+    n = len(states)
+    log = RunLog(n=n)
+    log.has_truth = bool(truth)
+    c = log.columns
+    if not truth:
+        for name in (*RAW_TRUTH, *DERIVED_TRUTH):
+            c[name][:] = np.nan
+    modes = {m.value: k for k, m in enumerate(MODES)}
+    for i, s in enumerate(states):
+        ns = _stamp_ns(s.header.stamp)
+        sim = truth.get(int(s.tick))
+        c["t"][i] = sim.time if sim is not None else ns / 1e9
+        c["mode"][i] = modes.get(s.mode, modes[Mode.IDLE.value])
+        c["flags"][i] = flag_bits(s.flags)
+        c["setpoint"][i] = s.force_setpoint
+        c["press_measured"][i] = s.press_force
+        c["tilt_estimate"][i] = s.tilt_estimate
+        tw = s.tool_twist
+        c["tool_velocity_cmd"][i] = (tw.linear.x, tw.linear.y)
+        c["tool_rate_cmd"][i] = (tw.angular.x, tw.angular.y)
+        c["torque_contact"][i] = (s.wrench_contact.torque.x, s.wrench_contact.torque.y)
+        c["trajectory_progress"][i] = s.trajectory_progress
+        c["base_operator"][i] = _planar(s.operator_base_command)
+        c["base_command"][i] = _planar(s.base_command)
+        c["lambda"][i] = s.damping_lambda
+        c["sigma_min"][i] = s.sigma_min
+        c["manipulability"][i] = s.manipulability
+        c["base_normal_scale"][i] = s.base_normal_scale
+        odom = odometry.get(ns)
+        c["base_odometry"][i] = _planar(odom.twist.twist) if odom is not None else np.nan
+        if sim is not None:
+            for name, value in read_sim_truth(sim).items():
+                c[name][i] = value
+        else:
+            c["contact_point"][i] = vector3_array(s.contact_pose.position)
+    log.rows = n
+    return log
+
+
+def _scenario(info: dict[str, Any]) -> Scenario | None:
+    text = info["metadata"].get("scenario_toml", {}).get("text", "")
+    if not text:
+        return None
+    # The recorded scenario is the scenario as run (overrides applied, mesh paths absolute).
+    return parse_scenario(tomllib.loads(text), base_dir=Path("."), source=text)
+
+
+def _planar(tw: Any) -> tuple[float, float, float]:
+    return (tw.linear.x, tw.linear.y, tw.angular.z)
+
+
+def _stamp_ns(stamp: Any) -> int:
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
