@@ -47,14 +47,14 @@ def controller(
         help="--target ros: the driver's wrench is what the tool applies (negate it).",
     ),
     stale_after: float = typer.Option(
-        0.010,
+        0.050,
         "--stale-after",
         min=0.001,
-        help="--target ros: joint states or wrench older than this [s] and --stale-ticks "
-        "ticks are a fault.",
+        help="--target ros: joint states or wrench older than this [s] (receive time) and "
+        "without a new sample for --stale-ticks ticks are a fault.",
     ),
     stale_ticks: int = typer.Option(
-        5, "--stale-ticks", min=1, help="--target ros: see --stale-after."
+        10, "--stale-ticks", min=1, help="--target ros: see --stale-after."
     ),
     odom_stale_after: float = typer.Option(
         0.1,

@@ -1,9 +1,8 @@
-"""How the ROS 2 gateway robot talks to the bridge, and the latest-value slot of each stream."""
+"""How the ROS 2 gateway robot talks to the bridge."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
 
 from transport.keys import RosTopics
 
@@ -24,9 +23,14 @@ class RosRobotConfig:
         base_stamped: base command as TwistStamped (``cmd_vel``); False: Twist (set
             ``topics.base_command`` to ``cmd_vel_unstamped`` too).
         base_decimation: put the base command every this many writes (5: 100 Hz at 500 Hz).
-        stale_after: joint states or wrench older than this are a fault [s] (5 ticks)...
-        stale_ticks: ...once also this many consecutive reads saw no new sample of them (so a
-            late loop thread alone, which still finds a new sample, is no fault).
+        stale_after: joint states or wrench older than this (receive time) are stale [s]...
+        stale_ticks: ...once also this many reads in a row saw no new sample of them
+            (``transport.staleness``). Defaults 50 ms and 10 ticks: on this project's loaded
+            2-core machines a healthy 500 Hz stream from ``omnisurf sim-gateway`` went silent
+            for up to 27 ms at a load average of 3, so 10 ms / 5 ticks tripped about 3 times a
+            minute and 20 ms / 5 ticks once (``python -m bench.feedback_staleness``); 50 ms of
+            motion on stale feedback is 2.5 mm at the 0.05 m/s tool speed, less at the force
+            loop's normal speeds. A stream that really stops trips within about 50 ms.
         odom_stale_after: odometry older than this is a fault [s] (odom comes at ~100 Hz).
         require_safety_mode: no safety mode received yet counts as not NORMAL.
         require_robot_mode: no robot mode received yet counts as not RUNNING.
@@ -38,30 +42,12 @@ class RosRobotConfig:
     wrench_is_reaction: bool = False
     base_stamped: bool = True
     base_decimation: int = 5
-    stale_after: float = 0.010
-    stale_ticks: int = 5
+    stale_after: float = 0.050
+    stale_ticks: int = 10
     odom_stale_after: float = 0.100
     require_safety_mode: bool = True
     require_robot_mode: bool = True
     speed_scaling_percent: bool = True
 
 
-class _Latest:
-    """The newest value of one stream and when it arrived (controller clock)."""
-
-    __slots__ = ("value", "arrived", "count", "seen", "idle_reads")
-
-    def __init__(self) -> None:
-        self.value: Any = None
-        self.arrived = -float("inf")
-        self.count = 0
-        self.seen = 0  # count at the last read
-        self.idle_reads = 0  # consecutive reads without a new sample
-
-    def tick(self) -> None:
-        """One read: counts reads that found no new sample."""
-        self.idle_reads = 0 if self.count != self.seen else self.idle_reads + 1
-        self.seen = self.count
-
-
-__all__ = ["ROBOT_RUNNING", "SAFETY_NORMAL", "RosRobotConfig", "_Latest"]
+__all__ = ["ROBOT_RUNNING", "SAFETY_NORMAL", "RosRobotConfig"]

@@ -61,7 +61,8 @@ from transport.robot_health import (
     RobotFault,
     RobotHealth,
 )
-from transport.ros_config import ROBOT_RUNNING, SAFETY_NORMAL, RosRobotConfig, _Latest
+from transport.ros_config import ROBOT_RUNNING, SAFETY_NORMAL, RosRobotConfig
+from transport.staleness import Latest, StaleRule
 
 log = logging.getLogger(__name__)
 
@@ -107,9 +108,16 @@ class RosRobot:
         self.speed_scaling: float | None = None
         self.refused: dict[str, int] = {}
         self._lock = threading.Lock()
-        self._joints = _Latest()
-        self._wrench = _Latest()
-        self._odom = _Latest()
+        self._joints = Latest()
+        self._wrench = Latest()
+        self._odom = Latest()
+        cfg = self.config
+        feedback_rule = StaleRule(cfg.stale_after, cfg.stale_ticks)
+        self._streams = (
+            ("joint_states", self._joints, feedback_rule),
+            ("wrench", self._wrench, feedback_rule),
+            ("odometry", self._odom, StaleRule(cfg.odom_stale_after, 0)),
+        )
         self._ready = False
         self._writes = 0
         self._last_base = np.zeros(3)
@@ -172,11 +180,10 @@ class RosRobot:
         if n == 1 or n % 1000 == 0:
             log.warning("ros robot: %s refused (%d so far): %s", name, n, reason)
 
-    def _store(self, slot: _Latest, value: Any) -> None:
+    def _store(self, slot: Latest, value: Any) -> None:
         now = self.clock()
         with self._lock:
-            slot.value, slot.arrived = value, now
-            slot.count += 1
+            slot.store(value, now)
 
     def _on_joints(self, msg: Any) -> None:
         self._store(self._joints, codec.read_joint_state(msg, prefix=self.config.joint_prefix))
@@ -241,21 +248,12 @@ class RosRobot:
         return None
 
     def _problem(self, now: float) -> tuple[str, str] | None:
-        cfg = self.config
-        streams = (
-            ("joint_states", self._joints, cfg.stale_after, cfg.stale_ticks),
-            ("wrench", self._wrench, cfg.stale_after, cfg.stale_ticks),
-            ("odometry", self._odom, cfg.odom_stale_after, 0),
-        )
-        for name, slot, limit, ticks in streams:
-            slot.tick()
-            age = now - slot.arrived
-            if age > limit and slot.idle_reads >= ticks:
-                return FEEDBACK_STALE, (
-                    f"{name} ({self.keys[name]}) stale: no new sample for {age * 1e3:.1f} ms "
-                    f"and {slot.idle_reads} ticks (allowed {limit * 1e3:.0f} ms or {ticks} ticks)"
-                )
-        return self._mode_problem()
+        problem = None
+        for name, slot, rule in self._streams:
+            slot.tick()  # every stream counts its reads, even after one is found stale
+            if problem is None and rule.stale(slot, now):
+                problem = FEEDBACK_STALE, rule.describe(f"{name} ({self.keys[name]})", slot, now)
+        return problem or self._mode_problem()
 
     def read(self) -> Feedback:
         """The newest feedback, stamped now on the controller clock; never blocks. Zeros for

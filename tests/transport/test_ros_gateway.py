@@ -30,11 +30,11 @@ from transport.session import free_tcp_endpoint, open_session
 
 REPO = Path(__file__).resolve().parents[2]
 ROBOT = "rosgw"
-# Three Python processes on this 2-core VM (shared with other work: load average up to 8): the
-# simulated robot's 500 Hz stream showed gaps of 10-20 ms about once a second, and over 40 ms
-# under load (odometry: over 100 ms), so the end-to-end run allows 250 ms / 100 ticks (1 s
-# for odometry); the unit test below checks the
-# 10 ms / 5 ticks default.
+# Three Python processes on this 2-core VM, shared with other work: at a load average of 5 the
+# simulated robot's 500 Hz stream itself went silent for over 50 ms (the default rule, 50 ms and
+# 10 ticks, tripped in one run of three; bench/feedback_staleness.py saw 0.6 s silences at a load
+# of 6), so the end-to-end run allows 250 ms / 100 ticks (1 s for odometry). The default rule is
+# unit-tested in test_staleness.py; the fake-publisher test below sets 10 ms / 5 ticks.
 STALE = ("--stale-after", "0.25", "--stale-ticks", "100", "--odom-stale-after", "1.0")
 
 
@@ -252,7 +252,7 @@ def test_ros_robot_staleness_fault_with_a_fake_publisher() -> None:
         robot_side.declare_queryable(k["robot_mode"], lambda q: q.reply(k["robot_mode"], running))
         robot = RosRobot(
             ctl_side,
-            RosRobotConfig(topics=topics, joint_prefix="arm_"),
+            RosRobotConfig(topics=topics, joint_prefix="arm_", stale_after=0.010, stale_ticks=5),
             on_fault=faults.append,
             on_clear=clears.append,
         )

@@ -26,11 +26,15 @@ from tests.transport.service_rig import ROBOT, Console, wait_for
 from transport import codec
 from transport import msgtypes as t
 from transport.ros_loop import RosControlLoop
-from transport.ros_robot import RosRobot
+from transport.ros_robot import RosRobot, RosRobotConfig
 from transport.service import ControllerService
 from transport.session import free_tcp_endpoint, open_session
 from transport.sim_gateway import SimGateway
 from transport.sim_target import DEFAULT_SCENARIO
+
+# The simulated robot shares this process and the loaded 2-core machine: the run allows 250 ms /
+# 100 ticks of silence (test_ros_gateway.py says why) so only the silenced stream trips.
+TOLERANT = RosRobotConfig(stale_after=0.25, stale_ticks=100, odom_stale_after=1.0)
 
 
 class _Commands:
@@ -82,7 +86,7 @@ def ros_rig() -> Iterator[_RosRig]:
     try:
         gateway.start()
         sessions.append(open_session(connect=[gw_ep], listen=[ctl_ep]))
-        robot = RosRobot(sessions[1])
+        robot = RosRobot(sessions[1], TOLERANT)
         assert robot.wait_ready(10.0), "the simulated robot never became ready"
         loop = RosControlLoop(SurfaceTracker(ControllerParams(), RobotModel()), robot)
         service = ControllerService(loop, sessions[1], ROBOT, target="ros")
