@@ -160,7 +160,9 @@ def recording_export_command(
 @app.command("replay")
 def replay_command(
     file: Path = typer.Argument(..., exists=True, dir_okay=False, help="An MCAP recording."),
-    speed: float = typer.Option(1.0, "--speed", min=0.01, help="Time scale (2: twice as fast)."),
+    speed: float = typer.Option(
+        1.0, "--speed", min=0.05, max=20.0, help="Time scale (2: twice as fast)."
+    ),
     start: float = typer.Option(0.0, "--start", min=0.0, help="Skip the first T seconds [s]."),
     connect: list[str] = typer.Option([], "--connect", help="Zenoh endpoint to connect to."),
     listen: list[str] = typer.Option(
@@ -179,11 +181,20 @@ def replay_command(
     wait: float = typer.Option(
         5.0, "--wait", min=0.0, help="Wait up to S seconds for a subscriber of the state key."
     ),
+    paused: bool = typer.Option(False, "--paused", help="Start paused (show the first state)."),
+    hold: bool = typer.Option(
+        False, "--hold", help="At the end, stay (paused) for seeks until Ctrl-C instead of exiting."
+    ),
 ) -> None:
     """Republishes a recorded session on Zenoh at its recorded timing (state, events), as a
-    controller would; never publishes commands."""
+    controller would; never publishes commands. Play, pause, speed and seek over Zenoh
+    (omnisurf/<NAME>/replay/control), position on omnisurf/<NAME>/replay/status: the console
+    shows a replay panel."""
+    import signal
+
     from transport.errors import TransportError
-    from transport.replay import format_stats, replay
+    from transport.replay import Replayer, format_stats
+    from transport.replay_control import ReplayControlServer
     from transport.session import open_session
 
     if not listen and not connect:
@@ -193,22 +204,30 @@ def replay_command(
     except TransportError as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(2) from None
+    server = None
     try:
-        stats = replay(
+        replayer = Replayer(
             file,
             session,
             robot=robot,
             speed=speed,
             start_s=start,
             robot_feedback=robot_feedback,
-            wait_subscriber_s=wait,
+            paused=paused,
+            hold=hold,
         )
+        server = ReplayControlServer(session, robot, replayer)
+        for signum in (signal.SIGINT, signal.SIGTERM):  # a clean stop, with the summary
+            signal.signal(signum, lambda *_: replayer.stop())
+        stats = replayer.run(wait_subscriber_s=wait)
     except TransportError as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(2) from None
     except KeyboardInterrupt:
         raise typer.Exit(130) from None
     finally:
+        if server is not None:
+            server.close()
         session.close()
     typer.echo(format_stats(stats), err=True)
 

@@ -14,6 +14,8 @@ Project keys live under ``omnisurf/<robot>/``::
     description    controller -> console  RobotDescription   queryable
     alive          controller             liveliness token
     console/<id>/alive  console           liveliness token
+    replay/control console -> replayer    ReplayControl      query, reply ReplayReply
+    replay/status  replayer -> console    ReplayStatus       put, 5 Hz while replaying
 
 The bridge maps ROS topic ``/a/b`` to key ``a/b``, or ``<namespace>/a/b`` with its
 ``namespace`` option; a service is a queryable on the same mapping.
@@ -116,6 +118,17 @@ def consoles_alive(robot: str) -> str:
     return f"{robot_prefix(robot)}/console/*/alive"
 
 
+def replay_control(robot: str) -> str:
+    """Play, pause, speed and seek of a running replay (queryable, not a robot command):
+    ``omnisurf/<robot>/replay/control``."""
+    return f"{robot_prefix(robot)}/replay/control"
+
+
+def replay_status(robot: str) -> str:
+    """A running replay's position, speed and file: ``omnisurf/<robot>/replay/status``."""
+    return f"{robot_prefix(robot)}/replay/status"
+
+
 def all_status() -> str:
     """Every robot's status (discovery): ``omnisurf/*/status``."""
     return f"{ROOT}/*/status"
@@ -132,12 +145,15 @@ TYPES = {
     "status": t.CONTROLLER_STATUS,
     "events": t.CONTROLLER_EVENT,
     "description": t.ROBOT_DESCRIPTION,
+    "replay_control": t.REPLAY_CONTROL,
+    "replay_status": t.REPLAY_STATUS,
 }
 REPLY_TYPES = {
     "mode": t.MODE_REPLY,
     "params": t.PARAMETER_REPLY,
     "lease": t.LEASE_REPLY,
     "description": t.ROBOT_DESCRIPTION,
+    "replay_control": t.REPLAY_REPLY,
 }
 
 

@@ -8,6 +8,7 @@ reliability, and whether subscribers keep only the newest sample.
 - Trajectory, parameters, lease: ``INTERACTIVE_HIGH``, ``BLOCK``; parameters and lease queried.
 - Controller state: ``DATA_HIGH``, ``DROP``; subscribers keep the newest (``RingChannel(1)``).
 - Status, events: ``DATA``; events ``BLOCK`` (a fault report must arrive).
+- Replay control (query) ``INTERACTIVE_HIGH``, ``BLOCK``; replay status ``DATA``, ``DROP``.
 - Robot bridge: arm and base commands ``REAL_TIME``/express/``DROP``; feedback is published by
   the bridge with its own QoS, so only the keep-newest subscriber side applies.
 """
@@ -81,6 +82,8 @@ STATE = StreamQos(_P.DATA_HIGH, _C.DROP, express=False, reliable=False, keep_new
 STATUS = StreamQos(_P.DATA, _C.DROP, express=False, reliable=True, keep_newest=True)
 EVENTS = StreamQos(_P.DATA, _C.BLOCK, express=False, reliable=True)
 DESCRIPTION = StreamQos(_P.DATA_LOW, _C.BLOCK, express=False, reliable=True)
+REPLAY_CONTROL = StreamQos(_P.INTERACTIVE_HIGH, _C.BLOCK, express=True, reliable=True)
+REPLAY_STATUS = StreamQos(_P.DATA, _C.DROP, express=False, reliable=True, keep_newest=True)
 
 ROBOT_COMMAND = StreamQos(_P.REAL_TIME, _C.DROP, express=True, reliable=False)
 ROBOT_FEEDBACK = StreamQos(_P.REAL_TIME, _C.DROP, express=True, reliable=False, keep_newest=True)
@@ -97,6 +100,8 @@ PROJECT = {
     "status": STATUS,
     "events": EVENTS,
     "description": DESCRIPTION,
+    "replay_control": REPLAY_CONTROL,
+    "replay_status": REPLAY_STATUS,
 }
 BRIDGE = {
     "arm_command": ROBOT_COMMAND,

@@ -49,7 +49,7 @@ def iter_messages(
             summary = reader.get_summary()
             if summary is None:
                 raise ValueError("no summary")
-            items = reader.iter_messages(list(topics), start_time=start_ns, log_time_order=True)
+            items = reader.iter_messages(list(topics), starting_at=start_ns, log_time_order=True)
         except Exception:
             f.seek(0)
             reader = NonSeekingReader(f)

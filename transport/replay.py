@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import collections
 import contextlib
+import threading
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
@@ -32,10 +33,12 @@ from transport import codec, keys, qos
 from transport.errors import TransportError
 from transport.recorder import TOPIC_EVENTS, TOPIC_JOINT_STATES, TOPIC_STATE, TOPIC_WRENCH
 from transport.recording_reader import iter_messages, recording_info
+from transport.replay_clock import ReplayClock, ReplayClockError, check_speed
 
 _SPIN_S = 0.0005  # the last stretch before a message's time is spun, not slept
 _READ_MARGIN_S = 0.0015  # no read-ahead this close to a message's time (a chunk takes ~1 ms)
 _READ_AHEAD = 4096  # messages held ahead at most
+_WAIT_S = 0.2  # longest wait before the loop looks at the clock and the stop flag again
 
 
 class ReplayError(TransportError):
@@ -99,6 +102,260 @@ def check_not_command(key: str, robot: str) -> None:
             raise ReplayError(f"replay refuses to publish on {key!r}: a command key ({forbidden})")
 
 
+@dataclass(frozen=True, slots=True)
+class ReplayPosition:
+    """A snapshot of where a replay is.
+
+    Attributes:
+        file_name: the recording's file name.
+        position: from the recording's first message [s], within [0, duration].
+        duration: first to last message [s].
+        speed: time scale.
+        paused: nothing is published.
+        ended: the last message was published.
+    """
+
+    file_name: str
+    position: float
+    duration: float
+    speed: float
+    paused: bool
+    ended: bool
+
+
+class Replayer:
+    """Publishes a recording on Zenoh at its recorded timing (see the module), under control:
+    ``play``, ``pause``, ``set_speed`` and ``seek`` may be called from any thread while ``run``
+    publishes.
+
+    Args:
+        path: the MCAP recording.
+        session: an open Zenoh session (``transport.session.open_session``).
+        robot: the robot name of the live keys ``omnisurf/<robot>/...``.
+        speed: time scale (2.0: twice as fast), in [0.05, 20].
+        start_s: start this many seconds into the recording [s].
+        robot_feedback: also publish ``/joint_states`` and the wrench on the bridge keys.
+        paused: start paused (the first state is published, then nothing until ``play``).
+        hold: at the end, stay (paused at the end) until a seek or ``stop`` instead of returning.
+
+    Raises:
+        ReplayError: bad speed or start, an unreadable recording, or a route onto a command key.
+    """
+
+    def __init__(
+        self,
+        path: str | Path,
+        session: Any,
+        *,
+        robot: str = "sim",
+        speed: float = 1.0,
+        start_s: float = 0.0,
+        robot_feedback: bool = False,
+        paused: bool = False,
+        hold: bool = False,
+    ) -> None:
+        if not start_s >= 0:
+            raise ReplayError(f"start {start_s} s: allowed >= 0")
+        try:
+            check_speed(speed)
+        except ReplayClockError as exc:
+            raise ReplayError(str(exc)) from None
+        self.path = Path(path)
+        self.session = session
+        self.robot = robot
+        self.hold = hold
+        self.table = routes(robot, robot_feedback)
+        try:
+            self.info = recording_info(self.path)
+        except Exception as exc:
+            raise ReplayError(f"{self.path}: not a readable recording ({exc})") from None
+        self.origin_ns = int(self.info["start_ns"])
+        self.clock = ReplayClock.start(
+            self.info["duration_s"], time.perf_counter(), start_s, speed, paused
+        )
+        self.ended = False
+        self.stats = ReplayStats()
+        self.on_change: Callable[[], None] | None = None  # after every change (any thread)
+        self._cond = threading.Condition()
+        self._stopped = False
+        self._preview = paused  # publish one state while paused, so a console shows where
+
+    # --- control (any thread) ------------------------------------------------------------------
+
+    def position(self) -> ReplayPosition:
+        """Where the replay is now."""
+        with self._cond:
+            c = self.clock
+            return ReplayPosition(
+                self.path.name,
+                c.clip(c.position(time.perf_counter())),
+                c.duration,
+                c.speed,
+                c.paused,
+                self.ended,
+            )
+
+    def play(self) -> None:
+        """Plays on (from the start when it had ended)."""
+        with self._cond:
+            now = time.perf_counter()
+            if self.ended:
+                self.clock.seek(0.0, now)
+            self.clock.play(now)
+        self._changed()
+
+    def pause(self) -> None:
+        """Stops publishing; the position stays."""
+        with self._cond:
+            self.clock.pause(time.perf_counter())
+        self._changed()
+
+    def set_speed(self, speed: float) -> None:
+        """Changes the time scale from now on.
+
+        Raises:
+            ReplayClockError: speed outside [0.05, 20].
+        """
+        with self._cond:
+            self.clock.set_speed(speed, time.perf_counter())
+        self._changed()
+
+    def seek(self, position: float) -> float:
+        """Jumps to ``position`` [s] from the recording's start (clipped to the recording);
+        returns it. While paused, the first state from there is published at once.
+
+        Raises:
+            ReplayClockError: not a finite position.
+        """
+        with self._cond:
+            to = self.clock.seek(position, time.perf_counter())
+            self._preview = self.clock.paused
+        self._changed()
+        return to
+
+    def stop(self) -> None:
+        """Ends ``run``."""
+        with self._cond:
+            self._stopped = True
+        self._changed()
+
+    def _changed(self) -> None:
+        with self._cond:
+            self._cond.notify_all()
+        if self.on_change is not None:
+            self.on_change()
+
+    # --- publishing ----------------------------------------------------------------------------
+
+    def run(
+        self,
+        wait_subscriber_s: float = 0.0,
+        stop: Callable[[], bool] | None = None,
+        on_published: Callable[[str, int], None] | None = None,
+    ) -> ReplayStats:
+        """Publishes until the end (with ``hold``: until ``stop``); returns what it did.
+
+        Args:
+            wait_subscriber_s: first wait up to this long until the state key has a subscriber.
+            stop: polled between messages; True ends the replay.
+            on_published: called with (topic, log_time_ns) after each publication.
+        """
+        stats = self.stats
+        publishers: dict[str, Any] = {}
+        declared: list[Any] = []
+        for ch in self.info["channels"]:
+            if ch["topic"] not in self.table and ch["count"]:
+                stats.skipped[ch["topic"]] = ch["count"]
+        try:
+            state_pub = _publisher(
+                self.session, self.table[TOPIC_STATE], codec.encoding_of(_STATE_TYPE)
+            )
+            publishers[TOPIC_STATE] = state_pub
+            declared.append(state_pub)
+            _wait_matching(state_pub, wait_subscriber_s)
+            with self._cond:
+                self.clock.restart_at(time.perf_counter())
+            wall0: float | None = None
+            seeks = -1
+            ahead: _ReadAhead | None = None
+            pending: tuple[str, str, int, bytes] | None = None
+            now = time.perf_counter
+            while True:
+                with self._cond:
+                    if self._stopped or (stop is not None and stop()):
+                        break
+                    if self.clock.seeks != seeks:  # (re)start reading at the position
+                        seeks = self.clock.seeks
+                        at = self.clock.anchor  # the seek's target (or the start)
+                        start_ns = self.origin_ns + int(round(at * 1e9))
+                        ahead = _ReadAhead(iter_messages(self.path, list(self.table), start_ns))
+                        pending, self.ended = None, False
+                    preview = self._preview
+                assert ahead is not None
+                if pending is None:
+                    pending = ahead.next()
+                if pending is None:  # the end
+                    if not self._reached_end():
+                        break
+                    continue
+                topic, type_name, log_time, data = pending
+                with self._cond:
+                    if self.clock.seeks != seeks:
+                        continue
+                    due = self.clock.due((log_time - self.origin_ns) / 1e9)
+                if preview:
+                    due = now()  # paused after a seek: show where, at once
+                    if topic == TOPIC_STATE:
+                        with self._cond:
+                            self._preview = False
+                if due - now() > _SPIN_S:
+                    ahead.fill(min(due, now() + _WAIT_S) - _READ_MARGIN_S)  # use the slack
+                    left = due - now()
+                    if left > _SPIN_S:
+                        with self._cond:  # woken early by any control change
+                            self._cond.wait(min(left - _SPIN_S, _WAIT_S))
+                        continue  # the clock may have changed: due again
+                _sleep_until(due)
+                pub = publishers.get(topic)
+                if pub is None:
+                    encoding = codec.encoding_of(type_name)
+                    pub = publishers[topic] = _publisher(self.session, self.table[topic], encoding)
+                    declared.append(pub)
+                pub.put(data)
+                pending = None
+                t_pub = now()
+                if wall0 is None:
+                    wall0 = t_pub
+                if not preview:
+                    stats.late_s.append(max(0.0, t_pub - due))
+                stats.published[topic] = stats.published.get(topic, 0) + 1
+                stats.duration_s = t_pub - wall0
+                if on_published is not None:
+                    on_published(topic, log_time)
+        finally:
+            for pub in reversed(declared):
+                with contextlib.suppress(Exception):  # the session closed already
+                    pub.undeclare()
+        return stats
+
+    def _reached_end(self) -> bool:
+        """Marks the end; with ``hold`` pauses there and waits a while (True: keep running)."""
+        first = False
+        with self._cond:
+            if not self.ended:
+                self.ended, first = True, True
+                if self.hold:  # at the end (the position clips there); play restarts
+                    self.clock.pause(time.perf_counter())
+        if first:
+            self._changed()
+        if not self.hold:
+            return False
+        with self._cond:
+            if not self._stopped and self.ended:
+                self._cond.wait(_WAIT_S)
+        return True
+
+
 def replay(
     path: str | Path,
     session: Any,
@@ -111,69 +368,16 @@ def replay(
     stop: Callable[[], bool] | None = None,
     on_published: Callable[[str, int], None] | None = None,
 ) -> ReplayStats:
-    """Publishes a recording on ``session`` at its recorded timing (see the module).
-
-    Args:
-        path: the MCAP recording.
-        session: an open Zenoh session (``transport.session.open_session``).
-        robot: the robot name of the live keys ``omnisurf/<robot>/...``.
-        speed: time scale (2.0: twice as fast).
-        start_s: skip the first ``start_s`` seconds of the recording [s].
-        robot_feedback: also publish ``/joint_states`` and the wrench on the bridge keys.
-        wait_subscriber_s: first wait up to this long until the state key has a subscriber.
-        stop: polled between messages; True ends the replay.
-        on_published: called with (topic, log_time_ns) after each publication.
+    """Publishes a recording on ``session`` at its recorded timing, start to end, without
+    control (see ``Replayer`` for the arguments).
 
     Raises:
         ReplayError: bad speed or start, or a route onto a command key.
     """
-    if not speed > 0:
-        raise ReplayError(f"speed {speed}: allowed > 0")
-    if not start_s >= 0:
-        raise ReplayError(f"start {start_s} s: allowed >= 0")
-    path = Path(path)
-    table = routes(robot, robot_feedback)
-    publishers: dict[str, Any] = {}
-    declared: list[Any] = []
-    stats = ReplayStats()
-    try:
-        info = recording_info(path)
-        origin_ns = int(info["start_ns"]) + int(round(start_s * 1e9))
-        for ch in info["channels"]:
-            if ch["topic"] not in table and ch["count"]:
-                stats.skipped[ch["topic"]] = ch["count"]
-        state_pub = _publisher(session, table[TOPIC_STATE], codec.encoding_of(_STATE_TYPE))
-        publishers[TOPIC_STATE] = state_pub
-        declared.append(state_pub)
-        _wait_matching(state_pub, wait_subscriber_s)
-        wall0: float | None = None
-        now = time.perf_counter
-        ahead = _ReadAhead(iter_messages(path, list(table), origin_ns))
-        while (item := ahead.next()) is not None:
-            topic, type_name, log_time, data = item
-            if stop is not None and stop():
-                break
-            route = table[topic]
-            pub = publishers.get(topic)
-            if pub is None:
-                pub = publishers[topic] = _publisher(session, route, codec.encoding_of(type_name))
-                declared.append(pub)
-            if wall0 is None:
-                wall0 = now()
-            due = wall0 + (log_time - origin_ns) / 1e9 / speed
-            ahead.fill(due - _READ_MARGIN_S)  # read (decompress chunks) while there is slack
-            _sleep_until(due)
-            pub.put(data)
-            stats.late_s.append(max(0.0, now() - due))
-            stats.published[topic] = stats.published.get(topic, 0) + 1
-            if on_published is not None:
-                on_published(topic, log_time)
-        stats.duration_s = 0.0 if wall0 is None else now() - wall0
-    finally:
-        for pub in reversed(declared):
-            with contextlib.suppress(Exception):  # the session closed already
-                pub.undeclare()
-    return stats
+    replayer = Replayer(
+        path, session, robot=robot, speed=speed, start_s=start_s, robot_feedback=robot_feedback
+    )
+    return replayer.run(wait_subscriber_s, stop=stop, on_published=on_published)
 
 
 _STATE_TYPE = keys.TYPES["state"]

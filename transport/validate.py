@@ -36,6 +36,7 @@ RASTER_DIRECTIONS = ("+x", "-x", "+y", "-y")
 SPIRAL_DIRECTIONS = ("ccw", "cw")
 MODES = ("idle", "approach", "teleop", "auto", "hold", "retract", "stopped")
 FAULTS = ("none", "force_limit", "estop")
+REPLAY_ACTIONS = ("play", "pause", "speed", "seek", "status")
 KEY_PATTERN = re.compile(r"[a-z_][a-z0-9_]*(\.[a-z_][a-z0-9_]*)*")
 
 _KIB = 1024
@@ -64,6 +65,10 @@ MAX_SIZE: dict[str, int] = {
     t.SAFETY_MODE: 64,
     t.TRIGGER_REQUEST: 64,
     t.TRIGGER_RESPONSE: 4 * _KIB,
+    t.SIM_TRUTH: 1 * _KIB,
+    t.REPLAY_CONTROL: 512,
+    t.REPLAY_REPLY: 4 * _KIB,
+    t.REPLAY_STATUS: 2 * _KIB,
 }
 DEFAULT_MAX_SIZE = 1024 * _KIB
 
@@ -233,6 +238,20 @@ def _odometry(m: Any) -> str:
     return _stamp(m) or _finite(fields)
 
 
+def _replay_control(m: Any) -> str:
+    return (
+        _stamp(m)
+        or _choice("action", m.action, REPLAY_ACTIONS)
+        or _finite([("value", m.value)])
+        or _console(m)
+    )
+
+
+def _replay_status(m: Any) -> str:
+    fields = [("position", m.position), ("duration", m.duration), ("speed", m.speed)]
+    return _stamp(m) or _finite(fields)
+
+
 CHECKS: dict[str, Callable[[Any], str]] = {
     t.OPERATOR_COMMAND: _operator_command,
     t.MODE_REQUEST: _mode_request,
@@ -248,6 +267,9 @@ CHECKS: dict[str, Callable[[Any], str]] = {
     t.ODOMETRY: _odometry,
     t.FLOAT64_MULTI_ARRAY: lambda m: _array_finite("data", m.data),
     t.FLOAT64: lambda m: _finite([("data", m.data)]),
+    t.REPLAY_CONTROL: _replay_control,
+    t.REPLAY_STATUS: _replay_status,
+    t.REPLAY_REPLY: lambda m: _replay_status(m.status),
 }
 
 

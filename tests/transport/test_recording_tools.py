@@ -176,8 +176,8 @@ def test_replay_timing_count_and_speed(session_mcap: Path) -> None:
 
     arrivals, seen, stderr = _replay_and_listen(session_mcap, 1.0)
     assert [s for _, s in arrivals] == recorded  # every state, in order, with its stamp
-    assert seen == {keys.state(ROBOT), keys.events(ROBOT), "joint_states",
-                    "force_torque_sensor_broadcaster/wrench"}  # fmt: skip
+    assert seen == {keys.state(ROBOT), keys.events(ROBOT), keys.replay_status(ROBOT),
+                    "joint_states", "force_torque_sensor_broadcaster/wrench"}  # fmt: skip
     err = _timing_error_ms(arrivals, 1.0)
     gaps = np.diff([a for a, _ in arrivals]) * 1e3 - np.diff(recorded) / 1e6
     span_1 = arrivals[-1][0] - arrivals[0][0]

@@ -1,0 +1,205 @@
+"""Control of a running replay over Zenoh: play, pause, speed and seek, and its status stream.
+
+The replayer (``omnisurf replay``) declares a queryable on ``omnisurf/<robot>/replay/control``
+(ReplayControl in, ReplayReply out) and puts a ReplayStatus on ``omnisurf/<robot>/replay/status``
+every ``STATUS_PERIOD`` and after every change. A console that sees the status knows that what
+it shows is a recording. Neither key is under ``cmd/**``: replay control moves the replay's
+clock, never a robot.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import threading
+import time
+from dataclasses import dataclass
+from typing import Any
+
+from transport import codec, keys, qos
+from transport import msgtypes as t
+from transport.geometry import header
+from transport.msgtypes import msg_class
+from transport.replay import Replayer, ReplayPosition
+from transport.replay_clock import ReplayClockError
+
+log = logging.getLogger(__name__)
+
+STATUS_PERIOD = 0.2  # [s] between status samples (5 Hz)
+QUERY_TIMEOUT = 2.0  # [s]
+
+
+def control_msg(action: str, value: float = 0.0, *, seq: int, console_id: str = "") -> Any:
+    """A ReplayControl: ``action`` play, pause, speed (``value`` the time scale), seek
+    (``value`` the position [s]) or status."""
+    return msg_class(t.REPLAY_CONTROL)(
+        header=header(time.monotonic()),
+        seq=int(seq),
+        action=action,
+        value=float(value),
+        console_id=console_id,
+    )
+
+
+def status_msg(p: ReplayPosition) -> Any:
+    """The ReplayStatus of a replay's position."""
+    return msg_class(t.REPLAY_STATUS)(
+        header=header(time.monotonic()),
+        file_name=p.file_name,
+        position=float(p.position),
+        duration=float(p.duration),
+        speed=float(p.speed),
+        paused=bool(p.paused),
+        ended=bool(p.ended),
+    )
+
+
+def apply_control(replayer: Replayer, msg: Any) -> str:
+    """Carries out a decoded ReplayControl on ``replayer``; returns "" or why it was refused."""
+    try:
+        if msg.action == "play":
+            replayer.play()
+        elif msg.action == "pause":
+            replayer.pause()
+        elif msg.action == "speed":
+            replayer.set_speed(msg.value)
+        elif msg.action == "seek":
+            replayer.seek(msg.value)
+        elif msg.action != "status":
+            return f"action {msg.action!r}: allowed play, pause, speed, seek, status"
+    except ReplayClockError as exc:
+        return str(exc)
+    return ""
+
+
+class ReplayControlServer:
+    """The replayer's side: the control queryable and the status publisher of ``replayer``.
+
+    Args:
+        session: the replayer's Zenoh session.
+        robot: the robot name of the keys.
+        replayer: the replay to control.
+    """
+
+    def __init__(self, session: Any, robot: str, replayer: Replayer) -> None:
+        self.replayer = replayer
+        self._lock = threading.Lock()
+        self._status_pub = session.declare_publisher(
+            keys.replay_status(robot),
+            encoding=codec.encoding_of(t.REPLAY_STATUS),
+            **qos.REPLAY_STATUS.publisher_options(),
+        )
+        self._queryable = session.declare_queryable(
+            keys.replay_control(robot), self._on_query, complete=True
+        )
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="replay-status", daemon=True)
+        replayer.on_change = self.publish_status
+        self._thread.start()
+
+    def publish_status(self) -> None:
+        """Puts the replay's status now (any thread)."""
+        data = codec.encode(status_msg(self.replayer.position()))
+        with self._lock:
+            if not self._stop.is_set():
+                self._status_pub.put(data)
+
+    def close(self) -> None:
+        """Stops the status stream and undeclares both keys."""
+        self.replayer.on_change = None
+        with self._lock:
+            self._stop.set()
+        self._thread.join(timeout=2.0)
+        for entity in (self._queryable, self._status_pub):
+            with contextlib.suppress(Exception):  # the session closed already
+                entity.undeclare()
+
+    def _run(self) -> None:
+        while not self._stop.wait(STATUS_PERIOD):
+            try:
+                self.publish_status()
+            except Exception as exc:  # the session is closing
+                log.debug("replay status: %s", exc)
+
+    def _on_query(self, query: Any) -> None:
+        try:
+            self._answer(query)
+        except Exception:  # never into Zenoh's thread
+            log.exception("replay control: query failed")
+
+    def _answer(self, query: Any) -> None:
+        payload = query.payload
+        msg, reason = codec.decode_safe(
+            payload if payload is not None else b"", t.REPLAY_CONTROL, query.encoding
+        )
+        seq = 0
+        if msg is not None:
+            seq = int(msg.seq)
+            reason = apply_control(self.replayer, msg)
+        reply = msg_class(t.REPLAY_REPLY)(
+            seq=seq,
+            accepted=not reason,
+            reason=reason,
+            status=status_msg(self.replayer.position()),
+        )
+        try:
+            query.reply(
+                query.key_expr,
+                codec.encode(reply),
+                encoding=codec.encoding_of(t.REPLAY_REPLY),
+                **qos.REPLAY_CONTROL.reply_options(),
+            )
+        except Exception as exc:  # the querier is gone
+            log.debug("replay control: reply failed: %s", exc)
+
+
+@dataclass(frozen=True, slots=True)
+class ControlReply:
+    """The replayer's answer: accepted or why not, and its status after the request (None when
+    nobody answered)."""
+
+    ok: bool
+    reason: str
+    status: Any
+
+
+class ReplayControlClient:
+    """A console's (or a test's) side: sends ReplayControl queries.
+
+    Args:
+        session: an open Zenoh session joined to the replayer.
+        robot: the robot name of the keys.
+        console_id: the sender's id, carried in each request.
+    """
+
+    def __init__(self, session: Any, robot: str, console_id: str = "") -> None:
+        self.session = session
+        self.key = keys.replay_control(robot)
+        self.console_id = console_id
+        self._seq = 0
+        self._seq_lock = threading.Lock()
+
+    def send(self, action: str, value: float = 0.0, timeout: float = QUERY_TIMEOUT) -> ControlReply:
+        """One request (play, pause, speed, seek, status); never raises."""
+        with self._seq_lock:
+            self._seq += 1
+            seq = self._seq
+        payload = codec.encode(control_msg(action, value, seq=seq, console_id=self.console_id))
+        try:
+            replies = self.session.get(
+                self.key,
+                payload=payload,
+                encoding=codec.encoding_of(t.REPLAY_CONTROL),
+                timeout=timeout,
+                **qos.REPLAY_CONTROL.put_options(),
+            )
+            for reply in replies:
+                if reply.ok is None:
+                    return ControlReply(False, f"error reply on {self.key}", None)
+                msg, reason = codec.decode_sample(reply.ok, t.REPLAY_REPLY)
+                if msg is None:
+                    return ControlReply(False, reason, None)
+                return ControlReply(bool(msg.accepted), msg.reason, msg.status)
+        except Exception as exc:  # session closing, Zenoh error
+            return ControlReply(False, f"query {self.key} failed: {exc}", None)
+        return ControlReply(False, f"no replay answered on {self.key} within {timeout:.1f} s", None)
