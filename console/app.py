@@ -2,10 +2,13 @@
 over Zenoh.
 
 Threads: Zenoh's (state, status, event callbacks: they only store the newest message), viser's
-(GUI callbacks: lease, mode queries, operator commands while Enable is held) and the app's
-own loop (``ConsoleApp.run``): the scene, the release watch and the status-flag hysteresis at
-``SCENE_HZ``, the plots (force, base velocity, tilt) at ``PLOT_HZ``, the status text at
-``STATUS_HZ``, the description fetched once the controller answers.
+(GUI callbacks: lease, mode queries, operator commands while Enable is held), the link's lease
+renewal and round-trip probe, a gamepad reader when ``/dev/input/js*`` exists, and the app's
+own loop (``ConsoleApp.run``): the scene (robot, contact, suggestion arrow), the coverage
+accumulation, the gamepad commands, the release watch and the status-flag hysteresis at
+``SCENE_HZ``, the plots (force, base velocity, tilt, trace on the surface) at ``PLOT_HZ``, the
+coverage paint at ``COVERAGE_HZ``, the status text and gauges at ``STATUS_HZ``, the description
+fetched once the controller answers.
 """
 
 from __future__ import annotations
@@ -16,17 +19,22 @@ import time
 
 import viser
 
+from console import gamepad
 from console.controls import Controls
+from console.coverage_view import CoverageView
+from console.dexterity_view import DexterityView
 from console.link import ControllerLink
 from console.plot import ConsolePlots
 from console.security import secure_viser_server
+from console.trace_plot import TracePlot
 from console.tuning import TuningPanel
 from console.view import SceneView
 
 log = logging.getLogger(__name__)
 
-SCENE_HZ = 20.0  # loop rate: scene, release watch
+SCENE_HZ = 40.0  # loop rate: scene, release watch, gamepad
 PLOT_HZ = 10.0
+COVERAGE_HZ = 3.0
 STATUS_HZ = 5.0
 DESCRIPTION_RETRY = 1.0  # [s] between description queries until one is answered
 
@@ -43,6 +51,8 @@ class ConsoleApp:
             ``console.security``.
         allowed_origins: further accepted websocket origins, e.g. ``http://robot-pc:8080``.
         zenoh_config: a full Zenoh config file (TLS, credentials: docs/deployment.md).
+        gamepad: a joystick device to read (``/dev/input/js0``), ``"auto"`` for the first
+            ``/dev/input/js*`` if any, None for none.
     """
 
     def __init__(
@@ -54,6 +64,7 @@ class ConsoleApp:
         credential: str | None = None,
         allowed_origins: list[str] | None = None,
         zenoh_config: str | None = None,
+        gamepad: str | None = "auto",
     ) -> None:
         self.server: viser.ViserServer = secure_viser_server(
             host, port, credential, allowed_origins or (), label="omnisurf console"
@@ -66,33 +77,71 @@ class ConsoleApp:
         self.tuning = TuningPanel(self.server, self.link)
         self.plot = ConsolePlots(self.server)
         self.view = SceneView(self.server)
+        self.dexterity = DexterityView(self.server)
+        self.coverage = CoverageView(self.server)
+        self.trace = TracePlot(self.server)
+        self.controls.status_lines.append(lambda: self.coverage.status_line)
+        self.gamepad = _open_gamepad(gamepad, self.link)
         self.url = f"http://{host}:{self.server.get_port()}"
 
     def run(self, stop: threading.Event) -> None:
         """Opens the link and updates the GUI until ``stop`` is set; closes everything."""
         self.link.open()
-        next_plot = next_status = next_description = 0.0
+        next_plot = next_status = next_description = next_coverage = 0.0
+        next_scene = time.monotonic()
         try:
-            while not stop.wait(1.0 / SCENE_HZ):
+            # Deadline pacing: the period holds whatever the work took.
+            while not stop.wait(max(0.0, next_scene - time.monotonic())):
                 now = time.monotonic()
+                next_scene = max(next_scene + 1.0 / SCENE_HZ, now)
                 self.controls.watch_release()
+                if self.gamepad is not None:
+                    self.gamepad.tick()
                 state = self.link.state
                 self.view.update(state)
+                self.dexterity.update_arrow(state)
+                self.coverage.observe(state)
                 self.plot.add(state)
+                self.trace.add(state)
                 self.controls.observe_flags(state, now)
                 if self.link.description is None and now >= next_description:
                     next_description = now + DESCRIPTION_RETRY
                     description = self.link.fetch_description(timeout=0.5)
                     if description is not None:
                         self.view.set_robot(description.mjcf)
-                        self.view.set_surfaces(description.scenario_toml)
+                        shapes = self.view.set_surfaces(description.scenario_toml)
+                        self.coverage.set_surfaces(shapes)
+                        self.trace.set_surfaces(shapes)
                         self.tuning.set_params(description.params_toml)
+                        self.dexterity.set_params(description.params_toml)
                 if now >= next_plot:
                     next_plot = now + 1.0 / PLOT_HZ
                     self.plot.redraw()
+                    self.trace.redraw()
+                if now >= next_coverage:
+                    next_coverage = now + 1.0 / COVERAGE_HZ
+                    self.coverage.redraw()
                 if now >= next_status:
                     next_status = now + 1.0 / STATUS_HZ
                     self.controls.refresh()
+                    self.dexterity.refresh(state)
         finally:
+            if self.gamepad is not None:
+                self.gamepad.reader.stop()
             self.link.close()
             self.server.stop()
+
+
+def _open_gamepad(device: str | None, link: ControllerLink) -> gamepad.GamepadDriver | None:
+    """The gamepad driver of ``device`` (``"auto"``: the first ``/dev/input/js*``), or None when
+    there is none or it cannot be opened."""
+    path = gamepad.find_device() if device == "auto" else device
+    if path is None:
+        return None
+    try:
+        reader = gamepad.GamepadReader(path).start()
+    except OSError as exc:
+        log.warning("console: gamepad %s not opened: %s", path, exc)
+        return None
+    log.info("console: gamepad %s", path)
+    return gamepad.GamepadDriver(reader, link)

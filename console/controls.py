@@ -14,6 +14,7 @@ from __future__ import annotations
 import logging
 import threading
 import time
+from collections.abc import Callable
 from typing import Any, TypedDict
 
 import viser
@@ -56,6 +57,7 @@ class Controls:
         self._hold_lock = threading.Lock()
         self._last_hold: float | None = None
         self.flag_filter = FlagHysteresis(on_after=0.1, off_after=0.5)  # status flags, debounced
+        self.status_lines: list[Callable[[], str]] = []  # more status lines, e.g. coverage
         gui = server.gui
         self.estop = gui.add_button("E-STOP", color="red", icon=viser.Icon.ALERT_OCTAGON)
         self.connection = gui.add_markdown("**Connection:** starting")
@@ -167,8 +169,10 @@ class Controls:
             lines.append(
                 f"**Robot:** {modes}, fault {st.robot_fault} {st.robot_fault_reason}".strip()
             )
-        rtt = f"{link.last_rtt * 1e3:.2f} ms" if link.last_rtt is not None else "-"
-        lines.append(f"**Mode query round trip:** {rtt}")
+        rt = link.round_trip()
+        rtt = "-" if rt is None else f"{rt[0] * 1e3:.2f} ms (median {rt[1] * 1e3:.2f} ms)"
+        lines.append(f"**Round trip:** {rtt}")
+        lines += [line() for line in self.status_lines]
         if self.last_result:
             lines.append(f"**Last:** {self.last_result}")
         if link.events:

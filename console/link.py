@@ -7,6 +7,11 @@ The console only speaks ``transport`` messages (docs/protocol.md): it subscribes
 Connection state comes from the freshness of the state stream (50 Hz): ``connected`` while a
 sample arrived within ``STALE_AFTER``, ``controller absent`` before the first one, ``lost``
 after a silence.
+
+Round trip: while connected, a probe every ``PING_PERIOD`` times one query through the
+controller's Python handlers and back: a lease ``renew`` (for a console that holds the lease it
+is the renewal it sends anyway; for one that does not it is refused with no effect). Every
+answered query (mode, lease) adds its round trip to ``rtts``.
 """
 
 from __future__ import annotations
@@ -14,6 +19,7 @@ from __future__ import annotations
 import logging
 import os
 import secrets
+import statistics
 import threading
 import time
 from collections import deque
@@ -32,6 +38,9 @@ log = logging.getLogger(__name__)
 STALE_AFTER = 0.5  # state silence after which the link counts as lost [s]
 QUERY_TIMEOUT = 2.0  # answer time of a query [s]
 RENEW_PERIOD = 0.3  # lease renewal while holding and not streaming commands [s]
+PING_PERIOD = 1.0  # round-trip probe while connected [s]
+PING_TIMEOUT = 0.5  # [s]
+RTT_KEPT = 30  # round trips the median is taken over
 
 CONNECTED, ABSENT, LOST = "connected", "controller absent", "lost"
 
@@ -83,7 +92,10 @@ class ControllerLink:
         self.events: deque[str] = deque(maxlen=20)
         self.description: Any = None
         self.holding = False  # this console believes it holds the lease
+        # Why commands are refused, e.g. a replay is shown (console.replay_panel); "" allows.
+        self.commands_off = ""
         self.last_rtt: float | None = None  # round trip of the last mode query [s]
+        self.rtts: deque[float] = deque(maxlen=RTT_KEPT)  # answered queries' round trips [s]
         self._state_arrival: float | None = None
         self._seq = 0
         self._seq_lock = threading.Lock()
@@ -93,6 +105,7 @@ class ControllerLink:
         self._operator_pub: Any = None
         self._stop = threading.Event()
         self._renewer = threading.Thread(target=self._renew_loop, name="console-lease", daemon=True)
+        self._pinger = threading.Thread(target=self._ping_loop, name="console-ping", daemon=True)
 
     # --- lifecycle ----------------------------------------------------------------------------
 
@@ -113,6 +126,7 @@ class ControllerLink:
         self._declared.append(self._operator_pub)
         self._declared.append(s.liveliness().declare_token(keys.console_alive(r, self.console_id)))
         self._renewer.start()
+        self._pinger.start()
 
     def close(self) -> None:
         """Releases the lease if held, undeclares everything and closes the session."""
@@ -137,6 +151,18 @@ class ControllerLink:
             return ABSENT
         age = (time.monotonic() if now is None else now) - self._state_arrival
         return CONNECTED if age < STALE_AFTER else LOST
+
+    def round_trip(self) -> tuple[float, float] | None:
+        """(last, median) round trip of the answered queries [s], None before the first."""
+        rtts = list(self.rtts)
+        if not rtts:
+            return None
+        return rtts[-1], statistics.median(rtts)
+
+    def ping(self, timeout: float = PING_TIMEOUT) -> float | None:
+        """One round-trip probe (a lease renew); its round trip [s], or None unanswered."""
+        reply = self.lease("renew", timeout=timeout)
+        return reply.rtt if reply.message is not None else None
 
     def fetch_description(self, timeout: float = QUERY_TIMEOUT) -> Any:
         """Queries ``description``; returns the RobotDescription (also kept) or None."""
@@ -187,7 +213,7 @@ class ControllerLink:
         self, tool_xy: tuple[float, float], base: tuple[float, float, float], enable: bool
     ) -> None:
         """Puts one OperatorCommand (tool x, y [m/s]; base v_x, v_y [m/s], ω [rad/s])."""
-        if self._operator_pub is None:
+        if self._operator_pub is None or self.commands_off:
             return
         msg = codec.operator_command_to_msg(
             tool_xy,
@@ -209,6 +235,8 @@ class ControllerLink:
         start_direction: str = "+x",
     ) -> None:
         """Puts a raster TrajectoryRequest for automatic mode ([m], [m], count, [m/s])."""
+        if self.commands_off:
+            return
         msg = msg_class(t.TRAJECTORY_REQUEST)(
             header=header(time.monotonic()),
             seq=self._next_seq(),
@@ -249,6 +277,8 @@ class ControllerLink:
     ) -> Reply:
         if self._session is None:
             return Reply(False, "not connected", None, 0.0)
+        if self.commands_off and key.startswith(keys.commands(self.robot)[: -len("**")]):
+            return Reply(False, self.commands_off, None, 0.0)
         start = time.monotonic()
         options: dict[str, Any] = {"payload": payload, **stream.put_options()}
         if request_type is not None:
@@ -263,6 +293,8 @@ class ControllerLink:
                 if msg is None:
                     return Reply(False, reason, None, rtt)
                 accepted = bool(getattr(msg, "accepted", True))
+                if reply_type != t.ROBOT_DESCRIPTION:  # a large reply: not a round trip figure
+                    self.rtts.append(rtt)
                 return Reply(accepted, getattr(msg, "reason", ""), msg, rtt)
         except Exception as exc:  # session closing, Zenoh error: report, never raise into GUI
             return Reply(False, f"query {key} failed: {exc}", None, time.monotonic() - start)
@@ -300,3 +332,10 @@ class ControllerLink:
                 reply = self.lease("renew", timeout=0.5)
                 if reply.message is not None and not reply.ok:
                     self.events.append(f"[warn] lease lost: {reply.reason}")
+
+    def _ping_loop(self) -> None:
+        """Probes the round trip while connected (a probe to an absent controller would only
+        time out)."""
+        while not self._stop.wait(PING_PERIOD):
+            if self.connection() == CONNECTED:
+                self.ping()

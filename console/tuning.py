@@ -45,6 +45,7 @@ FIELDS = (
     Field("base.acceleration_limit", 1, "Base a_lim y [m/s²]", 0.05),
     Field("base.acceleration_limit", 2, "Base a_lim yaw [rad/s²]", 0.05),
     Field("force_setpoint", None, "Force setpoint [N]", 0.5),
+    Field("dexterity.assist", None, "Dexterity assist [0-1]", 0.1),
 )
 
 WEIGHTS_KEY = "weights"

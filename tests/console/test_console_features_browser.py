@@ -1,0 +1,98 @@
+"""End to end in Debian's chromium: the dexterity gauges, the round trip, the coverage map (with
+its reset) and the trace plot, on ``omnisurf demo``; the controller's state is checked through an
+independent Zenoh subscriber."""
+
+from __future__ import annotations
+
+import re
+
+from tests.console.test_console_browser import (
+    ARTIFACTS,
+    CHROMIUM,
+    CHROMIUM_ARGS,
+    StateWatch,
+    _start_demo,
+    _stop_demo,
+    pytestmark,  # noqa: F401  (skips without chromium)
+    sync_api,
+)
+from transport.session import free_tcp_endpoint
+
+
+def _status_text(page) -> str:  # noqa: ANN001
+    """The text of the panel's status markdown (the one holding the lease line)."""
+    lease = page.get_by_text("Lease holder:", exact=False).first
+    return lease.locator("xpath=ancestor::*[contains(., 'Coverage:')][1]").inner_text()
+
+
+def test_console_shows_dexterity_round_trip_coverage_and_trace() -> None:
+    port = int(free_tcp_endpoint().rsplit(":", 1)[1])
+    demo, endpoint = _start_demo(port)
+    watch: StateWatch | None = None
+    try:
+        watch = StateWatch(endpoint)
+        w = watch
+        w.wait("the first state", lambda: w.state is not None, timeout=15.0)
+        with sync_api.sync_playwright() as pw:
+            browser = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
+            page = browser.new_page(viewport={"width": 1200, "height": 1400})
+            page.goto(f"http://127.0.0.1:{port}/")
+            page.get_by_role("button", name="E-STOP").wait_for(timeout=20_000)
+            page.get_by_text("connected", exact=False).first.wait_for(timeout=10_000)
+            assert page.get_by_text("Trace on the surface", exact=False).count() >= 1
+
+            # Round trip: the probe runs while connected, whether or not this console holds
+            # the lease.
+            page.get_by_text(re.compile(r"Round trip:\s*[0-9.]+ ms")).wait_for(timeout=10_000)
+
+            page.get_by_role("button", name="Take control").click(force=True)
+            w.wait("the lease", lambda: bool(w.status and w.status.lease_holder), timeout=10.0)
+            page.get_by_role("button", name="Approach").click(force=True)
+            w.wait("teleop (in contact)", lambda: w.state.mode == "teleop", timeout=20.0)
+
+            # Gauges show the controller's numbers.
+            m = w.state.manipulability
+            page.get_by_text(re.compile(r"Manipulability:\s*0\.\d{4}")).wait_for(timeout=5_000)
+            page.get_by_text(re.compile(r"Reach margin:\s*0\.\d{3} m")).wait_for(timeout=5_000)
+            page.get_by_text(re.compile(r"Joint-limit margin:\s*\d\.\d\d rad")).wait_for()
+            assert 0.004 < m < 0.2
+            assert page.get_by_role("progressbar").count() >= 3
+
+            # Slide the tool along the pipe with Enable held: work accumulates.
+            assert "nothing worked yet" in _status_text(page)
+            tool_x = page.get_by_role("slider").nth(0)
+            tool_x.focus()
+            for _ in range(6):
+                page.keyboard.press("ArrowRight")
+            enable = page.get_by_role("button", name="Enable (hold)")
+            box = enable.bounding_box()
+            assert box is not None
+            page.mouse.move(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
+            page.mouse.down()
+            try:
+                w.wait(
+                    "the tool sliding",
+                    lambda: abs(w.state.tool_twist.linear.x) > 0.02,
+                    timeout=8.0,
+                )
+                page.get_by_text(re.compile(r"uniformity CV \d+ %")).first.wait_for(timeout=10_000)
+            finally:
+                page.mouse.up()
+            status = _status_text(page)
+            worked = re.search(r"over (\d+) cm² \(([0-9.]+) J\)", status)
+            assert worked is not None, status
+            assert int(worked.group(1)) > 0 and float(worked.group(2)) > 0.0
+            ARTIFACTS.mkdir(exist_ok=True)
+            page.screenshot(path=str(ARTIFACTS / "console_features.png"), full_page=True)
+
+            page.get_by_role("button", name="Reset coverage").click(force=True)
+            page.get_by_text("nothing worked yet", exact=False).first.wait_for(timeout=5_000)
+
+            page.get_by_role("button", name="E-STOP").click(force=True)
+            w.wait("mode stopped", lambda: w.state.mode == "stopped", timeout=10.0)
+            browser.close()
+    finally:
+        if watch is not None:
+            watch.close()
+        code = _stop_demo(demo)
+    assert code == 0, f"omnisurf demo exited with {code}"
