@@ -33,7 +33,7 @@ from console.view import SceneView
 log = logging.getLogger(__name__)
 
 SCENE_HZ = 40.0  # loop rate: scene, release watch, gamepad
-PLOT_HZ = 10.0
+PLOT_HZ = 12.0  # plots, trace (the browser target is >= 10 Hz)
 COVERAGE_HZ = 3.0
 STATUS_HZ = 5.0
 DESCRIPTION_RETRY = 1.0  # [s] between description queries until one is answered
@@ -115,14 +115,14 @@ class ConsoleApp:
                         self.tuning.set_params(description.params_toml)
                         self.dexterity.set_params(description.params_toml)
                 if now >= next_plot:
-                    next_plot = now + 1.0 / PLOT_HZ
+                    next_plot = max(next_plot + 1.0 / PLOT_HZ, now - 1.0 / PLOT_HZ)
                     self.plot.redraw()
                     self.trace.redraw()
                 if now >= next_coverage:
-                    next_coverage = now + 1.0 / COVERAGE_HZ
+                    next_coverage = max(next_coverage + 1.0 / COVERAGE_HZ, now - 1.0 / COVERAGE_HZ)
                     self.coverage.redraw()
                 if now >= next_status:
-                    next_status = now + 1.0 / STATUS_HZ
+                    next_status = max(next_status + 1.0 / STATUS_HZ, now - 1.0 / STATUS_HZ)
                     self.controls.refresh()
                     self.dexterity.refresh(state)
         finally:

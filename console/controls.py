@@ -115,7 +115,11 @@ class Controls:
         if state is not None and state.mode == "auto":
             self._mode("teleop")
             return
+        seen = self.link.event_count
         self.link.send_raster(**RASTER)
+        # The trajectory put and the mode query travel at different priorities: a mode query
+        # that overtook the put would be refused for want of a trajectory.
+        self.link.wait_event("trajectory set", seen, timeout=1.0)
         self._mode("auto")
 
     def _on_hold(self) -> None:

@@ -90,6 +90,7 @@ class ControllerLink:
         self.state: Any = None  # newest ControllerState
         self.status: Any = None  # newest ControllerStatus
         self.events: deque[str] = deque(maxlen=20)
+        self.event_count = 0  # events received so far
         self.description: Any = None
         self.holding = False  # this console believes it holds the lease
         # Why commands are refused, e.g. a replay is shown (console.replay_panel); "" allows.
@@ -172,6 +173,18 @@ class ControllerLink:
         if reply.message is not None:
             self.description = reply.message
         return reply.message
+
+    def wait_event(self, text: str, after: int, timeout: float = 1.0) -> bool:
+        """Waits until an event holding ``text`` arrives after the ``after``-th event (a value
+        of ``event_count``); True if it did within ``timeout`` [s]."""
+        deadline = time.monotonic() + timeout
+        while True:
+            new = min(self.event_count - after, len(self.events))
+            if new > 0 and any(text in e for e in list(self.events)[-new:]):
+                return True
+            if time.monotonic() >= deadline:
+                return False
+            time.sleep(0.01)
 
     # --- commands -----------------------------------------------------------------------------
 
@@ -323,6 +336,7 @@ class ControllerLink:
         msg, _ = codec.decode_sample(sample, t.CONTROLLER_EVENT)
         if msg is not None:
             self.events.append(f"[{msg.level}] {msg.text}")
+            self.event_count += 1
 
     def _renew_loop(self) -> None:
         """Keeps a held lease alive while no command is streaming (the lease lapses after 1 s

@@ -35,6 +35,19 @@ def bench_transport(
     typer.echo(json.dumps(run(seconds=seconds)))
 
 
+@bench_app.command("console")
+def bench_console(
+    seconds: float = typer.Option(20.0, min=5.0, help="Measured time [s]."),
+) -> None:
+    """The demo console in chromium: scene and plot update rates reached in the browser and
+    the console's CPU share (targets: scene >= 30 Hz, plots >= 10 Hz, < 0.5 core)."""
+    import json
+
+    from bench.console_bench import run
+
+    typer.echo(json.dumps(run(seconds=seconds)))
+
+
 @app.command("run")
 def run(
     scenario: Path = typer.Argument(..., exists=True, dir_okay=False, help="Scenario TOML file."),
