@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import typer
 
@@ -65,9 +66,18 @@ def controller(
     state_rate: float = typer.Option(
         50.0, "--state-rate", min=10.0, max=500.0, help="Controller state publication rate [Hz]."
     ),
+    record_dir: Path = typer.Option(
+        Path("recordings"),
+        "--record-dir",
+        file_okay=False,
+        help="Folder of the session recordings: one MCAP file per run, "
+        "<robot>-<target>-<YYYYmmdd-HHMMSS>.mcap.",
+    ),
+    no_record: bool = typer.Option(False, "--no-record", help="Do not record the session."),
 ) -> None:
     """Runs the controller service: the 500 Hz control loop served over Zenoh until SIGINT or
-    SIGTERM (then it retracts if in contact, stops and exits 0)."""
+    SIGTERM (then it retracts if in contact, stops and exits 0). The session is recorded to
+    MCAP (commands as received, every tick's feedback and commands, state, status, events)."""
     import logging
     import signal
     import sys
@@ -82,6 +92,12 @@ def controller(
     from transport.sim_target import DEFAULT_SCENARIO, build_sim_target
 
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    options = {
+        k: str(v)
+        for k, v in locals().items()
+        if k in _OPTIONS and not (k == "record_dir" and no_record)
+    }
+    record_to = None if no_record else record_dir
     if target == "ros":
         _controller_ros(
             robot,
@@ -95,6 +111,9 @@ def controller(
             stale_after,
             stale_ticks,
             odom_stale_after,
+            state_rate,
+            record_to,
+            options,
         )
         return
     if target != "sim":
@@ -123,6 +142,15 @@ def controller(
         scenario_toml=sim.scenario_toml,
         target="sim",
         state_decimation=max(1, round(500.0 / state_rate)),
+        recording=_open_recording(
+            record_to,
+            robot,
+            "sim",
+            sim.loop.tracker.params,
+            sim.scenario.name,
+            sim.scenario_toml,
+            options,
+        ),
     )
     try:
         service.start()
@@ -135,6 +163,7 @@ def controller(
             pass
         service.stop()
     finally:
+        _close_recording(service.recording)
         session.close()
     if service.failed.is_set():
         typer.echo(f"error: the control loop stopped: {service.loop_error}", err=True)
@@ -155,6 +184,9 @@ def _controller_ros(
     stale_after: float,
     stale_ticks: int,
     odom_stale_after: float,
+    state_rate: float,
+    record_to: Path | None,
+    options: dict[str, str],
 ) -> None:
     """``controller --target ros``: the service on ``RosRobot``, one Zenoh session for the
     bridge side and the console side."""
@@ -218,6 +250,8 @@ def _controller_ros(
             robot,
             mjcf=Path(model.path or description.MJCF_PATH).read_text(),
             target="ros",
+            state_decimation=max(1, round(500.0 / state_rate)),
+            recording=_open_recording(record_to, robot, "ros", params, "", "", options),
         )
         ros.on_fault, ros.on_clear = service.on_robot_fault, service.on_robot_clear
         loop.on_event = service.emit
@@ -232,6 +266,8 @@ def _controller_ros(
             pass
         service.stop()
     finally:
+        if service is not None:
+            _close_recording(service.recording)
         ros.close()
         session.close()
     if service is not None and service.failed.is_set():
@@ -239,6 +275,74 @@ def _controller_ros(
         raise typer.Exit(1)
     stats = loop.stats
     typer.echo(f"stopped after {stats.ticks} ticks, {stats.overruns} overruns", err=True)
+
+
+_OPTIONS = (
+    "target",
+    "scenario",
+    "robot",
+    "listen",
+    "connect",
+    "zenoh_config",
+    "config",
+    "namespace",
+    "joint_prefix",
+    "wrench_is_reaction",
+    "stale_after",
+    "stale_ticks",
+    "odom_stale_after",
+    "state_rate",
+    "record_dir",
+)
+
+
+def _open_recording(
+    directory: Path | None,
+    robot: str,
+    target: str,
+    params: Any,
+    scenario_name: str,
+    scenario_toml: str,
+    options: dict[str, str],
+) -> Any:
+    """The session's ``ServiceRecording`` in a new file of ``directory`` (None: none)."""
+    if directory is None:
+        return None
+    from transport.service_recording import ServiceRecording, recording_path
+
+    try:
+        path = recording_path(directory, robot, target)
+        recording = ServiceRecording(
+            path,
+            robot=robot,
+            target=target,
+            params=params,
+            scenario_name=scenario_name,
+            scenario_toml=scenario_toml,
+            config=options,
+        )
+    except OSError as exc:
+        typer.echo(f"error: cannot record into {directory}: {exc}", err=True)
+        raise typer.Exit(2) from None
+    typer.echo(f"recording to {path}", err=True)
+    return recording
+
+
+def _close_recording(recording: Any) -> None:
+    """Finalizes the file (footer, counts) and says where it is."""
+    if recording is None:
+        return
+    from transport.recorder import RecorderError
+
+    try:
+        recording.close()
+    except RecorderError as exc:
+        typer.echo(f"error: {exc}", err=True)
+        return
+    typer.echo(
+        f"recorded {recording.ticks} ticks to {recording.path} ({recording.dropped} dropped)",
+        err=True,
+    )
 
 
 @app.command("sim-gateway")

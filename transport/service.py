@@ -37,6 +37,7 @@ from transport.operator_gate import OperatorGate
 from transport.robot_health import SIM_HEALTH, HealthSource, RobotFault, RobotHealth
 from transport.service_commands import CommandHandlers, ServiceContext
 from transport.service_io import Event, Outbox, StatePublisher, StateSnapshot
+from transport.service_recording import TOPIC_EVENTS, TOPIC_STATE, ServiceRecording
 from transport.service_status import StatusReporter
 
 log = logging.getLogger(__name__)
@@ -82,6 +83,8 @@ class ControllerService:
         robot_health: where the status reads the robot's fault and modes; None: the loop's
             robot if it reports them (``RosRobot``), else the simulated robot's NORMAL and
             RUNNING (``sim``) or nothing known (``ros``).
+        recording: records the session (commands as received, every tick, what is published);
+            the caller closes it after ``stop``. None: no recording.
     """
 
     def __init__(
@@ -97,6 +100,7 @@ class ControllerService:
         state_decimation: int = 10,
         status_period: float = 0.1,
         robot_health: HealthSource | None = None,
+        recording: ServiceRecording | None = None,
     ) -> None:
         self.loop = loop
         self.session = session
@@ -121,6 +125,7 @@ class ControllerService:
         if robot_health is None and isinstance(loop.robot, HealthSource):
             robot_health = loop.robot
         self.robot_health = robot_health
+        self.recording = recording
         ctx = ServiceContext(
             loop,
             self.robot,
@@ -130,6 +135,7 @@ class ControllerService:
             lambda: self.mode,
             lambda: self._stopping,
             self._reset_robot_fault,
+            recording.command if recording is not None else None,
         )
         self.commands = CommandHandlers(ctx, mjcf, scenario_toml)
         self.status = StatusReporter(self, target, status_period)
@@ -152,7 +158,7 @@ class ControllerService:
         state_pub = self._publisher(keys.state(r), t.CONTROLLER_STATE, qos.STATE)
         events_pub = self._publisher(keys.events(r), t.CONTROLLER_EVENT, qos.EVENTS)
         self.status.publisher = self._publisher(keys.status(r), t.CONTROLLER_STATUS, qos.STATUS)
-        self.publisher = StatePublisher(self.outbox, state_pub, events_pub)
+        self.publisher = StatePublisher(self.outbox, state_pub, events_pub, self._recorded_put)
         self.publisher.start()
         h = self.commands
         self._declared += [
@@ -237,6 +243,8 @@ class ControllerService:
 
     def _on_tick(self, feedback: Feedback, result: StepResult) -> None:
         loop = self.loop
+        if self.recording is not None:
+            self.recording.tick(feedback, result.command)
         self.mode = result.mode
         for text in result.events:
             self.outbox.add_event(Event(text, feedback.stamp))
@@ -264,6 +272,11 @@ class ControllerService:
 
     # --- helpers ------------------------------------------------------------------------------
 
+    def _recorded_put(self, what: str, data: bytes, stamp: float) -> None:
+        if self.recording is not None:
+            topic, type_name = _PUBLISHED[what]
+            self.recording.published(topic, type_name, data, stamp)
+
     def _retract(self, timeout: float) -> None:
         if self.mode is not Mode.RETRACT:
             self.loop.submit_request(Request.RETRACT)
@@ -282,6 +295,12 @@ class ControllerService:
         )
         self._publishers.append(pub)
         return pub
+
+
+_PUBLISHED = {
+    "state": (TOPIC_STATE, t.CONTROLLER_STATE),
+    "events": (TOPIC_EVENTS, t.CONTROLLER_EVENT),
+}
 
 
 def _guarded(callback: Any) -> Any:

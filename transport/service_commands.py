@@ -45,6 +45,8 @@ class ServiceContext:
         stopping: true once the service is shutting down (only E-stop is still obeyed).
         reset_robot_fault: a reset request arrived: forgets the robot fault kept for the status;
             returns "" or, while the fault still holds, the reason to refuse the reset.
+        record: told of each command that decoded, (``operator``, ``mode``, ``params`` or
+            ``trajectory``, its bytes as received), or None (not recording).
     """
 
     loop: ControlLoop
@@ -55,6 +57,7 @@ class ServiceContext:
     mode: Callable[[], Mode]
     stopping: Callable[[], bool]
     reset_robot_fault: Callable[[], str] = lambda: ""
+    record: Callable[[str, bytes], None] | None = None
 
 
 class CommandHandlers:
@@ -79,6 +82,8 @@ class CommandHandlers:
         ctx = self.ctx
         now = ctx.loop.clock()
         msg, reason = codec.decode_sample(sample, t.OPERATOR_COMMAND)
+        if msg is not None and ctx.record is not None:
+            ctx.record("operator", sample.payload.to_bytes())
         if msg is None:
             ctx.gate.refuse("decode", reason)
         elif ctx.stopping():
@@ -94,6 +99,8 @@ class CommandHandlers:
         """``cmd/trajectory``: a put, so refusals come back as warn events."""
         ctx = self.ctx
         msg, reason = codec.decode_sample(sample, t.TRAJECTORY_REQUEST)
+        if msg is not None and ctx.record is not None:
+            ctx.record("trajectory", sample.payload.to_bytes())
         if msg is None:
             ctx.emit(f"trajectory refused: {reason}", "warn")
             return
@@ -114,6 +121,7 @@ class CommandHandlers:
         """``cmd/mode``: ModeRequest -> ModeReply (accepted: queued for the next tick)."""
         ctx = self.ctx
         msg, reason = codec.decode_safe(query.payload, t.MODE_REQUEST, query.encoding)
+        self._record("mode", msg, query)
         accepted = False
         if msg is not None:
             request = codec.msg_to_request(msg)
@@ -138,6 +146,7 @@ class CommandHandlers:
     def on_params(self, query: Any) -> None:
         """``cmd/params``: ParameterChange -> ParameterReply; all or nothing."""
         msg, reason = codec.decode_safe(query.payload, t.PARAMETER_CHANGE, query.encoding)
+        self._record("params", msg, query)
         if msg is not None and not (reason := self._refusal(msg.console_id)):
             reason = self._change_params(msg)
         reply = codec.parameter_reply(not reason, reason)
@@ -168,6 +177,10 @@ class CommandHandlers:
         _reply(query, self._key("description"), reply, t.ROBOT_DESCRIPTION, qos.DESCRIPTION)
 
     # --- helpers ------------------------------------------------------------------------------
+
+    def _record(self, key: str, msg: Any, query: Any) -> None:
+        if msg is not None and self.ctx.record is not None:
+            self.ctx.record(key, query.payload.to_bytes())
 
     def _refusal(self, console_id: str) -> str:
         if self.ctx.stopping():

@@ -15,6 +15,7 @@ from __future__ import annotations
 import logging
 import threading
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -27,6 +28,9 @@ from transport import codec
 log = logging.getLogger(__name__)
 
 MAX_EVENTS = 1000  # events waiting to be published; older ones are dropped beyond this
+
+# Called with (what: "state" or "events", the bytes put, their stamp [s]) after each put.
+OnPut = Callable[[str, bytes, float], None]
 
 
 @dataclass(frozen=True, slots=True)
@@ -128,13 +132,17 @@ class StatePublisher(threading.Thread):
         outbox: where the work comes from.
         state_pub: the ``Publisher`` of the state key (state QoS).
         events_pub: the ``Publisher`` of the events key (events QoS).
+        on_put: told of every put (the session recording), or None.
     """
 
-    def __init__(self, outbox: Outbox, state_pub: Any, events_pub: Any) -> None:
+    def __init__(
+        self, outbox: Outbox, state_pub: Any, events_pub: Any, on_put: OnPut | None = None
+    ) -> None:
         super().__init__(name="omnisurf-state-publisher", daemon=True)
         self.outbox = outbox
         self._state_pub = state_pub
         self._events_pub = events_pub
+        self._on_put = on_put
         self.published = 0  # state samples put
         self.errors = 0  # puts or builds that failed
 
@@ -145,15 +153,22 @@ class StatePublisher(threading.Thread):
                 self._put(
                     self._events_pub,
                     lambda e=event: codec.event_msg(e.text, stamp=e.stamp, level=e.level),
+                    "events",
+                    event.stamp,
                 )
-            if snapshot is not None and self._put(self._state_pub, snapshot.message):
+            if snapshot is not None and self._put(
+                self._state_pub, snapshot.message, "state", snapshot.feedback.stamp
+            ):
                 self.published += 1
             if closed and snapshot is None and not events:
                 return
 
-    def _put(self, publisher: Any, build: Any) -> bool:
+    def _put(self, publisher: Any, build: Any, what: str, stamp: float) -> bool:
         try:
-            publisher.put(codec.encode(build()))
+            data = codec.encode(build())
+            publisher.put(data)
+            if self._on_put is not None:
+                self._on_put(what, data, stamp)
             return True
         except Exception as exc:  # a closed session, a bad value: report, keep publishing
             self.errors += 1

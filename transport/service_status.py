@@ -15,6 +15,8 @@ import time
 from typing import TYPE_CHECKING, Any
 
 from transport import codec
+from transport import msgtypes as t
+from transport.service_recording import TOPIC_STATUS
 
 if TYPE_CHECKING:
     from transport.service import ControllerService
@@ -86,6 +88,7 @@ class StatusReporter(threading.Thread):
         svc, stats = self.service, self.service.loop.stats
         pct = stats.percentiles_us()
         health = svc.health()
+        rec = svc.recording
         msg = codec.status_msg(
             stamp=svc.clock(),
             controller_id=svc.controller_id,
@@ -103,10 +106,15 @@ class StatusReporter(threading.Thread):
             safety_mode=health.safety_mode,
             robot_mode=health.robot_mode,
             speed_scaling=health.speed_scaling,
+            recording_path=str(rec.path) if rec is not None else "",
+            recording_dropped=rec.dropped if rec is not None else 0,
         )
+        data = codec.encode(msg)
         if self.publisher is not None:
-            self.publisher.put(codec.encode(msg))
+            self.publisher.put(data)
             self.published += 1
+        if rec is not None:
+            rec.published(TOPIC_STATUS, t.CONTROLLER_STATUS, data, svc.clock())
 
     def _report_refusals(self, now: float) -> None:
         if now - self._last_report < REFUSAL_REPORT_PERIOD:

@@ -168,6 +168,7 @@ def test_gateway_and_controller_processes_press_25_n_and_base_watchdog() -> None
         "--listen",
         ctl_ep,
         *STALE,
+        "--no-record",
     )
     sessions: list[zenoh.Session] = []
     console: _Console | None = None

@@ -216,7 +216,7 @@ def test_the_cli_exits_0_on_sigint() -> None:
             history=True,
         )
         proc = subprocess.Popen(
-            [*cmd, "controller", "--target", "sim", "--listen", endpoint],
+            [*cmd, "controller", "--target", "sim", "--listen", endpoint, "--no-record"],
             cwd=REPO,
             env={**os.environ, "PYTHONUNBUFFERED": "1"},
             stdout=subprocess.PIPE,

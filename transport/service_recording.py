@@ -1,0 +1,211 @@
+"""Recording of a live controller service session into one MCAP file (``SessionRecorder``).
+
+What goes in (ROS 2 types, CDR; log times and header stamps on the controller's monotonic
+clock [ns], its offset to Unix time in the ``session`` metadata):
+
+- the commands as received, the sample's own bytes: ``/omnisurf/cmd/operator``,
+  ``/omnisurf/cmd/mode``, ``/omnisurf/cmd/params``, ``/omnisurf/cmd/trajectory`` (refused ones
+  too: the events say what became of each);
+- every control tick (500 Hz): the feedback the tick used (``/joint_states``, the F/T
+  ``/force_torque_sensor_broadcaster/wrench``, the base ``/robot/robotnik_base_control/odom``)
+  and what it commanded (``/forward_velocity_controller/commands``,
+  ``/robot/robotnik_base_control/cmd_vel``);
+- what the service published, the bytes it put: ``/omnisurf/state``, ``/omnisurf/events``,
+  ``/omnisurf/status``;
+- metadata ``session`` (robot, target, controller id, clocks), ``parameters`` (the parameters
+  at start), ``config`` (the service's options) and the scenario TOML (attachment and metadata
+  ``scenario_toml``).
+
+The loop thread only appends a reference to the tick's feedback and command to a bounded deque
+(about 1 µs; a full deque drops and counts, it never waits). A converter thread builds and
+encodes the messages every 10 ms and hands the bytes to ``SessionRecorder``, whose own thread
+writes them (and drops and counts when its queue is full). ``dropped`` is both counts.
+"""
+
+from __future__ import annotations
+
+import collections
+import threading
+import time
+from collections.abc import Mapping
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from controller.description import ARM_JOINTS
+from transport import codec
+from transport import msgtypes as t
+from transport.recorder import (
+    TOPIC_BASE_CMD,
+    TOPIC_EVENTS,
+    TOPIC_JOINT_STATES,
+    TOPIC_ODOMETRY,
+    TOPIC_OPERATOR,
+    TOPIC_STATE,
+    TOPIC_TRAJECTORY,
+    TOPIC_WRENCH,
+    SessionRecorder,
+)
+from transport.tick_recorder import parameters_metadata, session_metadata
+
+if TYPE_CHECKING:
+    from controller.robot import Command, Feedback
+
+TOPIC_MODE = "/omnisurf/cmd/mode"
+TOPIC_PARAMS = "/omnisurf/cmd/params"
+TOPIC_STATUS = "/omnisurf/status"
+TOPIC_ARM_CMD = "/forward_velocity_controller/commands"
+
+# Command key -> (recorded topic, type), for the samples and queries the service receives.
+COMMANDS = {
+    "operator": (TOPIC_OPERATOR, t.OPERATOR_COMMAND),
+    "mode": (TOPIC_MODE, t.MODE_REQUEST),
+    "params": (TOPIC_PARAMS, t.PARAMETER_CHANGE),
+    "trajectory": (TOPIC_TRAJECTORY, t.TRAJECTORY_REQUEST),
+}
+MAX_TICKS = 5000  # ticks waiting for the converter (10 s at 500 Hz) before they are dropped
+
+
+def recording_path(directory: str | Path, robot: str, target: str) -> Path:
+    """A new file in ``directory``: ``<robot>-<target>-<local YYYYmmdd-HHMMSS>.mcap`` (``-2``,
+    ``-3`` ... appended when taken)."""
+    base = f"{robot}-{target}-{time.strftime('%Y%m%d-%H%M%S')}"
+    path, n = Path(directory) / f"{base}.mcap", 1
+    while path.exists():
+        n += 1
+        path = Path(directory) / f"{base}-{n}.mcap"
+    return path
+
+
+class ServiceRecording:
+    """Records one controller service session (see the module docstring).
+
+    Args:
+        path: the MCAP file to write (its folder is created).
+        robot: the robot name of the keys.
+        target: ``sim`` or ``ros``.
+        params: the controller parameters at start (metadata ``parameters``).
+        scenario_name: the scenario's name ("" on the real robot).
+        scenario_toml: the scenario's TOML text ("" on the real robot).
+        config: the service's options as strings (metadata ``config``).
+        clock: the controller's monotonic clock [s].
+
+    Attributes:
+        path: the file (absolute).
+        ticks: ticks recorded so far.
+    """
+
+    def __init__(
+        self,
+        path: str | Path,
+        *,
+        robot: str,
+        target: str,
+        params: Any,
+        scenario_name: str = "",
+        scenario_toml: str = "",
+        config: Mapping[str, str] | None = None,
+        clock: Any = time.monotonic,
+    ) -> None:
+        self.clock = clock
+        offset = time.time() - clock()
+        meta = session_metadata(
+            robot=robot,
+            scenario=scenario_name,
+            target=target,
+            source="controller service",
+            clock="controller monotonic clock (CLOCK_MONOTONIC) [ns]",
+            clock_to_unix_offset_s=f"{offset:.6f}",
+        )
+        self.recorder = SessionRecorder(Path(path).absolute(), meta)
+        self.path = self.recorder.path
+        self.recorder.add_metadata("parameters", parameters_metadata(params))
+        self.recorder.add_metadata("config", dict(config or {}))
+        if scenario_toml:
+            self.recorder.attach("scenario.toml", scenario_toml.encode(), "application/toml")
+            self.recorder.add_metadata("scenario_toml", {"text": scenario_toml})
+        self.ticks = 0
+        self._dropped_ticks = 0
+        self._pending: collections.deque[tuple[Feedback, Command]] = collections.deque()
+        self._halt = threading.Event()
+        self._closed = False
+        self._thread = threading.Thread(target=self._run, name="omnisurf-recording", daemon=True)
+        self._thread.start()
+
+    @property
+    def dropped(self) -> int:
+        """Ticks and messages dropped so far (the loop and the writer never wait)."""
+        return self._dropped_ticks + self.recorder.dropped
+
+    # --- producers (never block) --------------------------------------------------------------
+
+    def tick(self, feedback: Feedback, command: Command) -> None:
+        """One control tick (loop thread): queues references, converts later."""
+        if self._closed or len(self._pending) >= MAX_TICKS:
+            self._dropped_ticks += 1
+            return
+        self._pending.append((feedback, command))
+
+    def command(self, key: str, payload: bytes) -> None:
+        """A command sample or query payload as received on ``cmd/<key>`` (Zenoh threads)."""
+        topic, type_name = COMMANDS[key]
+        self.recorder.record(topic, type_name, payload, _ns(self.clock()))
+
+    def published(self, topic: str, type_name: str, payload: bytes, stamp: float) -> None:
+        """A message the service put: its bytes, with its stamp [s] (publisher threads)."""
+        self.recorder.record(topic, type_name, payload, _ns(stamp))
+
+    # --- lifecycle ----------------------------------------------------------------------------
+
+    def close(self) -> None:
+        """Converts what is queued, then writes the counts and the footer
+        (``SessionRecorder.close``; raises ``RecorderError`` if writing failed)."""
+        if self._closed:
+            return
+        self._closed = True
+        self._halt.set()
+        self._thread.join(timeout=10.0)
+        self._convert()
+        counts = {"ticks": str(self.ticks), "dropped_ticks": str(self._dropped_ticks)}
+        self.recorder.add_metadata("service_recording", counts)
+        self.recorder.close()
+
+    # --- the converter thread -----------------------------------------------------------------
+
+    def _run(self) -> None:
+        while not self._halt.wait(0.01):
+            self._convert()
+
+    def _convert(self) -> None:
+        pending, record = self._pending, self.recorder.record
+        while pending:
+            fb, cmd = pending.popleft()
+            ns = _ns(fb.stamp)
+            stamp = fb.stamp
+            joints = codec.joint_state_msg(ARM_JOINTS, fb.q_arm, fb.qd_arm, stamp=stamp)
+            record(TOPIC_JOINT_STATES, t.JOINT_STATE, codec.encode(joints), ns)
+            wrench = codec.wrench_stamped_msg(fb.wrench_sensor, stamp=stamp)
+            record(TOPIC_WRENCH, t.WRENCH_STAMPED, codec.encode(wrench), ns)
+            odom = codec.odometry_msg(fb.base_pose, fb.base_velocity, stamp=stamp)
+            record(TOPIC_ODOMETRY, t.ODOMETRY, codec.encode(odom), ns)
+            arm = codec.float64_multi_array_msg(cmd.qd_arm)
+            record(TOPIC_ARM_CMD, t.FLOAT64_MULTI_ARRAY, codec.encode(arm), ns)
+            base = codec.twist_stamped_msg(cmd.base_velocity, stamp=stamp)
+            record(TOPIC_BASE_CMD, t.TWIST_STAMPED, codec.encode(base), ns)
+            self.ticks += 1
+
+
+def _ns(stamp: float) -> int:
+    return max(0, int(round(stamp * 1e9)))
+
+
+__all__ = [
+    "COMMANDS",
+    "TOPIC_ARM_CMD",
+    "TOPIC_EVENTS",
+    "TOPIC_MODE",
+    "TOPIC_PARAMS",
+    "TOPIC_STATE",
+    "TOPIC_STATUS",
+    "ServiceRecording",
+    "recording_path",
+]
