@@ -25,6 +25,7 @@ from console.coverage_view import CoverageView
 from console.dexterity_view import DexterityView
 from console.link import ControllerLink
 from console.plot import ConsolePlots
+from console.replay_panel import ReplayPanel
 from console.security import secure_viser_server
 from console.trace_plot import TracePlot
 from console.tuning import TuningPanel
@@ -75,6 +76,7 @@ class ConsoleApp:
         self.server.initial_camera.look_at = (0.5, 0.0, 0.7)
         self.controls = Controls(self.server, self.link)
         self.tuning = TuningPanel(self.server, self.link)
+        self.replay = ReplayPanel(self.server, self.link, [self.controls, self.tuning])
         self.plot = ConsolePlots(self.server)
         self.view = SceneView(self.server)
         self.dexterity = DexterityView(self.server)
@@ -87,6 +89,7 @@ class ConsoleApp:
     def run(self, stop: threading.Event) -> None:
         """Opens the link and updates the GUI until ``stop`` is set; closes everything."""
         self.link.open()
+        self.replay.open()  # before any command can leave: a replay turns them off
         next_plot = next_status = next_description = next_coverage = 0.0
         next_scene = time.monotonic()
         try:
@@ -94,6 +97,7 @@ class ConsoleApp:
             while not stop.wait(max(0.0, next_scene - time.monotonic())):
                 now = time.monotonic()
                 next_scene = max(next_scene + 1.0 / SCENE_HZ, now)
+                self.replay.update(now)
                 self.controls.watch_release()
                 if self.gamepad is not None:
                     self.gamepad.tick()
@@ -126,6 +130,7 @@ class ConsoleApp:
                     self.controls.refresh()
                     self.dexterity.refresh(state)
         finally:
+            self.replay.close()
             if self.gamepad is not None:
                 self.gamepad.reader.stop()
             self.link.close()

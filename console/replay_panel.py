@@ -1,0 +1,199 @@
+"""The console's replay panel: shown while a replay (``omnisurf replay``) publishes what this
+console sees.
+
+A replay announces itself on ``omnisurf/<robot>/replay/status`` (docs/protocol.md). While its
+status is fresh the panel shows a REPLAY marker at the top of the GUI, play/pause, the speed, a
+seek slider and the position, and commands are off: every operator control (the handles of the
+objects given, E-stop included) is disabled, and the link refuses to put or query anything on
+``cmd/**`` (``ControllerLink.commands_off``). The panel asks the replayer for its status once
+when it opens, before the console's first loop, so a console joined to a running replay never
+sends a command; a replay that starts later is seen at its first status (within 0.2 s).
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from collections.abc import Iterable
+from typing import Any
+
+import viser
+
+from console.link import ControllerLink
+from transport import codec, keys
+from transport import msgtypes as t
+from transport.replay_control import ReplayControlClient
+
+log = logging.getLogger(__name__)
+
+STALE_AFTER = 1.5  # [s] without a replay status: the replay is gone
+SEEK_QUIET = 0.8  # [s] after the operator moved the slider, the position does not move it
+SPEEDS = ("0.1", "0.25", "0.5", "1", "2", "4")
+COMMANDS_OFF = "replay: this console shows a recording; commands are off"
+
+
+class ReplayPanel:
+    """The replay marker and controls, and the command lock while a replay is shown.
+
+    Args:
+        server: the viser server.
+        link: the console's link (its session carries the replay keys too).
+        operator_controls: objects whose viser handles (attributes, and lists or dicts of them)
+            are disabled while a replay is shown, e.g. the ``Controls`` and the tuning panel.
+    """
+
+    def __init__(
+        self, server: viser.ViserServer, link: ControllerLink, operator_controls: Iterable[Any]
+    ) -> None:
+        self.link = link
+        self.operator_controls = list(operator_controls)
+        self.status: Any = None  # newest ReplayStatus
+        self.active = False
+        self._arrival: float | None = None
+        self._client: ReplayControlClient | None = None
+        self._subscriber: Any = None
+        self._disabled: list[Any] = []  # handles this panel disabled (re-enabled after)
+        self._seek_quiet_until = 0.0
+        self._lock = threading.Lock()
+        gui = server.gui
+        self.marker = gui.add_markdown("", order=-1000.0, visible=False)
+        self.folder = gui.add_folder("Replay", order=-999.0, visible=False)
+        with self.folder:
+            self.play_pause = gui.add_button("Pause", color="orange")
+            self.speed: Any = gui.add_dropdown("Speed", SPEEDS, initial_value="1")
+            self.seek: Any = gui.add_slider("Position [s]", 0.0, 1.0, 0.01, 0.0)
+        self.play_pause.on_click(lambda _: self._toggle())
+        self.speed.on_update(self._on_speed)
+        self.seek.on_update(self._on_seek)
+
+    # --- lifecycle (after link.open, before the loop) ------------------------------------------
+
+    def open(self, timeout: float = 0.5) -> None:
+        """Subscribes to the replay status and asks once whether a replay is running."""
+        session = self.link._session  # the link's own session: one connection per console
+        if session is None:
+            return
+        robot = self.link.robot
+        self._client = ReplayControlClient(session, robot, console_id=self.link.console_id)
+        self._subscriber = session.declare_subscriber(keys.replay_status(robot), self._on_status)
+        reply = self._client.send("status", timeout=timeout)
+        if reply.status is not None:
+            self._observe(reply.status)
+
+    def close(self) -> None:
+        """Undeclares the status subscriber."""
+        if self._subscriber is not None:
+            try:
+                self._subscriber.undeclare()
+            except Exception as exc:  # gone with the session
+                log.debug("replay panel: undeclare failed: %s", exc)
+            self._subscriber = None
+
+    # --- the app's loop -----------------------------------------------------------------------
+
+    def update(self, now: float | None = None) -> None:
+        """Shows or hides the panel as the replay status is fresh or not; updates its texts."""
+        now = time.monotonic() if now is None else now
+        with self._lock:
+            status, arrival = self.status, self._arrival
+        fresh = status is not None and arrival is not None and now - arrival < STALE_AFTER
+        if fresh != self.active:
+            self._set_active(fresh)
+        if not fresh:
+            return
+        state = "ended" if status.ended else "paused" if status.paused else "playing"
+        _set(
+            self.marker,
+            f"## REPLAY\n**{status.file_name}** &nbsp; {status.position:.1f} / "
+            f"{status.duration:.1f} s &nbsp; {status.speed:g}× &nbsp; {state}  \n"
+            "A recording, not the robot: commands are off.",
+        )
+        label = "Play" if status.paused or status.ended else "Pause"
+        if self.play_pause.label != label:
+            self.play_pause.label = label
+        if self.seek.max != max(status.duration, 0.01):
+            self.seek.max = max(status.duration, 0.01)
+        if now >= self._seek_quiet_until:
+            self.seek.value = round(min(status.position, self.seek.max), 2)
+        speed = f"{status.speed:g}"
+        if speed in SPEEDS and self.speed.value != speed:
+            self.speed.value = speed
+
+    # --- internals ----------------------------------------------------------------------------
+
+    def _on_status(self, sample: Any) -> None:
+        msg, reason = codec.decode_sample(sample, t.REPLAY_STATUS)
+        if msg is None:
+            log.warning("replay panel: status refused: %s", reason)
+            return
+        self._observe(msg)
+
+    def _observe(self, status: Any) -> None:
+        with self._lock:
+            self.status = status
+            self._arrival = time.monotonic()
+        # At once, on this (Zenoh) thread: no command may leave before the GUI loop runs.
+        self.link.commands_off = COMMANDS_OFF
+
+    def _set_active(self, active: bool) -> None:
+        self.active = active
+        self.marker.visible = active
+        self.folder.visible = active
+        if active:
+            self.link.commands_off = COMMANDS_OFF
+            self._disabled = [h for h in _handles(self.operator_controls) if not h.disabled]
+            for handle in self._disabled:
+                handle.disabled = True
+        else:
+            self.link.commands_off = ""
+            for handle in self._disabled:
+                handle.disabled = False
+            self._disabled = []
+
+    def _send(self, action: str, value: float = 0.0) -> None:
+        if self._client is None:
+            return
+        reply = self._client.send(action, value)
+        if not reply.ok:
+            log.warning("replay panel: %s refused: %s", action, reply.reason)
+        elif reply.status is not None:
+            self._observe(reply.status)
+
+    def _toggle(self) -> None:
+        status = self.status
+        paused = status is not None and (status.paused or status.ended)
+        self._send("play" if paused else "pause")
+
+    def _on_speed(self, event: Any) -> None:
+        if event.client is not None:  # the operator's choice, not this panel's own update
+            self._send("speed", float(self.speed.value))
+
+    def _on_seek(self, event: Any) -> None:
+        if event.client is not None:
+            self._seek_quiet_until = time.monotonic() + SEEK_QUIET
+            self._send("seek", float(self.seek.value))
+
+
+def _handles(objects: Iterable[Any]) -> list[Any]:
+    """The viser inputs (sliders, buttons, dropdowns...: a ``value`` and a ``disabled``) among
+    the attributes of ``objects``, and inside their lists, tuples and dicts."""
+    found: list[Any] = []
+    for obj in objects:
+        for value in vars(obj).values():
+            if isinstance(value, dict):
+                candidates = list(value.values())
+            elif isinstance(value, list | tuple):
+                candidates = list(value)
+            else:
+                candidates = [value]
+            for item in candidates:
+                is_input = hasattr(item, "disabled") and hasattr(item, "value")
+                if is_input and not any(item is f for f in found):
+                    found.append(item)
+    return found
+
+
+def _set(markdown: Any, content: str) -> None:
+    if markdown.content != content:
+        markdown.content = content

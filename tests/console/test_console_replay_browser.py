@@ -1,0 +1,199 @@
+"""End to end: ``omnisurf replay`` and ``omnisurf console`` in subprocesses, the console in
+Debian's chromium through Playwright: it shows the REPLAY marker, its operator controls are
+disabled, its Play and Pause buttons play and pause the replay, and nothing reaches a command
+key (checked with a real Zenoh subscriber and queryable on ``omnisurf/sim/cmd/**``)."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from tests.console.test_console_browser import ARTIFACTS, CHROMIUM, CHROMIUM_ARGS
+from transport import codec, keys
+from transport import msgtypes as t
+from transport.session import free_tcp_endpoint, open_session
+
+ROOT = Path(__file__).resolve().parents[2]
+ROBOT = "sim"
+
+pytestmark = pytest.mark.skipif(
+    not os.path.exists(CHROMIUM), reason=f"{CHROMIUM} missing (apt-get install -y chromium)"
+)
+sync_api = pytest.importorskip("playwright.sync_api", reason="playwright not installed")
+
+
+@pytest.fixture(scope="module")
+def recording(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    from sim.headless import run_scenario, write_outputs
+    from sim.scenario import load_scenario
+    from transport.tick_recorder import headless_recorder
+
+    tmp = tmp_path_factory.mktemp("replay")
+    sc = load_scenario(ROOT / "scenarios" / "flat_panel.toml", ["scenario.duration=3"])
+    rec = headless_recorder(tmp / "spool.mcap", sc)
+    write_outputs(run_scenario(sc, recorder=rec), tmp / "out", recorder=rec)
+    return tmp / "out" / "session.mcap"
+
+
+class Watch:
+    """This test's Zenoh session: connected to the replayer (its status), and listening where
+    the console connects too, so that every put or query the console makes on a command key
+    reaches it (peers do not forward for each other)."""
+
+    def __init__(self, replayer: str, listen: str) -> None:
+        self.session = open_session(listen=[listen], connect=[replayer])
+        self.lock = threading.Lock()
+        self.status: Any = None
+        self.states = 0
+        self.command_puts: list[str] = []
+        self.command_queries: list[str] = []
+        s = self.session
+        self.entities = [
+            s.declare_subscriber(keys.replay_status(ROBOT), self._on_status),
+            s.declare_subscriber(keys.state(ROBOT), self._on_state),
+            s.declare_subscriber(keys.commands(ROBOT), self._on_command),
+            s.declare_queryable(keys.commands(ROBOT), self._on_query),
+        ]
+
+    def _on_status(self, sample: Any) -> None:
+        msg, _ = codec.decode_sample(sample, t.REPLAY_STATUS)
+        with self.lock:
+            self.status = msg
+
+    def _on_state(self, sample: Any) -> None:
+        with self.lock:
+            self.states += 1
+
+    def _on_command(self, sample: Any) -> None:
+        with self.lock:
+            self.command_puts.append(str(sample.key_expr))
+
+    def _on_query(self, query: Any) -> None:
+        with self.lock:
+            self.command_queries.append(str(query.key_expr))
+
+    def wait(self, what: str, pred: Callable[[], bool], timeout: float = 20.0) -> None:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            with self.lock:
+                if pred():
+                    return
+            time.sleep(0.02)
+        pytest.fail(f"timed out waiting for {what}")
+
+    def close(self) -> None:
+        for entity in self.entities:
+            entity.undeclare()
+        self.session.close()
+
+
+def _start(args: list[str]) -> subprocess.Popen[str]:
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "omnisurf_cli.main", *args],
+        cwd=ROOT,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    threading.Thread(target=lambda: proc.stderr and proc.stderr.read(), daemon=True).start()
+    return proc
+
+
+def _stop(proc: subprocess.Popen[str]) -> int | None:
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            return proc.wait(15.0)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+            return None
+    return proc.returncode
+
+
+@pytest.fixture
+def replay_and_console(recording: Path) -> Iterator[tuple[Watch, int]]:
+    endpoint, watch_endpoint = free_tcp_endpoint(), free_tcp_endpoint()
+    port = int(free_tcp_endpoint().rsplit(":", 1)[1])
+    # Paused until the browser plays it; 3 s recorded, replayed at 0.25; held at the end.
+    replay = _start(
+        ["replay", str(recording), "--listen", endpoint, "--speed", "0.25", "--paused", "--hold"]
+    )
+    watch: Watch | None = None
+    console: subprocess.Popen[str] | None = None
+    try:
+        watch = Watch(endpoint, watch_endpoint)
+        w = watch
+        w.wait("the replay status", lambda: w.status is not None)
+        console = _start(
+            ["console", "--connect", endpoint, "--connect", watch_endpoint, "--port", str(port)]
+        )
+        yield watch, port
+        assert console.poll() is None, "the console exited"
+    finally:
+        codes = [_stop(console) if console is not None else 0, _stop(replay)]
+        if watch is not None:
+            watch.close()
+    assert codes == [0, 0], f"console, replay exit codes: {codes}"
+
+
+def test_console_shows_a_replay_plays_and_pauses_it_and_sends_no_command(
+    replay_and_console: tuple[Watch, int],
+) -> None:
+    w, port = replay_and_console
+    with sync_api.sync_playwright() as pw:
+        browser = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
+        page = browser.new_page(viewport={"width": 1200, "height": 900})
+        deadline = time.monotonic() + 30.0
+        while True:  # the console's web server takes a moment to come up
+            try:
+                page.goto(f"http://127.0.0.1:{port}/")
+                break
+            except sync_api.Error:
+                if time.monotonic() > deadline:
+                    raise
+                time.sleep(0.3)
+        page.get_by_text("REPLAY", exact=False).first.wait_for(timeout=30_000)
+        assert page.get_by_text("A recording, not the robot", exact=False).first.is_visible()
+        for name in ("E-STOP", "Take control", "Approach", "Enable (hold)"):
+            button = page.get_by_role("button", name=name)
+            assert button.is_disabled(), f"{name} is enabled during a replay"
+
+        # Try anyway: clicks and a held Enable must not produce a command.
+        page.get_by_role("button", name="Take control").click(force=True)
+        page.get_by_role("button", name="Approach").click(force=True)
+        enable = page.get_by_role("button", name="Enable (hold)")
+        box = enable.bounding_box()
+        assert box is not None
+        page.mouse.move(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
+        page.mouse.down()
+        time.sleep(0.5)
+        page.mouse.up()
+
+        assert w.status.paused
+        page.get_by_role("button", name="Play").click()
+        w.wait("a playing replay", lambda: not w.status.paused and w.status.position > 0.6)
+        page.get_by_role("button", name="Pause").click()
+        w.wait("the replay paused", lambda: w.status.paused)
+        page.get_by_role("button", name="Play").wait_for(timeout=10_000)
+        with w.lock:
+            paused_at = w.status.position
+        time.sleep(0.5)
+        with w.lock:
+            assert w.status.paused and w.status.position == paused_at
+        ARTIFACTS.mkdir(exist_ok=True)
+        page.screenshot(path=str(ARTIFACTS / "console_replay.png"))
+        browser.close()
+    time.sleep(1.5)  # a lease renewal or round-trip probe would have gone out by now
+    with w.lock:
+        assert w.command_puts == [] and w.command_queries == []
+        assert w.states > 0
