@@ -28,14 +28,22 @@ class AlignmentParams:
     gain_min, gain_max: bounds of the scheduled K [rad/s per N·m].
     torque_cutoff_hz: cut-off of each of the two first-order low-pass stages on τ_x, τ_y [Hz].
     max_rate: bound on |φ̇_x|, |φ̇_y| [rad/s].
+    feedforward: add the curvature feed-forward φ̇* = A v of ``controller.curvature``.
+    curvature_memory_s: forgetting time of its least-squares estimate [s].
+    curvature_max: bound on each entry of A, about 1/(smallest radius of curvature) [rad/m].
+    feedforward_min_speed: tangential speed below which A is not updated [m/s].
     """
 
-    gain_ref: float = 4.0
+    gain_ref: float = 1.5
     speed_ref: float = 0.05
     gain_min: float = 1.2
-    gain_max: float = 8.0
+    gain_max: float = 4.0
     torque_cutoff_hz: float = 1.5
     max_rate: float = 0.5
+    feedforward: bool = True
+    curvature_memory_s: float = 8.0
+    curvature_max: float = 20.0
+    feedforward_min_speed: float = 0.01
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.gain_ref <= 100.0:
@@ -55,6 +63,23 @@ class AlignmentParams:
             )
         if not 0.0 < self.max_rate <= 3.0:
             raise ParameterError(f"alignment.max_rate = {self.max_rate} rad/s must be in (0, 3]")
+        if not isinstance(self.feedforward, bool):
+            raise ParameterError(
+                f"alignment.feedforward = {self.feedforward!r} must be true or false"
+            )
+        if not 0.5 <= self.curvature_memory_s <= 600.0:
+            raise ParameterError(
+                f"alignment.curvature_memory_s = {self.curvature_memory_s} s must be in [0.5, 600]"
+            )
+        if not 0.0 <= self.curvature_max <= 1000.0:
+            raise ParameterError(
+                f"alignment.curvature_max = {self.curvature_max} rad/m must be in [0, 1000]"
+            )
+        if not 0.0 < self.feedforward_min_speed <= 1.0:
+            raise ParameterError(
+                f"alignment.feedforward_min_speed = {self.feedforward_min_speed} m/s "
+                "must be in (0, 1]"
+            )
 
 
 def scheduled_gain(tangential_speed: float, params: AlignmentParams) -> float:

@@ -27,6 +27,9 @@ from controller.robot import Feedback, OperatorInput, Robot
 from controller.tracker import StepResult, SurfaceTracker, TrackerState
 from controller.trajectory import Trajectory
 
+# Requests that cancel an approach still waiting for its tare.
+_CANCELS_APPROACH = frozenset({Request.STOP, Request.ESTOP, Request.RETRACT})
+
 
 @dataclass
 class LoopStats:
@@ -87,8 +90,11 @@ class ControlLoop:
         self._requests: list[Request] = []
         self._pending: list[Callable[[TrackerState, Feedback], TrackerState]] = []
         self._events: list[str] = []
-        self._tare_readings: list[Feedback] | None = None
+        self._tare_sum: np.ndarray | None = None  # running sum of per-reading biases
+        self._tare_count = 0
+        self._tare_press = 0.0  # sum of the filtered pressing force over the tare
         self._tare_samples = 0
+        self._held: list[Request] = []  # approach requests waiting for the tare to finish
 
     # --- inputs, thread-safe ------------------------------------------------------------------
 
@@ -114,31 +120,50 @@ class ControlLoop:
         with self._lock:
             self._pending.append(apply)
 
-    def submit_tare(self, samples: int = 250) -> None:
-        """Captures the F/T bias over the next ``samples`` ticks (0.5 s at 500 Hz): each force
-        axis then keeps σ/√250 ≈ 0.11 N of the UR5e's noise in the bias, 0.02 N·m through the
-        tool's 0.16 m lever."""
+    def submit_tare(self, samples: int | None = None) -> None:
+        """Captures the F/T bias over the next ``samples`` ticks (None: the parameters'
+        ``tare_readings``, 1000 = 2 s at 500 Hz). Each force axis keeps σ/√N of the sensor's
+        noise in the bias, and that error reaches the contact torques through the tool's 0.16 m
+        lever: with the UR5e's σ ≈ 1.75 N, 250 readings leave 0.018 N·m (≈ 0.8° of tilt for the
+        dome pad at 25 N), 1000 half that. An approach asked for meanwhile waits for the tare.
+        """
         with self._lock:
-            self._tare_readings = []
-            self._tare_samples = samples
+            self._tare_sum = np.zeros(6)
+            self._tare_count = 0
+            self._tare_press = 0.0
+            self._tare_samples = (
+                self.tracker.params.tare_readings if samples is None else max(1, int(samples))
+            )
+
+    @property
+    def taring(self) -> bool:
+        return self._tare_sum is not None
 
     def _collect_tare(self, state: TrackerState, feedback: Feedback) -> TrackerState:
-        readings = self._tare_readings
-        assert readings is not None
-        readings.append(feedback)
-        if len(readings) < self._tare_samples:
-            return state
-        self._tare_readings = None
+        """Adds this tick's reading (one pinocchio call per tick, so no tick pays for all)."""
+        assert self._tare_sum is not None
         try:
-            state = self.tracker.tare(state, readings)
-            bias = state.bias
-            self._events.append(
-                f"tare: sensor bias captured over {len(readings)} readings "
-                f"(force {bias[0]:+.2f} {bias[1]:+.2f} {bias[2]:+.2f} N)"
-            )
+            self._tare_sum += self.tracker.tare_sample(state, feedback)
+        except TareRefused as exc:
+            self._tare_sum = None
+            self._events.append(str(exc))
+            return state
+        self._tare_count += 1
+        self._tare_press += state.press_filtered
+        if self._tare_count < self._tare_samples:
+            return state
+        bias = self._tare_sum / self._tare_count
+        self._tare_sum = None
+        try:
+            self.tracker.check_tare_press(self._tare_press / self._tare_count)
         except TareRefused as exc:
             self._events.append(str(exc))
-        return state
+            return state
+        self._events.append(
+            f"tare: sensor bias captured over {self._tare_count} readings "
+            f"(force {bias[0]:+.2f} {bias[1]:+.2f} {bias[2]:+.2f} N)"
+        )
+        return self.tracker.with_bias(state, bias)
 
     # --- running ------------------------------------------------------------------------------
 
@@ -153,7 +178,15 @@ class ControlLoop:
         state = self.state
         for change in pending:
             state = change(state, feedback)
-        if self._tare_readings is not None:
+        if self._held and any(r in _CANCELS_APPROACH for r in requests):
+            self._held = []
+        if self._held and self._tare_sum is None:
+            requests, self._held = (*self._held, *requests), []
+        if self._tare_sum is not None:
+            if Request.APPROACH in requests:
+                self._held.append(Request.APPROACH)
+                requests = tuple(r for r in requests if r is not Request.APPROACH)
+                self._events.append("approach waits for the tare to finish")
             state = self._collect_tare(state, feedback)
         state, result = self.tracker.step(state, feedback, operator, requests)
         self.robot.write(result.command)

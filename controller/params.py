@@ -12,6 +12,7 @@ from typing import Any
 from controller.admittance import AdmittanceParams
 from controller.alignment import AlignmentParams
 from controller.base_shaping import BaseShapingParams
+from controller.bias_observer import BiasObserverParams
 from controller.dexterity import DexterityParams
 from controller.errors import ParameterError
 from controller.joint_limits import JointLimitParams
@@ -46,8 +47,12 @@ class ControllerParams:
         force_cutoff_hz: first-order low-pass on the pressing force before the admittance and
             the mode machine [Hz]; the UR5e's sensor noise (σ ≈ 1.75 N) would otherwise fake
             contacts and feed the admittance.
+        tare_readings: F/T readings a tare averages into the sensor bias (1000 = 2 s at
+            500 Hz); the bias keeps σ/√N of the sensor noise (``ControlLoop.submit_tare``).
         dexterity: the dexterity assistant (reach, joint-limit margin, suggested base
             direction, optional assist); ``controller.dexterity``.
+        bias_observer: the in-contact observer of the F/T sensor's lateral force drift;
+            ``controller.bias_observer``.
     """
 
     dt: float = 0.002
@@ -63,6 +68,7 @@ class ControllerParams:
     odometry_gain: float = 2.0
     odometry_velocity_feedback: bool = False
     force_cutoff_hz: float = 30.0
+    tare_readings: int = 1000
     damping: DampingParams = field(default_factory=DampingParams)
     admittance: AdmittanceParams = field(default_factory=AdmittanceParams)
     alignment: AlignmentParams = field(default_factory=AlignmentParams)
@@ -70,6 +76,7 @@ class ControllerParams:
     joint_limits: JointLimitParams = field(default_factory=JointLimitParams)
     contact: ContactParams = field(default_factory=ContactParams)
     dexterity: DexterityParams = field(default_factory=DexterityParams)
+    bias_observer: BiasObserverParams = field(default_factory=BiasObserverParams)
 
     def __post_init__(self) -> None:
         if not 0.0005 <= self.dt <= 0.05:
@@ -93,6 +100,14 @@ class ControllerParams:
             )
         if not 0.0 <= self.null_space_gain <= 1.0:
             raise ParameterError(f"null_space_gain = {self.null_space_gain}: allowed [0, 1]")
+        if (
+            isinstance(self.tare_readings, bool)
+            or not isinstance(self.tare_readings, int)
+            or not 1 <= self.tare_readings <= 25000
+        ):
+            raise ParameterError(
+                f"tare_readings = {self.tare_readings!r}: allowed an integer in [1, 25000]"
+            )
         if self.task_dims not in (5, 6):
             raise ParameterError(f"task_dims = {self.task_dims}: allowed 5 or 6")
         checks = {

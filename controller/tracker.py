@@ -18,7 +18,9 @@ import numpy as np
 from controller.admittance import admittance_step
 from controller.alignment import alignment_rates_xy, lowpass_coefficient, scheduled_gain
 from controller.base_shaping import shape_base_command
+from controller.bias_observer import BiasObserverState, observe, torque_correction
 from controller.configuration import RobotModel
+from controller.curvature import CurvatureState, curvature_update, feedforward_rates
 from controller.dexterity import Dexterity, assist_base_command, dexterity
 from controller.errors import TareRefused
 from controller.hybrid_task import odometry_correction, ramp_vector
@@ -31,12 +33,13 @@ from controller.redundancy import build_problem, free_columns, solve
 from controller.robot import Command, Feedback, OperatorInput
 from controller.tracker_state import Diagnostics, StepResult, TrackerState
 from controller.trajectory import Trajectory
-from controller.wrench import contact_wrench, tare
+from controller.wrench import IDENTITY, contact_wrench, tare
 
 _NEAR_SURFACE = frozenset({Mode.APPROACH, Mode.TELEOP, Mode.AUTO, Mode.HOLD})
 _ZERO2 = np.zeros(2)
 _ZERO3 = np.zeros(3)
 _ZERO6 = np.zeros(6)
+_NO_CURVATURE = CurvatureState()
 for _a in (_ZERO2, _ZERO3, _ZERO6):
     _a.flags.writeable = False
 
@@ -51,6 +54,12 @@ class SurfaceTracker:
         self._free = free_columns(self._w)
         self._lowpass = lowpass_coefficient(self.params.alignment.torque_cutoff_hz, self.params.dt)
         self._force_lowpass = lowpass_coefficient(self.params.force_cutoff_hz, self.params.dt)
+        self._forget = 1.0 - self.params.dt / self.params.alignment.curvature_memory_s
+        self._drift_forget = 1.0 - self.params.dt / self.params.bias_observer.memory_s
+        # The drift observer's geometry holds for a dome pad coaxial with the flange.
+        self._observe_drift = (
+            self.params.bias_observer.enabled and self.robot.R_flange_contact is IDENTITY
+        )
 
     def with_params(self, params: ControllerParams) -> SurfaceTracker:
         return SurfaceTracker(params, self.robot)
@@ -70,21 +79,58 @@ class SurfaceTracker:
         """
         if not feedbacks:
             raise TareRefused("tare refused: no sensor reading to average")
-        in_contact = (
-            state.modes.mode in IN_CONTACT
-            or state.modes.mode in (Mode.HOLD, Mode.APPROACH)
-            or state.press_filtered > self.params.contact.contact_force
+        samples = [self.tare_sample(state, fb) for fb in feedbacks]
+        self.check_tare_press(state.press_filtered)
+        return self.with_bias(state, np.mean(samples, axis=0))
+
+    def tare_sample(self, state: TrackerState, feedback: Feedback) -> np.ndarray:
+        """One reading's bias: the reading minus the tool's weight at its orientation, (6,).
+
+        Raises:
+            TareRefused: in a mode that presses (or approaches) the surface.
+        """
+        in_contact = state.modes.mode in IN_CONTACT or state.modes.mode in (
+            Mode.HOLD,
+            Mode.APPROACH,
         )
-        samples = [
-            tare(
-                fb.wrench_sensor,
-                self.robot.configuration(fb.q()).R_odom_flange,
-                self.robot.tool,
-                in_contact,
+        return tare(
+            feedback.wrench_sensor,
+            self.robot.configuration(feedback.q()).R_odom_flange,
+            self.robot.tool,
+            in_contact,
+        )
+
+    def check_tare_press(self, mean_press: float) -> None:
+        """Refuses a tare whose readings pressed like a contact: ``mean_press`` is the filtered
+        pressing force averaged over the tare [N] (an average, so that the sensor's noise and
+        its not yet known bias, at most 4 N on a UR5e, cannot pass for a contact).
+
+        Raises:
+            TareRefused: above ``contact.contact_force``.
+        """
+        if mean_press > self.params.contact.contact_force:
+            raise TareRefused(
+                f"tare refused: the tool pressed {mean_press:.1f} N on average, as in contact; "
+                "retract first"
             )
-            for fb in feedbacks
-        ]
-        return replace(state, bias=np.mean(samples, axis=0), press_filtered=0.0)
+
+    def with_bias(self, state: TrackerState, bias: np.ndarray) -> TrackerState:
+        """The state with a new F/T bias (6,), the force filter restarted from zero and the
+        drift observer restarted (the drift is counted from a tare)."""
+        return replace(
+            state,
+            bias=np.asarray(bias, dtype=float),
+            press_filtered=0.0,
+            drift=BiasObserverState(),
+        )
+
+    def _lever(self, press: float) -> float:
+        """Sensor-to-contact distance along the tool axis [m], the pad compressed by ``press``."""
+        tool = self.robot.tool
+        depth = 0.0
+        if tool.pad_stiffness > 0.0:
+            depth = min(max(press / tool.pad_stiffness, 0.0), tool.pad_travel)
+        return float(tool.contact_tool0[2]) - depth
 
     # --- the tick -----------------------------------------------------------------------------
 
@@ -119,8 +165,14 @@ class SurfaceTracker:
         # tool have a mode near 20 Hz that a single stage lets into the alignment loop.
         a = self._lowpass
         x1, y1, tau_x, tau_y = state.torque_xy
-        x1 += a * (float(cw.wrench_contact[3]) - x1)
-        y1 += a * (float(cw.wrench_contact[4]) - y1)
+        drift = state.drift
+        raw_tx, raw_ty = float(cw.wrench_contact[3]), float(cw.wrench_contact[4])
+        if self._observe_drift:
+            lever = self._lever(cw.press_force)
+            c_x, c_y = torque_correction(drift, lever)
+            raw_tx, raw_ty = raw_tx - c_x, raw_ty - c_y
+        x1 += a * (raw_tx - x1)
+        y1 += a * (raw_ty - y1)
         tau_x += a * (x1 - tau_x)
         tau_y += a * (y1 - tau_y)
         traj = state.trajectory
@@ -176,9 +228,49 @@ class SurfaceTracker:
             z_dot = 0.0
         tool_xy = ramp_vector(state.tool_xy, xy_target, p.tool_acceleration * dt, p.tool_max_speed)
         v_x, v_y = float(tool_xy[0]), float(tool_xy[1])
+        curvature = state.curvature
         if in_contact:
-            gain = scheduled_gain(math.hypot(v_x, v_y), p.alignment)
-            w_x, w_y = alignment_rates_xy(tau_x, tau_y, gain, p.alignment)
+            al = p.alignment
+            gain = scheduled_gain(math.hypot(v_x, v_y), al)
+            w_x, w_y = alignment_rates_xy(tau_x, tau_y, gain, al)
+            if al.feedforward:
+                f_x, f_y = feedforward_rates(curvature, v_x, v_y)
+                w_x = min(al.max_rate, max(-al.max_rate, w_x + f_x))
+                w_y = min(al.max_rate, max(-al.max_rate, w_y + f_y))
+                pressing = press > p.contact.contact_force
+                curvature = curvature_update(
+                    curvature,
+                    v_x,
+                    v_y,
+                    w_x,
+                    w_y,
+                    (tau_x - state.torque_xy[2]) / dt,
+                    (tau_y - state.torque_xy[3]) / dt,
+                    self.robot.tool.pad_radius * press if pressing else 0.0,
+                    a,
+                    self._forget,
+                    al.feedforward_min_speed,
+                    al.curvature_max,
+                )
+        elif curvature is not _NO_CURVATURE:
+            curvature = _NO_CURVATURE  # a new contact may be on another surface
+        if in_contact and self._observe_drift and press > p.contact.contact_force:
+            # The contact point's measured velocity, tool frame (the surface is still).
+            qd = np.concatenate((feedback.base_velocity, feedback.qd_arm))
+            m_x = float(cfg.J_tool[0] @ qd)
+            m_y = float(cfg.J_tool[1] @ qd)
+            drift = observe(
+                drift,
+                cw.wrench_contact,
+                m_x,
+                m_y,
+                press,
+                lever,
+                self.robot.tool.pad_radius,
+                self._drift_forget,
+                dt,
+                p.bias_observer,
+            )
 
         # Dexterity assistant, every few ticks (held in between).
         dex, dex_due = state.dexterity, state.dexterity_due - 1
@@ -287,6 +379,8 @@ class SurfaceTracker:
             p_ref=p_ref,
             dexterity=dex,
             dexterity_due=dex_due,
+            curvature=curvature,
+            drift=drift,
         )
         diag = Diagnostics(
             press_force=press,
@@ -307,6 +401,7 @@ class SurfaceTracker:
             joint_limit_margin=dex.joint_limit_margin,
             dexterity_direction=dex.direction,
             dexterity_magnitude=dex.magnitude,
+            force_drift=(drift.b_x, drift.b_y),
         )
         return new_state, StepResult(command, mode, modes.fault.value, tuple(events), diag)
 

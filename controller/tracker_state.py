@@ -7,6 +7,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from controller.bias_observer import BiasObserverState
+from controller.curvature import CurvatureState
 from controller.dexterity import Dexterity
 from controller.modes import Mode, ModeState
 from controller.robot import Command, OperatorInput
@@ -38,6 +40,8 @@ class TrackerState:
     p_ref: np.ndarray | None = None  # odometry-feedback reference of the contact point, odom
     dexterity: Dexterity = field(default_factory=Dexterity.unknown)  # held between updates
     dexterity_due: int = 0  # ticks until the dexterity assistant is computed again
+    curvature: CurvatureState = CurvatureState()  # the alignment's curvature feed-forward
+    drift: BiasObserverState = BiasObserverState()  # the F/T lateral force drift observer
 
 
 class Diagnostics(NamedTuple):
@@ -62,6 +66,9 @@ class Diagnostics(NamedTuple):
     joint_limit_margin: float = float("nan")  # smallest arm joint distance to a limit [rad]
     dexterity_direction: np.ndarray = _NO_DIRECTION  # suggested base direction, base_link (2,)
     dexterity_magnitude: float = 0.0  # [0, 1]
+    # The F/T lateral force drift observed in contact (``controller.bias_observer``), contact
+    # frame (b_x, b_y) [N], already taken out of the contact torques.
+    force_drift: tuple[float, float] = (0.0, 0.0)
 
 
 class StepResult(NamedTuple):

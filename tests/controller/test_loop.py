@@ -47,6 +47,49 @@ def test_tare_is_refused_in_contact_and_reported_as_an_event(robot):
     assert any("tare refused" in e for e in events)
 
 
+def test_a_tare_on_a_tool_resting_on_the_surface_is_refused(robot):
+    world = SpringPlane(robot, np.array([-1.0, 0.0, 0.0]), gap=-0.003)  # 24 N, mode idle
+    loop = ControlLoop(SurfaceTracker(ControllerParams(tare_readings=50), robot), world)
+    loop.submit_tare()
+    events = [e for _ in range(60) for e in loop.tick().events]
+    assert any(e.startswith("tare refused: the tool pressed") for e in events)
+    assert not loop.state.bias.any()
+
+
+def test_an_approach_asked_for_during_the_tare_waits_for_it(robot):
+    world = SpringPlane(robot, np.array([-1.0, 0.0, 0.0]))
+    loop = ControlLoop(SurfaceTracker(ControllerParams(tare_readings=50), robot), world)
+    loop.submit_tare()
+    loop.submit_request(Request.APPROACH)
+    results = [loop.tick() for _ in range(60)]
+    events = [e for r in results for e in r.events]
+    captured = next(
+        i for i, r in enumerate(results) if any("captured over 50" in e for e in r.events)
+    )
+    first_approach = next(i for i, r in enumerate(results) if r.mode is Mode.APPROACH)
+    assert "approach waits for the tare to finish" in events
+    assert first_approach > captured >= 49  # the tare ran to its end, out of contact
+
+
+def test_a_stop_cancels_an_approach_waiting_for_the_tare(robot):
+    world = SpringPlane(robot, np.array([-1.0, 0.0, 0.0]))
+    loop = ControlLoop(SurfaceTracker(ControllerParams(tare_readings=50), robot), world)
+    loop.submit_tare()
+    loop.submit_request(Request.APPROACH)
+    loop.tick()
+    loop.submit_request(Request.STOP)
+    modes = [loop.tick().mode for _ in range(80)]
+    assert Mode.APPROACH not in modes
+
+
+def test_tare_readings_is_validated_by_name():
+    from controller.errors import ParameterError
+
+    for bad in (0, 2.5, True, 10**6):
+        with pytest.raises(ParameterError, match="tare_readings"):
+            ControllerParams(tare_readings=bad)
+
+
 def test_tare_averages_the_sensor_noise_out_of_the_bias(robot):
     world = SpringPlane(robot, np.array([-1.0, 0.0, 0.0]), gap=0.05)
     rng = np.random.default_rng(0)

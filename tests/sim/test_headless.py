@@ -38,15 +38,18 @@ def test_pipe_contact_is_held_near_the_setpoint_without_fault(pipe_short):
 
 def test_the_sensor_tare_and_the_approach_happen_as_scripted(pipe_short):
     texts = [text for _, text in pipe_short.log.events]
-    assert any(t.startswith("tare: sensor bias captured over 250 readings") for t in texts)
-    assert any(t.startswith("contact established") for t in texts)
+    assert any(t.startswith("tare: sensor bias captured over 1000 readings") for t in texts)
+    assert "approach waits for the tare to finish" in texts  # scripted at 0.8 s, tare 0.1-2.1 s
+    tared = next(t for t, text in pipe_short.log.events if text.startswith("tare: sensor"))
+    touched = next(t for t, text in pipe_short.log.events if text.startswith("contact established"))
+    assert 2.0 < tared < touched
 
 
 def test_runs_are_deterministic_for_a_seed_and_differ_across_seeds():
     path = SCENARIOS / "pipe_brushing.toml"
-    a = run_scenario(load_scenario(path, ["scenario.duration=3"], seed=7))
-    b = run_scenario(load_scenario(path, ["scenario.duration=3"], seed=7))
-    c = run_scenario(load_scenario(path, ["scenario.duration=3"], seed=8))
+    a = run_scenario(load_scenario(path, ["scenario.duration=4"], seed=7))
+    b = run_scenario(load_scenario(path, ["scenario.duration=4"], seed=7))
+    c = run_scenario(load_scenario(path, ["scenario.duration=4"], seed=8))
     for name in ("press_true", "press_measured", "base_true", "contact_point"):
         np.testing.assert_array_equal(a.log[name], b.log[name])
     assert not np.array_equal(a.log["press_measured"], c.log["press_measured"])
@@ -90,10 +93,10 @@ def test_other_surfaces_hold_contact_briefly(name):
     path = SCENARIOS / f"{name}.toml"
     if not path.exists():
         pytest.skip(f"{path.name} not shipped")
-    result = run_scenario(load_scenario(path, ["scenario.duration=6"]))
+    result = run_scenario(load_scenario(path, ["scenario.duration=8"]))  # tare to 2.1 s
     log = result.log
     phase = in_contact_phase(log)
-    assert phase.any(), "no contact within 6 s"
+    assert phase.any(), "no contact within 8 s"
     force = log["press_true"][phase]
     assert abs(force.mean() - 25.0) < 2.0
     assert not any(text.startswith("fault") for _, text in log.events)
@@ -107,7 +110,9 @@ def test_the_embedded_scenario_alone_reproduces_the_run_exactly(tmp_path):
     from sim.scenario import parse_scenario
 
     path = SCENARIOS / "flat_panel.toml"
-    first = load_scenario(path, ["scenario.duration=3", "controller.admittance.damping=80"], seed=5)
+    first = load_scenario(
+        path, ["scenario.duration=4.5", "controller.admittance.damping=80"], seed=5
+    )
     embedded = parse_scenario(tomllib.loads(first.source), base_dir=tmp_path, source=first.source)
     assert embedded.controller == first.controller
     assert embedded.disturbances == first.disturbances

@@ -1,0 +1,99 @@
+"""The alignment's curvature feed-forward (``controller.curvature``) on a raster over a pipe."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from controller.alignment import lowpass_coefficient
+from controller.curvature import CurvatureState, curvature_update, feedforward_rates
+
+DT = 0.002
+LEVER = 25.0 * 0.05  # F R: 25 N on the 0.05 m dome [N·m/rad]
+PIPE = np.array(((0.0, 0.0), (-4.0, 0.0)))  # φ̇_y = −v_x / 0.25 m: across a 0.5 m pipe
+
+
+def raster_velocity(t: float) -> tuple[float, float]:
+    """Passes along the pipe (tool y, ±0.05 m/s, 3 s), step-overs across it (tool x, 0.6 s)."""
+    phase = t % 7.2
+    if phase < 3.0:
+        return 0.0, 0.05
+    if phase < 3.6:
+        return 0.05, 0.0
+    if phase < 6.6:
+        return 0.0, -0.05
+    return 0.05, 0.0
+
+
+def run(
+    feedforward: bool, shape: np.ndarray = PIPE, seconds: float = 40.0, seed: int = 0
+) -> tuple[CurvatureState, np.ndarray]:
+    """Eq. (8) with K = 1.5 closing the loop on a dome whose torque is F R (φ* − φ) plus white
+    noise [N·m]; returns the estimator's last state and the misalignment φ* − φ [rad] per tick."""
+    rng = np.random.default_rng(seed)
+    a = lowpass_coefficient(1.5, DT)
+    forget = 1.0 - DT / 8.0
+    target = np.zeros(2)  # φ*: the angles that would align the tool
+    angle = np.zeros(2)
+    f1, f2 = np.zeros(2), np.zeros(2)
+    state = CurvatureState()
+    errors = []
+    for k in range(int(seconds / DT)):
+        v = np.array(raster_velocity(k * DT))
+        target += shape @ v * DT
+        tau = LEVER * (target - angle) + rng.normal(0.0, 0.3, 2)
+        f1 += a * (tau - f1)
+        previous = f2.copy()
+        f2 += a * (f1 - f2)
+        w = 1.5 * f2
+        if feedforward:
+            w = w + np.array(feedforward_rates(state, v[0], v[1]))
+            rate = (f2 - previous) / DT
+            state = curvature_update(
+                state, v[0], v[1], w[0], w[1], rate[0], rate[1], LEVER, a, forget, 0.01, 20.0
+            )
+        angle += w * DT
+        errors.append(target - angle)
+    return state, np.array(errors)
+
+
+def test_the_estimate_finds_the_pipe_curvature_across_the_passes():
+    state, _ = run(feedforward=True)
+    estimate = np.array(((state.a11, state.a12), (state.a21, state.a22)))
+    # Across the pipe (step-overs, 0.6 s of every 3.6 s) within 20 %; along it near zero.
+    assert estimate[1, 0] == pytest.approx(-4.0, rel=0.2)
+    assert abs(estimate[0, 0]) < 0.8 and abs(estimate[0, 1]) < 0.8 and abs(estimate[1, 1]) < 0.8
+
+
+def test_feedforward_cuts_the_misalignment_at_the_step_overs():
+    _, with_ff = run(feedforward=True)
+    _, without = run(feedforward=False)
+    last = slice(len(with_ff) // 2, None)  # after the estimate has settled
+    peak_ff = np.abs(with_ff[last]).max()
+    peak = np.abs(without[last]).max()
+    rms_ff = np.sqrt(np.mean(with_ff[last] ** 2))
+    rms = np.sqrt(np.mean(without[last] ** 2))
+    assert peak_ff < 0.5 * peak
+    assert rms_ff < 0.7 * rms
+
+
+def test_a_plane_leaves_the_feedforward_near_zero():
+    state, errors = run(feedforward=True, shape=np.zeros((2, 2)))
+    assert max(abs(state.a11), abs(state.a12), abs(state.a21), abs(state.a22)) < 1.0
+    # The feed-forward then adds at most 0.05 rad/s at 0.05 m/s: noise, not a bias.
+    assert abs(errors[len(errors) // 2 :].mean()) < np.radians(0.3)
+
+
+def test_no_update_without_contact_or_below_the_minimum_speed():
+    s = CurvatureState()
+    moved = curvature_update(s, 0.05, 0.0, 0.2, 0.0, 0.0, 0.0, 0.0, 0.1, 0.9995, 0.01, 20.0)
+    assert (moved.a11, moved.a21) == (0.0, 0.0)  # lever 0: not pressing
+    slow = curvature_update(s, 0.001, 0.0, 0.2, 0.0, 0.0, 0.0, LEVER, 0.1, 0.9995, 0.01, 20.0)
+    assert (slow.a11, slow.a21) == (0.0, 0.0)
+
+
+def test_the_estimate_is_bounded():
+    s = CurvatureState()
+    for _ in range(20000):
+        s = curvature_update(s, 0.05, 0.0, 5.0, -5.0, 0.0, 0.0, LEVER, 0.5, 0.9995, 0.01, 3.0)
+    assert abs(s.a11) <= 3.0 and abs(s.a21) <= 3.0
