@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pinocchio as pin
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from controller.modes import Request
@@ -100,6 +100,7 @@ def test_parameter_change_feeds_with_overrides() -> None:
         st.lists(st.floats(allow_nan=False, allow_infinity=False), max_size=9),
     )
 )
+@example("\x7f")  # DEL: valid JSON unescaped, not valid TOML
 def test_toml_values_round_trip(value: object) -> None:
     msg = codec.parameter_change_to_msg({"k": value}, stamp=0.0, seq=0)
     assert codec.msg_to_overrides(msg) == {"k": value}
