@@ -63,6 +63,7 @@ class Controls:
         self.connection = gui.add_markdown("**Connection:** starting")
         self.lease_button = gui.add_button("Take control", color="blue")
         with gui.add_folder("Mode"):
+            self.tare = gui.add_button("Tare F/T")
             self.approach = gui.add_button("Approach")
             self.retract = gui.add_button("Retract")
             self.stop = gui.add_button("Stop")
@@ -79,6 +80,7 @@ class Controls:
             self.status = gui.add_markdown("waiting for the controller")
         self.estop.on_click(lambda _: self._mode("estop"))
         self.lease_button.on_click(lambda _: self._toggle_lease())
+        self.tare.on_click(lambda _: self._mode("tare"))
         self.approach.on_click(lambda _: self._mode("approach"))
         self.retract.on_click(lambda _: self._mode("retract"))
         self.stop.on_click(lambda _: self._mode("stop"))

@@ -74,6 +74,12 @@ def controller(
         "<robot>-<target>-<YYYYmmdd-HHMMSS>.mcap.",
     ),
     no_record: bool = typer.Option(False, "--no-record", help="Do not record the session."),
+    tare: bool | None = typer.Option(
+        None,
+        "--tare/--no-tare",
+        help="Tare the F/T sensor when the service starts, the tool free "
+        "(default: yes on sim, no on ros, where the console's Tare does it).",
+    ),
 ) -> None:
     """Runs the controller service: the 500 Hz control loop served over Zenoh until SIGINT or
     SIGTERM (then it retracts if in contact, stops and exits 0). The session is recorded to
@@ -114,6 +120,7 @@ def controller(
             state_rate,
             record_to,
             options,
+            bool(tare),
         )
         return
     if target != "sim":
@@ -154,6 +161,10 @@ def controller(
     )
     try:
         service.start()
+        if tare is None or tare:
+            # The sensor's bias (up to 4 N, 0.3 N·m on a UR5e) would otherwise hold the tool
+            # tilted by tens of degrees; an approach asked for meanwhile waits for the tare.
+            sim.loop.submit_tare()
         typer.echo(
             f"omnisurf controller {service.controller_id}: robot {robot!r}, target sim, "
             f"listen {listen}, connect {connect}; SIGINT or SIGTERM stops it",
@@ -187,6 +198,7 @@ def _controller_ros(
     state_rate: float,
     record_to: Path | None,
     options: dict[str, str],
+    tare: bool = False,
 ) -> None:
     """``controller --target ros``: the service on ``RosRobot``, one Zenoh session for the
     bridge side and the console side."""
@@ -256,6 +268,8 @@ def _controller_ros(
         ros.on_fault, ros.on_clear = service.on_robot_fault, service.on_robot_clear
         loop.on_event = service.emit
         service.start()
+        if tare:
+            loop.submit_tare()
         typer.echo(
             f"omnisurf controller {service.controller_id}: robot {robot!r}, target ros, "
             f"namespace {namespace!r}, listen {listen}, connect {connect}; SIGINT or SIGTERM "
