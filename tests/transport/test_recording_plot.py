@@ -38,6 +38,7 @@ thickness = 0.02
 
 [controller]
 force_setpoint = 25.0
+tare_readings = 250  # 0.5 s, so that contact comes within the short run
 
 [disturbances]
 seed = 5
