@@ -1,5 +1,6 @@
-"""Ablation of the paper's base-command shaping and of its weighting choice, same scenario and
-seed for every variant."""
+"""Ablation of the paper's base-command shaping and of its weighting choice, and of the two
+additions to its torque alignment (the curvature feed-forward, the F/T drift observer), same
+scenario and seed for every variant."""
 
 from __future__ import annotations
 
@@ -19,6 +20,8 @@ VARIANTS: dict[str, list[str]] = {
         "controller.base.scale_normal=false",
     ],
     "w12_shared_base": ['controller.weights="shared_base"'],
+    "no_curvature_feedforward": ["controller.alignment.feedforward=false"],
+    "no_drift_observer": ["controller.bias_observer.enabled=false"],
 }
 TABLE_KEYS = (
     "force_rmse_n",
