@@ -202,12 +202,14 @@ def replay_command(
     """Republishes a recorded session on Zenoh at its recorded timing (state, events), as a
     controller would; never publishes commands. Play, pause, speed and seek over Zenoh
     (omnisurf/<NAME>/replay/control), position on omnisurf/<NAME>/replay/status: the console
-    shows a replay panel."""
+    shows a replay panel. Answers omnisurf/<NAME>/description with the recorded robot, scenario
+    and parameters, so the console draws the robot and the surfaces."""
     import signal
 
     from transport.errors import TransportError
     from transport.replay import Replayer, format_stats
     from transport.replay_control import ReplayControlServer
+    from transport.replay_description import DescriptionServer, recorded_description
     from transport.session import open_session
 
     if not listen and not connect:
@@ -217,7 +219,7 @@ def replay_command(
     except TransportError as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(2) from None
-    server = None
+    server = description = None
     try:
         replayer = Replayer(
             file,
@@ -230,6 +232,10 @@ def replay_command(
             hold=hold,
         )
         server = ReplayControlServer(session, robot, replayer)
+        recorded = recorded_description(replayer.info)
+        for note in recorded.notes:
+            typer.echo(f"replay: {note}", err=True)
+        description = DescriptionServer(session, robot, recorded)
         for signum in (signal.SIGINT, signal.SIGTERM):  # a clean stop, with the summary
             signal.signal(signum, lambda *_: replayer.stop())
         stats = replayer.run(wait_subscriber_s=wait)
@@ -239,6 +245,8 @@ def replay_command(
     except KeyboardInterrupt:
         raise typer.Exit(130) from None
     finally:
+        if description is not None:
+            description.close()
         if server is not None:
             server.close()
         session.close()

@@ -157,6 +157,7 @@ def controller(
             sim.scenario.name,
             sim.scenario_toml,
             options,
+            mjcf=sim.mjcf,
         ),
     )
     try:
@@ -256,14 +257,15 @@ def _controller_ros(
         while not ros.wait_ready(1.0):
             if stop.is_set():
                 return
+        mjcf = Path(model.path or description.MJCF_PATH).read_text()
         service = ControllerService(
             loop,
             session,
             robot,
-            mjcf=Path(model.path or description.MJCF_PATH).read_text(),
+            mjcf=mjcf,
             target="ros",
             state_decimation=max(1, round(500.0 / state_rate)),
-            recording=_open_recording(record_to, robot, "ros", params, "", "", options),
+            recording=_open_recording(record_to, robot, "ros", params, "", "", options, mjcf=mjcf),
         )
         ros.on_fault, ros.on_clear = service.on_robot_fault, service.on_robot_clear
         loop.on_event = service.emit
@@ -318,6 +320,7 @@ def _open_recording(
     scenario_name: str,
     scenario_toml: str,
     options: dict[str, str],
+    mjcf: str = "",
 ) -> Any:
     """The session's ``ServiceRecording`` in a new file of ``directory`` (None: none)."""
     if directory is None:
@@ -333,6 +336,7 @@ def _open_recording(
             params=params,
             scenario_name=scenario_name,
             scenario_toml=scenario_toml,
+            mjcf=mjcf,
             config=options,
         )
     except OSError as exc:

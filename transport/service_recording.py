@@ -13,8 +13,8 @@ clock [ns], its offset to Unix time in the ``session`` metadata):
 - what the service published, the bytes it put: ``/omnisurf/state``, ``/omnisurf/events``,
   ``/omnisurf/status``;
 - metadata ``session`` (robot, target, controller id, clocks), ``parameters`` (the parameters
-  at start), ``config`` (the service's options) and the scenario TOML (attachment and metadata
-  ``scenario_toml``).
+  at start), ``config`` (the service's options), the robot's MJCF (metadata ``robot_mjcf``,
+  attachment ``robot.xml``) and the scenario TOML (attachment and metadata ``scenario_toml``).
 
 The loop thread only appends a reference to the tick's feedback and command to a bounded deque
 (about 1 µs; a full deque drops and counts, it never waits). A converter thread builds and
@@ -45,7 +45,7 @@ from transport.recorder import (
     TOPIC_WRENCH,
     SessionRecorder,
 )
-from transport.tick_recorder import parameters_metadata, session_metadata
+from transport.tick_recorder import parameters_metadata, record_mjcf, session_metadata
 
 if TYPE_CHECKING:
     from controller.robot import Command, Feedback
@@ -86,6 +86,7 @@ class ServiceRecording:
         params: the controller parameters at start (metadata ``parameters``).
         scenario_name: the scenario's name ("" on the real robot).
         scenario_toml: the scenario's TOML text ("" on the real robot).
+        mjcf: the robot description the controller runs, MJCF text ("": not recorded).
         config: the service's options as strings (metadata ``config``).
         clock: the controller's monotonic clock [s].
 
@@ -103,6 +104,7 @@ class ServiceRecording:
         params: Any,
         scenario_name: str = "",
         scenario_toml: str = "",
+        mjcf: str = "",
         config: Mapping[str, str] | None = None,
         clock: Any = time.monotonic,
     ) -> None:
@@ -120,6 +122,8 @@ class ServiceRecording:
         self.path = self.recorder.path
         self.recorder.add_metadata("parameters", parameters_metadata(params))
         self.recorder.add_metadata("config", dict(config or {}))
+        if mjcf:
+            record_mjcf(self.recorder, mjcf)
         if scenario_toml:
             self.recorder.attach("scenario.toml", scenario_toml.encode(), "application/toml")
             self.recorder.add_metadata("scenario_toml", {"text": scenario_toml})
@@ -192,6 +196,7 @@ class ServiceRecording:
             base = codec.twist_stamped_msg(cmd.base_velocity, stamp=stamp)
             record(TOPIC_BASE_CMD, t.TWIST_STAMPED, codec.encode(base), ns)
             self.ticks += 1
+            time.sleep(0)  # hand the GIL over after each tick: the loop and callbacks first
 
 
 def _ns(stamp: float) -> int:

@@ -63,6 +63,17 @@ def session_metadata(
     return data
 
 
+MJCF_METADATA = "robot_mjcf"  # metadata {"text": the robot description's MJCF}
+MJCF_ATTACHMENT = "robot.xml"
+
+
+def record_mjcf(rec: SessionRecorder, mjcf: str) -> None:
+    """Records the robot description a session ran with (metadata ``robot_mjcf`` and attachment
+    ``robot.xml``), so a replay can draw the robot without the source tree it ran from."""
+    rec.attach(MJCF_ATTACHMENT, mjcf.encode(), "application/xml")
+    rec.add_metadata(MJCF_METADATA, {"text": mjcf})
+
+
 def parameters_metadata(params: Any) -> dict[str, str]:
     """A dataclass of parameters as metadata: one string per field (JSON for non-scalars)."""
     import dataclasses
@@ -232,10 +243,10 @@ def headless_recorder(
     path: str | Path, scenario: Any, state_every: int = 1, sim_truth: bool = True
 ) -> TickRecorder:
     """A ``TickRecorder`` for a headless run of ``scenario`` (a ``sim.scenario.Scenario``): the
-    session metadata, the controller parameters (metadata ``parameters``) and the scenario TOML
-    (attachment ``scenario.toml``); ``sim_truth`` False leaves the simulator's truth out (a
-    recording as a real robot's would be)."""
-    from controller.description import ARM_JOINTS
+    session metadata, the controller parameters (metadata ``parameters``), the robot's MJCF
+    (``record_mjcf``) and the scenario TOML (attachment ``scenario.toml``); ``sim_truth``
+    False leaves the simulator's truth out (a recording as a real robot's would be)."""
+    from controller.description import ARM_JOINTS, MJCF_PATH
 
     meta = session_metadata(
         robot="rb-kairos-ur5e (sim)",
@@ -247,6 +258,7 @@ def headless_recorder(
     )
     rec = SessionRecorder(path, meta)
     rec.add_metadata("parameters", parameters_metadata(scenario.controller))
+    record_mjcf(rec, MJCF_PATH.read_text())  # the world is built from it (sim.world)
     source = getattr(scenario, "source", "")
     if source:
         rec.attach("scenario.toml", source.encode(), "application/toml")

@@ -19,6 +19,7 @@ import zenoh
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
+from controller import description
 from controller.raster import RasterParams
 from tests.transport.service_rig import wait_for
 from transport import codec, keys, qos
@@ -178,7 +179,9 @@ def test_controller_records_commands_as_received_every_tick_and_finalizes_on_sig
     assert metadata["config"]["state_rate"] == "50.0"
     assert metadata["parameters"]["force_setpoint"] == "25.0"
     assert "pipe" in metadata["scenario_toml"]["text"].lower()
-    assert attachments == ["scenario.toml"]
+    # The robot description it ran, for a replay to draw (transport.replay_description).
+    assert metadata["robot_mjcf"]["text"] == description.MJCF_PATH.read_text()
+    assert attachments == ["robot.xml", "scenario.toml"]
 
 
 def test_no_record_writes_no_file(tmp_path: Path) -> None:
