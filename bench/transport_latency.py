@@ -14,19 +14,25 @@ in its own process, a console-like client in this one, real Zenoh on loopback.
   tick, with no state trip and no decimation in it. Assumption: the bench and the service run on
   one machine, so both stamps are the same CLOCK_MONOTONIC (``time.monotonic`` on Linux); across
   machines the figure would carry the clocks' offset;
-- the achieved state rate; the loop's overruns and tick timing from its status.
+- the achieved state rate; the loop's overruns and tick timing from its status; the session
+  recording's drops (the service records as ``omnisurf controller`` does by default, into a
+  temporary folder; ``--no-record`` turns it off).
 
-Prints one JSON line.
+Prints one JSON line. Usage: ``python -m bench.transport_latency [--seconds S] [--no-record]
+[-- controller options]``.
 """
 
 from __future__ import annotations
 
 import json
+import os
 import signal
 import subprocess
 import sys
+import tempfile
 import threading
 import time
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -39,7 +45,22 @@ ROBOT = "sim"
 
 
 def run(
-    seconds: float = 60.0, toggle_period: float = 0.25, state_rate: float = 500.0
+    seconds: float = 60.0,
+    toggle_period: float = 0.25,
+    state_rate: float = 500.0,
+    record: bool = True,
+    controller_args: Sequence[str] = (),
+) -> dict[str, Any]:
+    with tempfile.TemporaryDirectory(prefix="omnisurf-bench-") as folder:
+        record_args = ["--record-dir", folder] if record else ["--no-record"]
+        figures = _run(seconds, toggle_period, state_rate, [*record_args, *controller_args])
+    figures["recording"] = record
+    figures["controller_args"] = list(controller_args)
+    return figures
+
+
+def _run(
+    seconds: float, toggle_period: float, state_rate: float, controller_args: list[str]
 ) -> dict[str, Any]:
     endpoint = free_tcp_endpoint()
     service = subprocess.Popen(
@@ -56,6 +77,7 @@ def run(
             ROBOT,
             "--state-rate",
             str(state_rate),
+            *controller_args,
         ],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
@@ -173,6 +195,8 @@ def run(
             "loop_rate_hz": round(float(last.loop_rate_hz), 1) if last else None,
             "tick_p50_us": round(float(last.tick_p50_us), 1) if last else None,
             "tick_p99_us": round(float(last.tick_p99_us), 1) if last else None,
+            "recording_dropped": int(last.recording_dropped) if last else None,
+            "load_average_1min": round(os.getloadavg()[0], 2),
             "target_latency_p99_ms": 5.0,
             "target_state_rate_hz": 50.0,
         }
@@ -190,7 +214,11 @@ def _pct(x_ms: np.ndarray, q: float) -> float | None:
 
 
 def main() -> None:
-    print(json.dumps(run()))
+    args = sys.argv[1:]
+    extra = args[args.index("--") + 1 :] if "--" in args else []
+    args = args[: args.index("--")] if "--" in args else args
+    seconds = float(args[args.index("--seconds") + 1]) if "--seconds" in args else 60.0
+    print(json.dumps(run(seconds, record="--no-record" not in args, controller_args=extra)))
 
 
 if __name__ == "__main__":

@@ -17,23 +17,29 @@ clock [ns], its offset to Unix time in the ``session`` metadata):
   attachment ``robot.xml``) and the scenario TOML (attachment and metadata ``scenario_toml``).
 
 The loop thread only appends a reference to the tick's feedback and command to a bounded deque
-(about 1 µs; a full deque drops and counts, it never waits). A converter thread builds and
-encodes the messages every 10 ms and hands the bytes to ``SessionRecorder``, whose own thread
-writes them (and drops and counts when its queue is full). ``dropped`` is both counts.
+(about 1 µs; a full deque drops and counts, it never waits). A converter thread encodes the
+messages every 10 ms (``transport.cdr_template``: new numbers written into fixed CDR bytes,
+~15 µs per tick instead of ~55 µs through message objects) and hands the bytes to
+``SessionRecorder``, whose own thread writes them (and drops and counts when its queue is full).
+``dropped`` is both counts.
 """
 
 from __future__ import annotations
 
 import collections
+import math
 import threading
 import time
 from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
 from controller.description import ARM_JOINTS
 from transport import codec
 from transport import msgtypes as t
+from transport.cdr_template import CdrTemplate
 from transport.recorder import (
     TOPIC_BASE_CMD,
     TOPIC_EVENTS,
@@ -129,6 +135,7 @@ class ServiceRecording:
             self.recorder.add_metadata("scenario_toml", {"text": scenario_toml})
         self.ticks = 0
         self._dropped_ticks = 0
+        self._cdr = _tick_templates()
         self._pending: collections.deque[tuple[Feedback, Command]] = collections.deque()
         self._halt = threading.Event()
         self._closed = False
@@ -181,22 +188,40 @@ class ServiceRecording:
 
     def _convert(self) -> None:
         pending, record = self._pending, self.recorder.record
+        joints, wrench, odom, arm, base = self._cdr
         while pending:
             fb, cmd = pending.popleft()
-            ns = _ns(fb.stamp)
-            stamp = fb.stamp
-            joints = codec.joint_state_msg(ARM_JOINTS, fb.q_arm, fb.qd_arm, stamp=stamp)
-            record(TOPIC_JOINT_STATES, t.JOINT_STATE, codec.encode(joints), ns)
-            wrench = codec.wrench_stamped_msg(fb.wrench_sensor, stamp=stamp)
-            record(TOPIC_WRENCH, t.WRENCH_STAMPED, codec.encode(wrench), ns)
-            odom = codec.odometry_msg(fb.base_pose, fb.base_velocity, stamp=stamp)
-            record(TOPIC_ODOMETRY, t.ODOMETRY, codec.encode(odom), ns)
-            arm = codec.float64_multi_array_msg(cmd.qd_arm)
-            record(TOPIC_ARM_CMD, t.FLOAT64_MULTI_ARRAY, codec.encode(arm), ns)
-            base = codec.twist_stamped_msg(cmd.base_velocity, stamp=stamp)
-            record(TOPIC_BASE_CMD, t.TWIST_STAMPED, codec.encode(base), ns)
+            ns, stamp = _ns(fb.stamp), fb.stamp
+            q = (*fb.q_arm, *fb.qd_arm)
+            record(TOPIC_JOINT_STATES, t.JOINT_STATE, joints.encode(stamp, q), ns)
+            record(TOPIC_WRENCH, t.WRENCH_STAMPED, wrench.encode(stamp, fb.wrench_sensor), ns)
+            x, y, yaw = fb.base_pose
+            v = (x, y, math.sin(yaw / 2.0), math.cos(yaw / 2.0), *fb.base_velocity)
+            record(TOPIC_ODOMETRY, t.ODOMETRY, odom.encode(stamp, v), ns)
+            record(TOPIC_ARM_CMD, t.FLOAT64_MULTI_ARRAY, arm.encode(stamp, cmd.qd_arm), ns)
+            base_cmd = base.encode(stamp, cmd.base_velocity)
+            record(TOPIC_BASE_CMD, t.TWIST_STAMPED, base_cmd, ns)
             self.ticks += 1
             time.sleep(0)  # hand the GIL over after each tick: the loop and callbacks first
+
+
+def _odometry(stamp: float, v: np.ndarray) -> Any:
+    """Odometry from (x, y [m], quaternion z, w, v_x, v_y [m/s], ω [rad/s]) as
+    ``codec.odometry_msg`` lays it out (the quaternion of a yaw: z = sin(yaw/2), w = cos)."""
+    msg = codec.odometry_msg((v[0], v[1], 0.0), v[4:7], stamp=stamp)
+    msg.pose.pose.orientation.z, msg.pose.pose.orientation.w = float(v[2]), float(v[3])
+    return msg
+
+
+def _tick_templates() -> tuple[CdrTemplate, ...]:
+    """Joint states, wrench, odometry, arm command, base command: the per-tick messages."""
+    return (
+        CdrTemplate(lambda s, v: codec.joint_state_msg(ARM_JOINTS, v[:6], v[6:], stamp=s), 12),
+        CdrTemplate(lambda s, v: codec.wrench_stamped_msg(v, stamp=s), 6),
+        CdrTemplate(_odometry, 7),
+        CdrTemplate(lambda s, v: codec.float64_multi_array_msg(v), 6, stamped=False),
+        CdrTemplate(lambda s, v: codec.twist_stamped_msg(v, stamp=s), 3),
+    )
 
 
 def _ns(stamp: float) -> int:

@@ -1,6 +1,6 @@
 """``omnisurf controller`` records its session: the service in its own process (sim target,
 real Zenoh on loopback), a console-like client in this one, SIGINT, then the MCAP file read back
-with the ``mcap`` reader and its ROS 2 decoder."""
+with the ``mcap`` reader and its ROS 2 decoder, and with ``rosbags`` (ROS tooling without ROS)."""
 
 from __future__ import annotations
 
@@ -18,6 +18,8 @@ import numpy as np
 import zenoh
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import Stores, get_typestore
 
 from controller import description
 from controller.raster import RasterParams
@@ -182,6 +184,16 @@ def test_controller_records_commands_as_received_every_tick_and_finalizes_on_sig
     # The robot description it ran, for a replay to draw (transport.replay_description).
     assert metadata["robot_mjcf"]["text"] == description.MJCF_PATH.read_text()
     assert attachments == ["robot.xml", "scenario.toml"]
+
+    # ROS tooling without ROS: rosbags reads the bare MCAP file, its own types from the schemas.
+    with AnyReader([path], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as bag:
+        by_topic = {c.topic: c.msgcount for c in bag.connections}
+        assert by_topic["/omnisurf/cmd/operator"] == SENT and by_topic["/joint_states"] == ticks
+        status = [c for c in bag.connections if c.topic == "/omnisurf/status"]
+        _, _, raw = next(bag.messages(connections=status))
+        decoded_status = bag.deserialize(raw, status[0].msgtype)
+        assert (decoded_status.target, decoded_status.robot_fault) == ("sim", "none")
+        assert decoded_status.safety_mode == "NORMAL"
 
 
 def test_no_record_writes_no_file(tmp_path: Path) -> None:
