@@ -131,8 +131,24 @@ def controller(
     try:
         check_name("robot name", robot)
         sim = build_sim_target(scenario or DEFAULT_SCENARIO, config)
-        session = open_session(listen=listen, connect=connect, config_file=zenoh_config)
     except (SimError, ParameterError, TransportError, ValueError) as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2) from None
+    # Before the session: a Zenoh session left open would keep the process alive on an error.
+    recording = _open_recording(
+        record_to,
+        robot,
+        "sim",
+        sim.loop.tracker.params,
+        sim.scenario.name,
+        sim.scenario_toml,
+        options,
+        mjcf=sim.mjcf,
+    )
+    try:
+        session = open_session(listen=listen, connect=connect, config_file=zenoh_config)
+    except (TransportError, ValueError) as exc:
+        _close_recording(recording)
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(2) from None
     stop = threading.Event()
@@ -149,16 +165,7 @@ def controller(
         scenario_toml=sim.scenario_toml,
         target="sim",
         state_decimation=max(1, round(500.0 / state_rate)),
-        recording=_open_recording(
-            record_to,
-            robot,
-            "sim",
-            sim.loop.tracker.params,
-            sim.scenario.name,
-            sim.scenario_toml,
-            options,
-            mjcf=sim.mjcf,
-        ),
+        recording=recording,
     )
     try:
         service.start()

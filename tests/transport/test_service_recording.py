@@ -218,3 +218,19 @@ def test_no_record_writes_no_file(tmp_path: Path) -> None:
     assert proc.returncode == 0, "".join(lines) + rest
     assert not any("recording to" in line for line in lines)
     assert list(tmp_path.rglob("*.mcap")) == [] and not (tmp_path / "rec").exists()
+
+
+def test_unwritable_record_dir_is_refused_with_exit_2(tmp_path: Path) -> None:
+    blocker = tmp_path / "a-file"
+    blocker.write_text("not a folder")
+    exe = Path(sys.executable).with_name("omnisurf")
+    out = subprocess.run(
+        [str(exe), "controller", "--listen", free_tcp_endpoint(), "--robot", ROBOT]
+        + ["--record-dir", str(blocker / "rec")],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=60.0,
+    )
+    assert out.returncode == 2, out.stderr
+    assert f"cannot record into {blocker / 'rec'}" in out.stderr
