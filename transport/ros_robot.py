@@ -230,8 +230,8 @@ class RosRobot:
 
     @property
     def ready(self) -> bool:
-        """Fresh joint states, wrench and odometry and (when required) a NORMAL safety mode
-        have been seen by ``read``; commands are zero until then."""
+        """Fresh joint states, wrench and odometry and (when required) a NORMAL safety mode and
+        a RUNNING robot mode have been seen by ``read``; commands are zero until then."""
         return self._ready
 
     def _mode_problem(self) -> tuple[str, str] | None:

@@ -8,7 +8,16 @@ Threads:
 - the publisher thread builds, encodes and puts ``ControllerState`` and ``ControllerEvent``;
 - the status thread puts ``ControllerStatus`` at 10 Hz, expires a silent lease holder and
   reports refused operator commands as warn events (at most once a second per reason class);
-- Zenoh's own threads run the command callbacks (``transport.service_commands``).
+- Zenoh's own threads run the command callbacks (``transport.service_commands``);
+- with a recording, its converter and writer threads (``transport.service_recording``): the
+  loop thread only queues a reference per tick.
+
+Where the time went (``omnisurf bench transport`` configuration: state at 500 Hz, recording on;
+per-thread CPU on the 2-core development VM): loop 29-31 % of a core, state publisher 11 %,
+recording 14 % before ``transport.cdr_template`` and 9 % after, Zenoh and callbacks 5 %. A tick
+in wall-clock mode takes 2-2.5x its lockstep time even with no other thread in the process
+(sleeping between ticks leaves it cold: 455-515 µs sleeping, 200-226 µs busy-waiting, 164 µs
+lockstep), and a 12 µs operator command callback takes 100-190 µs waiting for the GIL.
 
 The liveliness token on ``alive`` is declared last in ``start`` (everything answers once it is
 seen) and undeclared first in ``stop`` after the loop has ended.
