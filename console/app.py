@@ -102,6 +102,8 @@ class ConsoleApp:
                 if self.gamepad is not None:
                     self.gamepad.tick()
                 state = self.link.state
+                if self.replay.take_rewind(state):  # a seek: what was drawn is of another time
+                    self.forget_samples()
                 self.view.update(state)
                 self.dexterity.update_arrow(state)
                 self.coverage.observe(state)
@@ -135,6 +137,16 @@ class ConsoleApp:
                 self.gamepad.reader.stop()
             self.link.close()
             self.server.stop()
+
+    def forget_samples(self) -> None:
+        """Empties the plots, the trace (plot and scene) and the coverage: after a seek in a
+        replay they would mix two stretches of the recording. The state in hand is drawn again
+        (it may be the first from the new position); one from before the seek is forgotten in
+        turn when the older one after it arrives (``ReplayPanel.take_rewind``)."""
+        self.plot.clear()
+        self.trace.clear()
+        self.view.clear_trace()
+        self.coverage.reset()
 
 
 def _open_gamepad(device: str | None, link: ControllerLink) -> gamepad.GamepadDriver | None:

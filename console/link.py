@@ -6,7 +6,7 @@ The console only speaks ``transport`` messages (docs/protocol.md): it subscribes
 
 Connection state comes from the freshness of the state stream (50 Hz): ``connected`` while a
 sample arrived within ``STALE_AFTER``, ``controller absent`` before the first one, ``lost``
-after a silence.
+after a silence; or, while the stream is silent on purpose, why (``quiet``: ``replay paused``).
 
 Round trip: while connected, a probe every ``PING_PERIOD`` times one query through the
 controller's Python handlers and back: a lease ``renew`` (for a console that holds the lease it
@@ -95,6 +95,9 @@ class ControllerLink:
         self.holding = False  # this console believes it holds the lease
         # Why commands are refused, e.g. a replay is shown (console.replay_panel); "" allows.
         self.commands_off = ""
+        # Why the state stream is silent on purpose at monotonic time [s], e.g. "replay paused"
+        # (console.replay_panel): shown instead of absent or lost; "" when it is not.
+        self.quiet: Callable[[float], str] | None = None
         self.last_rtt: float | None = None  # round trip of the last mode query [s]
         self.rtts: deque[float] = deque(maxlen=RTT_KEPT)  # answered queries' round trips [s]
         self._state_arrival: float | None = None
@@ -147,11 +150,13 @@ class ControllerLink:
     # --- what the controller says -------------------------------------------------------------
 
     def connection(self, now: float | None = None) -> str:
-        """``connected``, ``controller absent`` (no state yet) or ``lost`` (state went silent)."""
-        if self._state_arrival is None:
-            return ABSENT
-        age = (time.monotonic() if now is None else now) - self._state_arrival
-        return CONNECTED if age < STALE_AFTER else LOST
+        """``connected``, ``controller absent`` (no state yet) or ``lost`` (state went silent);
+        instead of the last two, ``quiet``'s reason when it gives one."""
+        now = time.monotonic() if now is None else now
+        if self._state_arrival is not None and now - self._state_arrival < STALE_AFTER:
+            return CONNECTED
+        reason = self.quiet(now) if self.quiet is not None else ""
+        return reason or (ABSENT if self._state_arrival is None else LOST)
 
     def round_trip(self) -> tuple[float, float] | None:
         """(last, median) round trip of the answered queries [s], None before the first."""

@@ -48,6 +48,10 @@ class History:
     def __len__(self) -> int:
         return len(self._samples)
 
+    def clear(self) -> None:
+        """Forgets every sample."""
+        self._samples.clear()
+
     def add(self, stamp: float, values: Sequence[float]) -> None:
         """Appends one sample; a stamp older than the newest one (controller restart) clears."""
         if len(values) != self.n:
@@ -83,9 +87,9 @@ class _Plot:
         self._values = values
         self._last_tick = -1
         self.history = History(len(series))
-        zeros = np.zeros(2)
+        self._empty = (np.array([-WINDOW, 0.0]), *(np.zeros(2) for _ in series))
         self.handle = server.gui.add_uplot(
-            data=(np.array([-WINDOW, 0.0]), *(zeros for _ in series)),
+            data=self._empty,
             series=(uplot.Series(label="t [s]"), *series),
             title=title,
             scales={"x": uplot.Scale(time=False), "y": uplot.Scale(auto=True)},
@@ -104,6 +108,12 @@ class _Plot:
         data = self.history.data()
         if data is not None:
             self.handle.data = data
+
+    def clear(self) -> None:
+        """Forgets the history and shows an empty plot; the next state counts, even the last."""
+        self.history.clear()
+        self._last_tick = -1
+        self.handle.data = self._empty
 
 
 class ForcePlot(_Plot):
@@ -180,3 +190,8 @@ class ConsolePlots:
         """Redraws every plot."""
         for plot in self.plots:
             plot.redraw()
+
+    def clear(self) -> None:
+        """Empties every plot."""
+        for plot in self.plots:
+            plot.clear()

@@ -8,6 +8,11 @@ objects given, E-stop included) is disabled, and the link refuses to put or quer
 ``cmd/**`` (``ControllerLink.commands_off``). The panel asks the replayer for its status once
 when it opens, before the console's first loop, so a console joined to a running replay never
 sends a command; a replay that starts later is seen at its first status (within 0.2 s).
+
+While the replay is paused (or ended) no state arrives: the link's connection reads
+``replay paused`` (``replay ended``) instead of ``lost``. When the position jumps (a seek, a play
+that starts over; ``console.replay_seek``) or a state older than the last one arrives, the
+console forgets its plots, trace and coverage (``take_rewind``): they were of another time.
 """
 
 from __future__ import annotations
@@ -21,6 +26,8 @@ from typing import Any
 import viser
 
 from console.link import ControllerLink
+from console.plot import state_stamp
+from console.replay_seek import JUMPED, LATE, StatusPoint, classify
 from transport import codec, keys
 from transport import msgtypes as t
 from transport.replay_control import ReplayControlClient
@@ -31,6 +38,7 @@ STALE_AFTER = 1.5  # [s] without a replay status: the replay is gone
 SEEK_QUIET = 0.8  # [s] after the operator moved the slider, the position does not move it
 SPEEDS = ("0.1", "0.25", "0.5", "1", "2", "4")
 COMMANDS_OFF = "replay: this console shows a recording; commands are off"
+PAUSED, ENDED = "replay paused", "replay ended"  # the connection while no state arrives
 
 
 class ReplayPanel:
@@ -55,7 +63,11 @@ class ReplayPanel:
         self._subscriber: Any = None
         self._disabled: list[Any] = []  # handles this panel disabled (re-enabled after)
         self._seek_quiet_until = 0.0
+        self._point: StatusPoint | None = None  # of the newest status
+        self._jumped = False  # the position jumped since take_rewind last looked
+        self._state_stamp: float | None = None  # of the newest state take_rewind saw [s]
         self._lock = threading.Lock()
+        link.quiet = self.quiet
         gui = server.gui
         self.marker = gui.add_markdown("", order=-1000.0, visible=False)
         self.folder = gui.add_folder("Replay", order=-999.0, visible=False)
@@ -120,6 +132,28 @@ class ReplayPanel:
         if speed in SPEEDS and self.speed.value != speed:
             self.speed.value = speed
 
+    def quiet(self, now: float) -> str:
+        """Why no state arrives: ``replay paused`` or ``replay ended`` while the replay's status
+        is fresh and says so, else "" (``ControllerLink.quiet``)."""
+        with self._lock:
+            status, arrival = self.status, self._arrival
+        if status is None or arrival is None or now - arrival >= STALE_AFTER:
+            return ""
+        return PAUSED if status.paused else ENDED if status.ended else ""
+
+    def take_rewind(self, state: Any) -> bool:
+        """True (once) when what the console drew is of another time: the replay's position
+        jumped since the last call, or ``state`` is older than the last state seen while a
+        replay is shown (a state in flight at the seek came first)."""
+        stamp = None if state is None else state_stamp(state)
+        with self._lock:
+            jumped, self._jumped = self._jumped, False
+            last = self._state_stamp
+            if stamp is not None:
+                self._state_stamp = stamp
+        older = stamp is not None and last is not None and stamp < last
+        return jumped or (older and self.active)
+
     # --- internals ----------------------------------------------------------------------------
 
     def _on_status(self, sample: Any) -> None:
@@ -130,9 +164,14 @@ class ReplayPanel:
         self._observe(msg)
 
     def _observe(self, status: Any) -> None:
+        point = StatusPoint.of(status)
         with self._lock:
-            self.status = status
-            self._arrival = time.monotonic()
+            verdict = classify(self._point, point)
+            if verdict != LATE:  # a late one was built before the newest: nothing new
+                self._jumped = self._jumped or verdict == JUMPED
+                self._point = point
+                self.status = status
+                self._arrival = time.monotonic()
         # At once, on this (Zenoh) thread: no command may leave before the GUI loop runs.
         self.link.commands_off = COMMANDS_OFF
 

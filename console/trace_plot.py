@@ -118,6 +118,14 @@ class TracePlot:
         self.shapes = list(shapes)
         self.history.clear()
 
+    def clear(self) -> None:
+        """Forgets the trace and shows it empty; the next state counts, even the last."""
+        self.history.clear()
+        self._last_tick = -1
+        nan2 = np.full(2, np.nan)
+        self.handle.data = (np.array([0.0, RANGE_STEP]), nan2, nan2, nan2)
+        self._ranges = None
+
     def add(self, state: Any) -> None:
         """Records one ControllerState in contact (ignored if None or already seen)."""
         if state is None or int(state.tick) == self._last_tick:

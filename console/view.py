@@ -140,6 +140,13 @@ class SceneView:
             self._surface_nodes.append(node)
         return shapes
 
+    def clear_trace(self) -> None:
+        """Forgets the trace of contact points; the next state counts, even the last."""
+        self._trace.clear()
+        self._last_tick = -1
+        self.trace.points = np.zeros((1, 3), dtype=np.float32)
+        self.trace.colors = np.zeros((1, 3), dtype=np.uint8)
+
     def update(self, state: Any) -> None:
         """Poses the robot and the contact drawings from one ControllerState."""
         if state is None or int(state.tick) == self._last_tick:

@@ -84,6 +84,7 @@ class ReplayControlServer:
     def __init__(self, session: Any, robot: str, replayer: Replayer) -> None:
         self.replayer = replayer
         self._lock = threading.Lock()
+        self._status_lock = threading.Lock()
         self._status_pub = session.declare_publisher(
             keys.replay_status(robot),
             encoding=codec.encoding_of(t.REPLAY_STATUS),
@@ -97,9 +98,15 @@ class ReplayControlServer:
         replayer.on_change = self.publish_status
         self._thread.start()
 
+    def status(self) -> Any:
+        """The replay's ReplayStatus now (any thread). One at a time, so that the stamps of the
+        statuses follow their positions: a console drops a status stamped before the newest."""
+        with self._status_lock:
+            return status_msg(self.replayer.position())
+
     def publish_status(self) -> None:
         """Puts the replay's status now (any thread)."""
-        data = codec.encode(status_msg(self.replayer.position()))
+        data = codec.encode(self.status())
         with self._lock:
             if not self._stop.is_set():
                 self._status_pub.put(data)
@@ -140,7 +147,7 @@ class ReplayControlServer:
             seq=seq,
             accepted=not reason,
             reason=reason,
-            status=status_msg(self.replayer.position()),
+            status=self.status(),
         )
         try:
             query.reply(
