@@ -1,7 +1,9 @@
 """End to end: ``omnisurf replay`` and ``omnisurf console`` in subprocesses, the console in
-Debian's chromium through Playwright: it shows the REPLAY marker, its operator controls are
-disabled, its Play and Pause buttons play and pause the replay, and nothing reaches a command
-key (checked with a real Zenoh subscriber and queryable on ``omnisurf/sim/cmd/**``)."""
+Debian's chromium through Playwright: it shows the REPLAY marker, draws the recorded robot and
+surfaces (the scene nodes read off the browser's websocket), its operator controls are
+disabled, its connection reads "replay paused" while paused, its Play and Pause buttons play and
+pause the replay, and nothing reaches a command key (checked with a real Zenoh subscriber and
+queryable on ``omnisurf/sim/cmd/**``)."""
 
 from __future__ import annotations
 
@@ -17,6 +19,7 @@ from typing import Any
 
 import pytest
 
+from tests.console.scene_frames import SceneFrames
 from tests.console.test_console_browser import ARTIFACTS, CHROMIUM, CHROMIUM_ARGS
 from transport import codec, keys
 from transport import msgtypes as t
@@ -120,6 +123,15 @@ def _stop(proc: subprocess.Popen[str]) -> int | None:
     return proc.returncode
 
 
+def _wait_page(page: Any, what: str, pred: Callable[[], bool], timeout: float = 20.0) -> None:
+    """Waits in Playwright's own loop (websocket events are delivered while it waits)."""
+    deadline = time.monotonic() + timeout
+    while not pred():
+        if time.monotonic() > deadline:
+            pytest.fail(f"timed out waiting for {what}")
+        page.wait_for_timeout(100)
+
+
 @pytest.fixture
 def replay_and_console(recording: Path) -> Iterator[tuple[Watch, int]]:
     endpoint, watch_endpoint = free_tcp_endpoint(), free_tcp_endpoint()
@@ -153,6 +165,7 @@ def test_console_shows_a_replay_plays_and_pauses_it_and_sends_no_command(
     with sync_api.sync_playwright() as pw:
         browser = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
         page = browser.new_page(viewport={"width": 1200, "height": 900})
+        scene = SceneFrames().attach(page)
         deadline = time.monotonic() + 30.0
         while True:  # the console's web server takes a moment to come up
             try:
@@ -164,6 +177,13 @@ def test_console_shows_a_replay_plays_and_pauses_it_and_sends_no_command(
                 time.sleep(0.3)
         page.get_by_text("REPLAY", exact=False).first.wait_for(timeout=30_000)
         assert page.get_by_text("A recording, not the robot", exact=False).first.is_visible()
+        # The robot and the panel, from the replay's answer to the description query.
+        _wait_page(
+            page, "the robot's bodies", lambda: len(scene.names("/robot/", "FrameMessage")) >= 10
+        )
+        assert scene.names("/robot/", "BoxMessage") and scene.names("/robot/", "CylinderMessage")
+        _wait_page(page, "the panel", lambda: bool(scene.names("/surfaces/", "MeshMessage")))
+        page.get_by_text("Connection: replay paused", exact=False).first.wait_for(timeout=10_000)
         for name in ("E-STOP", "Take control", "Approach", "Enable (hold)"):
             button = page.get_by_role("button", name=name)
             assert button.is_disabled(), f"{name} is enabled during a replay"
@@ -182,6 +202,9 @@ def test_console_shows_a_replay_plays_and_pauses_it_and_sends_no_command(
         assert w.status.paused
         page.get_by_role("button", name="Play").click()
         w.wait("a playing replay", lambda: not w.status.paused and w.status.position > 0.6)
+        _wait_page(  # the states pose the robot
+            page, "robot poses", lambda: bool(scene.names("/robot/", "SetPositionMessage"))
+        )
         page.get_by_role("button", name="Pause").click()
         w.wait("the replay paused", lambda: w.status.paused)
         page.get_by_role("button", name="Play").wait_for(timeout=10_000)
