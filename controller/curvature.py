@@ -7,12 +7,13 @@ perpendicular (A is the surface's shape operator written in the tool's φ_x, φ_
 torque has built up, so it lags the curvature by φ̇*/(K F R); raising K to cut that lag lets the
 F/T noise in. This module learns A from what the tool actually did:
 
-    φ̇* = φ̇_cmd + d/dt (τ / (F R))
+    φ̇* = φ̇ + d/dt (τ / (F R))
 
-(the commanded rate, plus the change of the remaining misalignment that the dome pad of radius R
-pressed with F reports as torque τ = F R (φ* − φ)), by recursive least squares with forgetting,
-regressed on v. Both sides go through the same two-stage low-pass as the torques, so the filter's
-lag cancels. The estimate is a full 2 × 2 map: what a raster's step-over (across a pipe) needs
+(the rate the tool turned, measured from the joint speeds, plus the change of the remaining
+misalignment that the dome pad of radius R pressed with F reports as torque τ = F R (φ* − φ)),
+by recursive least squares with forgetting, regressed on the measured sliding velocity v. Both
+sides go through the same two-stage low-pass as the torques, so the filter's lag cancels.
+The estimate is a full 2 × 2 map: what a raster's step-over (across a pipe) needs
 was learned on the step-overs before it and is kept while the passes (along the pipe) run, since
 least squares moves A only in the directions the tool is moving in.
 
@@ -24,8 +25,8 @@ from __future__ import annotations
 from typing import NamedTuple
 
 # RLS covariance bound: a fresh direction is learned within ~0.1 s of sliding at 0.05 m/s, and
-# P cannot grow beyond it while a direction goes unexcited (a few hundred times its steady value
-# dt / (memory v²) ≈ 0.03, so one noisy sample cannot throw A far).
+# P cannot grow beyond it while a direction goes unexcited (a hundred times its steady value
+# dt / (memory v²) = 0.1 at 0.05 m/s, so one noisy sample cannot throw A far).
 _P_MAX = 10.0
 # Innovations are clipped here (Huber): φ̇* is a derivative of filtered torques, and a stick-slip
 # burst at a reversal or an impact would otherwise be learned as curvature [rad/s].
@@ -69,7 +70,7 @@ def curvature_update(
 ) -> CurvatureState:
     """One tick of the estimator.
 
-    v_x, v_y: tangential velocity commanded this tick [m/s]; w_x, w_y: alignment rate commanded
+    v_x, v_y: the tool's measured tangential velocity [m/s]; w_x, w_y: its measured rotation rate
     [rad/s]; tau_rate_x, tau_rate_y: rate of change of the (two-stage filtered) contact torques
     [N·m/s]; lever: F R [N·m/rad] (≤ 0: no contact, no update); a: the low-pass coefficient of the
     torque filter; forget: the RLS forgetting factor (1 − dt/memory); min_speed: no update below

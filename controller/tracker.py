@@ -40,6 +40,7 @@ _ZERO2 = np.zeros(2)
 _ZERO3 = np.zeros(3)
 _ZERO6 = np.zeros(6)
 _NO_CURVATURE = CurvatureState()
+_NO_DRIFT = BiasObserverState()
 for _a in (_ZERO2, _ZERO3, _ZERO6):
     _a.flags.writeable = False
 
@@ -80,7 +81,7 @@ class SurfaceTracker:
         if not feedbacks:
             raise TareRefused("tare refused: no sensor reading to average")
         samples = [self.tare_sample(state, fb) for fb in feedbacks]
-        self.check_tare_press(state.press_filtered)
+        self.check_tare_press(np.array((state.press_filtered,)))
         return self.with_bias(state, np.mean(samples, axis=0))
 
     def tare_sample(self, state: TrackerState, feedback: Feedback) -> np.ndarray:
@@ -100,27 +101,44 @@ class SurfaceTracker:
             in_contact,
         )
 
-    def check_tare_press(self, mean_press: float) -> None:
-        """Refuses a tare whose readings pressed like a contact: ``mean_press`` is the filtered
-        pressing force averaged over the tare [N] (an average, so that the sensor's noise and
-        its not yet known bias, at most 4 N on a UR5e, cannot pass for a contact).
+    def check_tare_press(self, press: np.ndarray) -> None:
+        """Refuses a tare whose readings pressed like a contact. ``press``: the filtered
+        pressing force of each reading [N], computed with the bias in force before the tare.
+
+        Two signs of a contact: the average above ``contact.contact_force`` (the tool resting on
+        the surface, read with a bias that is already known, or unknown but smaller than that
+        threshold, as a UR5e's ±4 N is against the default 8 N), or readings that stray from
+        their own average by more than it (a touch during the tare; the UR5e's noise after the
+        30 Hz filter strays by ~0.8 N σ).
 
         Raises:
-            TareRefused: above ``contact.contact_force``.
+            TareRefused: either sign.
         """
-        if mean_press > self.params.contact.contact_force:
+        if press.size == 0:
+            return
+        mean = float(press.mean())
+        limit = self.params.contact.contact_force
+        if mean > limit:
             raise TareRefused(
-                f"tare refused: the tool pressed {mean_press:.1f} N on average, as in contact; "
+                f"tare refused: the tool pressed {mean:.1f} N on average, as in contact; "
                 "retract first"
+            )
+        spread = float(np.abs(press - mean).max())
+        if spread > limit:
+            raise TareRefused(
+                f"tare refused: the force changed by {spread:.1f} N during the tare, as in a "
+                "touch; keep the tool free and still"
             )
 
     def with_bias(self, state: TrackerState, bias: np.ndarray) -> TrackerState:
-        """The state with a new F/T bias (6,), the force filter restarted from zero and the
-        drift observer restarted (the drift is counted from a tare)."""
+        """The state with a new F/T bias (6,), the force and torque filters restarted from zero
+        (they hold readings with the old bias) and the drift observer restarted (the drift is
+        counted from a tare)."""
         return replace(
             state,
             bias=np.asarray(bias, dtype=float),
             press_filtered=0.0,
+            torque_xy=(0.0, 0.0, 0.0, 0.0),
             drift=BiasObserverState(),
         )
 
@@ -229,6 +247,9 @@ class SurfaceTracker:
         tool_xy = ramp_vector(state.tool_xy, xy_target, p.tool_acceleration * dt, p.tool_max_speed)
         v_x, v_y = float(tool_xy[0]), float(tool_xy[1])
         curvature = state.curvature
+        measured = None  # the contact point's measured twist, tool frame (the surface is still)
+        if in_contact and (p.alignment.feedforward or self._observe_drift):
+            measured = cfg.J_tool @ np.concatenate((feedback.base_velocity, feedback.qd_arm))
         if in_contact:
             al = p.alignment
             gain = scheduled_gain(math.hypot(v_x, v_y), al)
@@ -238,12 +259,15 @@ class SurfaceTracker:
                 w_x = min(al.max_rate, max(-al.max_rate, w_x + f_x))
                 w_y = min(al.max_rate, max(-al.max_rate, w_y + f_y))
                 pressing = press > p.contact.contact_force
+                # Learned from what the tool did, not what it was told (speed limits, damping,
+                # the odometry correction and the base's slip all sit in between).
+                assert measured is not None
                 curvature = curvature_update(
                     curvature,
-                    v_x,
-                    v_y,
-                    w_x,
-                    w_y,
+                    float(measured[0]),
+                    float(measured[1]),
+                    float(measured[3]),
+                    float(measured[4]),
                     (tau_x - state.torque_xy[2]) / dt,
                     (tau_y - state.torque_xy[3]) / dt,
                     self.robot.tool.pad_radius * press if pressing else 0.0,
@@ -254,16 +278,15 @@ class SurfaceTracker:
                 )
         elif curvature is not _NO_CURVATURE:
             curvature = _NO_CURVATURE  # a new contact may be on another surface
+        if not self._observe_drift and drift is not _NO_DRIFT:
+            drift = _NO_DRIFT  # switched off: an estimate kept would be stale when back on
         if in_contact and self._observe_drift and press > p.contact.contact_force:
-            # The contact point's measured velocity, tool frame (the surface is still).
-            qd = np.concatenate((feedback.base_velocity, feedback.qd_arm))
-            m_x = float(cfg.J_tool[0] @ qd)
-            m_y = float(cfg.J_tool[1] @ qd)
+            assert measured is not None
             drift = observe(
                 drift,
                 cw.wrench_contact,
-                m_x,
-                m_y,
+                float(measured[0]),
+                float(measured[1]),
                 press,
                 lever,
                 self.robot.tool.pad_radius,

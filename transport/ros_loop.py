@@ -7,6 +7,7 @@ import time
 from collections.abc import Callable
 
 from controller.loop import ControlLoop
+from controller.modes import IN_CONTACT, Mode
 from transport.ros_robot import RosRobot
 
 
@@ -28,6 +29,13 @@ class RosControlLoop(ControlLoop):
         if not isinstance(robot, RosRobot):
             super().submit_tare(*args)
             return
+        mode = self.state.modes.mode
+        if mode in IN_CONTACT or mode in (Mode.HOLD, Mode.APPROACH):
+            # Zeroing the UR's sensor now would take the contact force in as its zero.
+            if self.on_event is not None:
+                self.on_event(f"tare refused: the tool is in {mode.value}; retract first", "warn")
+            return
+        self.hold_approach()  # an approach asked for during the zeroing waits as well
 
         def run() -> None:
             ok, message = robot.zero_ftsensor()

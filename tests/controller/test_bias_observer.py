@@ -78,14 +78,23 @@ def test_sliding_one_way_leaves_that_axis_to_friction():
     assert state.b_y == pytest.approx(-0.10, abs=0.04)
 
 
-def test_the_correction_removes_what_the_drift_adds_to_the_torques():
-    s = BiasObserverState(b_x=0.2, b_y=-0.1)
-    c_x, c_y = torque_correction(s, L)
-    rng = np.random.default_rng(1)
-    w = wrench(np.zeros(2), np.zeros(2), np.array((0.2, -0.1)), rng) - wrench(
-        np.zeros(2), np.zeros(2), np.zeros(2), np.random.default_rng(1)
-    )
-    assert (c_x, c_y) == pytest.approx((w[3], w[4]), abs=1e-12)
+def test_the_correction_removes_what_a_force_bias_adds_in_the_wrench_chain():
+    """Against ``controller.wrench.contact_wrench`` itself (the compressed pad's tip)."""
+    from controller.configuration import RobotModel
+    from controller.wrench import IDENTITY, contact_wrench
+
+    tool = RobotModel().tool
+    reading = np.array((0.0, 0.0, -25.0 + 0.0, 0.0, 0.0, 0.0))  # pressing 25 N, tool0 = odom
+    drift = np.array((0.2, -0.1, 0.0, 0.0, 0.0, 0.0))
+    R = np.eye(3)
+    chain = contact_wrench(reading, np.zeros(6), R, IDENTITY, tool)
+    clean = chain.wrench_contact
+    drifted = contact_wrench(reading + drift, np.zeros(6), R, IDENTITY, tool).wrench_contact
+    depth = min(chain.press_force / tool.pad_stiffness, tool.pad_travel)
+    lever = float(tool.contact_tool0[2]) - depth
+    c_x, c_y = torque_correction(BiasObserverState(b_x=0.2, b_y=-0.1), lever)
+    assert (c_x, c_y) == pytest.approx((drifted - clean)[3:5], abs=1e-9)
+    assert abs(c_x) > 0.01 and abs(c_y) > 0.01
 
 
 def test_the_estimate_moves_no_faster_than_its_rate_bound():

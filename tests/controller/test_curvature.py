@@ -85,11 +85,15 @@ def test_a_plane_leaves_the_feedforward_near_zero():
 
 
 def test_no_update_without_contact_or_below_the_minimum_speed():
-    s = CurvatureState()
-    moved = curvature_update(s, 0.05, 0.0, 0.2, 0.0, 0.0, 0.0, 0.0, 0.1, 0.9995, 0.01, 20.0)
-    assert (moved.a11, moved.a21) == (0.0, 0.0)  # lever 0: not pressing
-    slow = curvature_update(s, 0.001, 0.0, 0.2, 0.0, 0.0, 0.0, LEVER, 0.1, 0.9995, 0.01, 20.0)
-    assert (slow.a11, slow.a21) == (0.0, 0.0)
+    def slide(speed: float, lever: float) -> CurvatureState:
+        s = CurvatureState()
+        for _ in range(2000):  # 4 s: the filtered speed long past min_speed
+            s = curvature_update(s, speed, 0.0, 0.2, 0.0, 0.0, 0.0, lever, 0.02, 0.9995, 0.01, 20.0)
+        return s
+
+    assert slide(0.05, LEVER).a11 > 1.0  # the same input, pressing and sliding: learned
+    assert slide(0.05, 0.0).a11 == 0.0  # lever 0: not pressing
+    assert slide(0.005, LEVER).a11 == 0.0  # below min_speed
 
 
 def test_the_estimate_is_bounded():

@@ -82,6 +82,62 @@ def test_a_stop_cancels_an_approach_waiting_for_the_tare(robot):
     assert Mode.APPROACH not in modes
 
 
+def test_an_approach_waiting_for_a_refused_tare_is_dropped(robot):
+    world = SpringPlane(robot, np.array([-1.0, 0.0, 0.0]), gap=-0.003)  # resting: 24 N
+    loop = ControlLoop(SurfaceTracker(ControllerParams(tare_readings=50), robot), world)
+    loop.submit_tare()
+    loop.submit_request(Request.APPROACH)
+    results = [loop.tick() for _ in range(120)]
+    events = [e for r in results for e in r.events]
+    assert "approach dropped: the tare it waited for was refused" in events
+    assert all(r.mode is Mode.IDLE for r in results) and not loop.state.bias.any()
+
+
+def test_a_stop_after_an_approach_in_the_same_tick_drops_it(robot):
+    world = SpringPlane(robot, np.array([-1.0, 0.0, 0.0]))
+    loop = ControlLoop(SurfaceTracker(ControllerParams(tare_readings=20), robot), world)
+    loop.submit_tare()
+    loop.tick()
+    loop.submit_request(Request.APPROACH)
+    loop.submit_request(Request.STOP)
+    modes = [loop.tick().mode for _ in range(60)]
+    assert Mode.APPROACH not in modes
+
+
+def test_a_tare_asked_for_during_a_tare_restarts_it(robot):
+    world = SpringPlane(robot, np.array([-1.0, 0.0, 0.0]))
+    loop = ControlLoop(SurfaceTracker(ControllerParams(tare_readings=30), robot), world)
+    loop.submit_tare()
+    events = [e for _ in range(20) for e in loop.tick().events]
+    loop.submit_tare()
+    events += [e for _ in range(29) for e in loop.tick().events]
+    assert not any(e.startswith("tare: sensor bias captured") for e in events)  # restarted
+    assert any(e.startswith("tare: sensor bias captured over 30") for e in loop.tick().events)
+
+
+def test_a_touch_during_the_tare_refuses_it(robot):
+    world = SpringPlane(robot, np.array([-1.0, 0.0, 0.0]), gap=0.05)
+    read = world.read
+    ticks = {"n": 0}
+
+    def touched():
+        fb = read()
+        ticks["n"] += 1
+        if 20 <= ticks["n"] < 40:  # 20 readings pressed by 15 N along the tool axis
+            push = np.zeros(6)
+            R = robot.configuration(fb.q()).R_odom_flange
+            push[:3] = R.T @ (R[:, 2] * -15.0)
+            return dataclasses.replace(fb, wrench_sensor=fb.wrench_sensor + push)
+        return fb
+
+    world.read = touched  # type: ignore[method-assign]
+    loop = ControlLoop(SurfaceTracker(ControllerParams(tare_readings=100), robot), world)
+    loop.submit_tare()
+    events = [e for _ in range(110) for e in loop.tick().events]
+    assert any(e.startswith("tare refused: the force changed by") for e in events), events
+    assert not loop.state.bias.any()
+
+
 def test_tare_readings_is_validated_by_name():
     from controller.errors import ParameterError
 
