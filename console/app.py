@@ -72,8 +72,10 @@ class ConsoleApp:
         )
         self.link = ControllerLink(robot, connect, config_file=zenoh_config)
         self.server.gui.configure_theme(control_width="large")
-        self.server.initial_camera.position = (2.2, -2.4, 1.8)  # odom [m], robot at the origin
-        self.server.initial_camera.look_at = (0.5, 0.0, 0.7)
+        # Over the operator's shoulder: behind and beside the robot (at the origin, facing +x,
+        # where the scenarios put the work), looking at the tool's side of the surface [m, odom].
+        self.server.initial_camera.position = (-0.7, -1.4, 1.7)
+        self.server.initial_camera.look_at = (1.0, 0.15, 0.9)
         self.controls = Controls(self.server, self.link)
         self.tuning = TuningPanel(self.server, self.link)
         self.replay = ReplayPanel(self.server, self.link, [self.controls, self.tuning])
