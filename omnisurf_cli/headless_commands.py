@@ -119,7 +119,8 @@ def ablate(
     seed: int | None = typer.Option(None, "--seed", help="Disturbance seed (replaces the file's)."),
     set_: list[str] = typer.Option([], "--set", help="Override a key: key=value (TOML value)."),
 ) -> None:
-    """Runs a scenario with and without the paper's base shaping and with W (12); writes
+    """Runs a scenario with and without the paper's base shaping, with W (12), and without
+    the alignment's curvature feed-forward or drift observer; writes
     OUT/ablation.json and prints the table."""
     from sim.ablation import ablate as run_ablation
     from sim.ablation import format_table
