@@ -14,6 +14,10 @@ in its own process, a console-like client in this one, real Zenoh on loopback.
   tick, with no state trip and no decimation in it. Assumption: the bench and the service run on
   one machine, so both stamps are the same CLOCK_MONOTONIC (``time.monotonic`` on Linux); across
   machines the figure would carry the clocks' offset;
+- the same for every command sent (100 Hz: about 6000 a minute instead of 240 changes, so the
+  p99 is not the third-worst of a few hundred), each command that a received state shows as
+  applied (a command superseded before a tick took it, or whose states were all lost, is not
+  counted: ``commands_sent`` − ``every_command_samples``);
 - the achieved state rate; the loop's overruns and tick timing from its status; the session
   recording's drops (the service records as ``omnisurf controller`` does by default, into a
   temporary folder; ``--no-record`` turns it off).
@@ -138,6 +142,7 @@ def _run(
         # Stream at 100 Hz; flip the base v_y between two values every toggle_period.
         values = (0.02, -0.02)
         changes: list[tuple[float, float]] = []  # (put time, new value)
+        sent_stamps: list[float] = []
         seq, k, start = 0, 0, time.monotonic()
         next_toggle = start
         status.clear()
@@ -154,6 +159,7 @@ def _run(
                 (0.0, 0.0), (0.0, values[k % 2], 0.0), stamp=now, seq=seq, console_id=console
             )
             pub.put(codec.encode(msg))
+            sent_stamps.append(now)
             time.sleep(0.01)
         with lock:
             got = list(states)
@@ -174,6 +180,7 @@ def _run(
             if sent > 0.0 and len(change_stamps) and np.min(np.abs(change_stamps - sent)) < 1e-6:
                 applied.setdefault(sent, at)
         applied_ms = np.array([at - sent for sent, at in applied.items()]) * 1e3
+        every_ms = _every_command_ms(np.array(sent_stamps), got)
         span = got[-1][0] - got[0][0] if len(got) > 1 else float("nan")
         last = status[-1] if status else None
         return {
@@ -187,6 +194,11 @@ def _run(
             "command_to_applied_latency_max_ms": _pct(applied_ms, 100),
             "applied_samples": len(applied_ms),
             "applied_changes_missed": len(change_stamps) - len(applied_ms),
+            "every_command_to_applied_p50_ms": _pct(every_ms, 50),
+            "every_command_to_applied_p99_ms": _pct(every_ms, 99),
+            "every_command_to_applied_p999_ms": _pct(every_ms, 99.9),
+            "every_command_samples": len(every_ms),
+            "commands_sent": len(sent_stamps),
             "applied_clock": "CLOCK_MONOTONIC, bench and service on one machine",
             "state_rate_hz": round((len(got) - 1) / span, 1),
             "state_rate_requested_hz": state_rate,
@@ -207,6 +219,23 @@ def _run(
             service.wait(timeout=10)
         except subprocess.TimeoutExpired:
             service.kill()
+
+
+def _every_command_ms(
+    sent: np.ndarray, got: list[tuple[float, float, int, float, float]]
+) -> np.ndarray:
+    """applied − sent [ms] of every command sent that a received state shows as applied."""
+    pairs: dict[float, float] = {}
+    for _, _, _, stamp, applied_at in got:
+        if stamp > 0.0:
+            pairs.setdefault(stamp, applied_at)
+    if not pairs or not len(sent):
+        return np.zeros(0)
+    taken = np.array(sorted(pairs))
+    applied = np.array([pairs[s] for s in taken])
+    i = np.clip(np.searchsorted(taken, sent - 1e-6), 0, len(taken) - 1)
+    seen = np.abs(taken[i] - sent) < 1e-6  # stamps travel as sec + nanosec
+    return (applied[i[seen]] - sent[seen]) * 1e3
 
 
 def _pct(x_ms: np.ndarray, q: float) -> float | None:
