@@ -83,7 +83,6 @@ class _Plot:
         title: str,
         series: tuple[uplot.Series, ...],
         values: Callable[[Any], Sequence[float]],
-        y_range: tuple[float, float] | None = None,
     ) -> None:
         self._values = values
         self._last_tick = -1
@@ -93,12 +92,7 @@ class _Plot:
             data=self._empty,
             series=(uplot.Series(label="t [s]"), *series),
             title=title,
-            scales={
-                "x": uplot.Scale(time=False),
-                "y": uplot.Scale(auto=True)
-                if y_range is None
-                else uplot.Scale(auto=False, range=y_range),
-            },
+            scales={"x": uplot.Scale(time=False), "y": uplot.Scale(auto=True)},
             aspect=1.6,
         )
 
@@ -156,7 +150,6 @@ class BaseVelocityPlot(_Plot):
                 s.base_command.linear.x,
                 s.base_command.linear.y,
             ),
-            y_range=(-0.35, 0.35),  # the base's saturation is 0.3 m/s: zero reads as zero
         )
 
 
