@@ -1,6 +1,7 @@
 """The console's live 3-D scene: the robot drawn from the controller's MJCF, the contact
-frame, the tool axis, the contact-force arrow and the trace of recent contact points coloured by
-force.
+frame, the tool axis, the contact-force arrow, the surface normal as the controller estimates it,
+the operator's base command as an arrow at the base, and the trace of recent contact points
+coloured by force.
 
 All poses come from the ControllerState (joint positions, contact pose, contact wrench); the
 geometry from the RobotDescription's MJCF, parsed by ``console.mjcf``; the scenario's surfaces
@@ -10,6 +11,7 @@ from its scenario TOML, parsed by ``console.surfaces``.
 from __future__ import annotations
 
 import logging
+import math
 from collections import deque
 from typing import Any
 
@@ -22,6 +24,10 @@ log = logging.getLogger(__name__)
 
 TRACE_POINTS = 600  # contact points kept in the trace
 FORCE_SCALE = 0.005  # arrow length per newton [m/N]
+NORMAL_LENGTH = 0.12  # length of the estimated surface-normal arrow [m]
+NORMAL_OFFSET = 0.08  # drawn this far beside the contact point (the tool hides it otherwise) [m]
+BASE_ARROW_SECONDS = 2.0  # the operator's base command drawn as where it goes in this time [s]
+BASE_ARROW_HEIGHT = 0.08  # above the floor [m]
 TOOL_AXIS_LENGTH = 0.25  # drawn length of the tool axis behind the contact point [m]
 SURFACE_COLOR = (170, 180, 195)
 
@@ -72,6 +78,22 @@ class SceneView:
         )
         self.trace = scene.add_point_cloud(
             "/trace", np.zeros((1, 3)), np.zeros((1, 3), dtype=np.uint8), point_size=0.008
+        )
+        self.normal = scene.add_arrows(
+            "/surface_normal",
+            np.zeros((1, 2, 3)),
+            (40, 160, 60),
+            shaft_radius=0.004,
+            head_radius=0.01,
+            head_length=0.02,
+        )
+        self.base_command = scene.add_arrows(
+            "/operator_base_command",
+            np.zeros((1, 2, 3)),
+            (30, 110, 220),
+            shaft_radius=0.01,
+            head_radius=0.025,
+            head_length=0.05,
         )
 
     def set_robot(self, mjcf_text: str) -> None:
@@ -167,7 +189,42 @@ class SceneView:
         f = state.wrench_contact.force
         f_world = R @ np.array([f.x, f.y, f.z])
         self.force.points = np.array([[pos, pos + FORCE_SCALE * f_world]])
+        foot = pos + NORMAL_OFFSET * R[:, 1]
+        self.normal.points = np.array([[foot, foot + NORMAL_LENGTH * estimated_normal(state, R)]])
+        self.base_command.points = base_command_arrow(state)
         self._trace.append((pos[0], pos[1], pos[2], float(state.press_force)))
         data = np.array(self._trace)
         self.trace.points = data[:, :3].astype(np.float32)
         self.trace.colors = force_colors(data[:, 3], float(state.force_setpoint))
+
+
+def estimated_normal(state: Any, R_contact: np.ndarray) -> np.ndarray:
+    """The surface normal as the controller estimates it (odom, unit, pointing out of the
+    surface): the tool axis turned by the estimated tilt about the axis of the contact torques,
+    the way eq. (8) would turn the tool (``controller.alignment``); −z of the tool when there
+    is no torque or no contact."""
+    t = state.wrench_contact.torque
+    axis = np.array([t.x, t.y, 0.0])
+    norm = float(np.linalg.norm(axis))
+    tilt = float(state.tilt_estimate)
+    z = np.array([0.0, 0.0, 1.0])
+    if norm > 1e-9 and math.isfinite(tilt) and tilt > 0.0:
+        k = axis / norm
+        # Rodrigues: z turned by the tilt about k (k ⟂ z).
+        z = z * math.cos(tilt) + np.cross(k, z) * math.sin(tilt)
+    return -(R_contact @ z)
+
+
+def base_command_arrow(state: Any) -> np.ndarray:
+    """The operator's base command as an arrow (1, 2, 3) in odom from the base: where the
+    base would be after ``BASE_ARROW_SECONDS`` at that velocity (zero-length when still)."""
+    q = state.joint_positions
+    if len(q) < 3:
+        return np.zeros((1, 2, 3))
+    x, y, yaw = float(q[0]), float(q[1]), float(q[2])
+    v = state.operator_base_command.linear
+    c, s = math.cos(yaw), math.sin(yaw)
+    dx = (c * v.x - s * v.y) * BASE_ARROW_SECONDS
+    dy = (s * v.x + c * v.y) * BASE_ARROW_SECONDS
+    start = np.array([x, y, BASE_ARROW_HEIGHT])
+    return np.array([[start, start + np.array([dx, dy, 0.0])]])
