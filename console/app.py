@@ -28,6 +28,7 @@ from console.plot import ConsolePlots
 from console.replay_panel import ReplayPanel
 from console.security import secure_viser_server
 from console.trace_plot import TracePlot
+from console.trajectory_panel import TrajectoryPanel
 from console.tuning import TuningPanel
 from console.view import SceneView
 
@@ -77,8 +78,13 @@ class ConsoleApp:
         self.server.initial_camera.position = (-0.7, -1.4, 1.7)
         self.server.initial_camera.look_at = (1.0, 0.15, 0.9)
         self.controls = Controls(self.server, self.link)
+        # Right below the Mode folder: the path its Teleop/Auto button starts.
+        order = self.controls.mode_folder.order + 0.5
+        self.trajectory = TrajectoryPanel(self.server, self.link, order=order)
+        self.controls.trajectory = self.trajectory
         self.tuning = TuningPanel(self.server, self.link)
-        self.replay = ReplayPanel(self.server, self.link, [self.controls, self.tuning])
+        operator_controls = [self.controls, self.trajectory, self.tuning]
+        self.replay = ReplayPanel(self.server, self.link, operator_controls)
         self.plot = ConsolePlots(self.server)
         self.view = SceneView(self.server)
         self.dexterity = DexterityView(self.server)

@@ -15,12 +15,13 @@ import logging
 import threading
 import time
 from collections.abc import Callable
-from typing import Any, TypedDict
+from typing import Any
 
 import viser
 
 from console.flags import FlagHysteresis
 from console.link import ControllerLink
+from console.trajectory_panel import TrajectoryPanel
 
 log = logging.getLogger(__name__)
 
@@ -29,18 +30,6 @@ RELEASE_AFTER = 0.2  # no hold callback for this long counts as released [s]
 TOOL_MAX = 0.1  # tool speed slider range [m/s]
 BASE_MAX = 0.2  # base speed slider range [m/s]
 YAW_MAX = 0.3  # yaw rate slider range [rad/s]
-
-
-class RasterParams(TypedDict):
-    """``ControllerLink.send_raster`` arguments ([m], [m], count, [m/s])."""
-
-    width: float
-    step_over: float
-    passes: int
-    speed: float
-
-
-RASTER: RasterParams = {"width": 0.3, "step_over": 0.03, "passes": 8, "speed": 0.05}
 
 
 class Controls:
@@ -58,11 +47,13 @@ class Controls:
         self._last_hold: float | None = None
         self.flag_filter = FlagHysteresis(on_after=0.1, off_after=0.5)  # status flags, debounced
         self.status_lines: list[Callable[[], str]] = []  # more status lines, e.g. coverage
+        self.trajectory: TrajectoryPanel | None = None  # what Teleop/Auto starts (console.app)
         gui = server.gui
         self.estop = gui.add_button("E-STOP", color="red", icon=viser.Icon.ALERT_OCTAGON)
         self.connection = gui.add_markdown("**Connection:** starting")
         self.lease_button = gui.add_button("Take control", color="blue")
-        with gui.add_folder("Mode"):
+        self.mode_folder = gui.add_folder("Mode")
+        with self.mode_folder:
             self.tare = gui.add_button("Tare F/T")
             self.approach = gui.add_button("Approach")
             self.retract = gui.add_button("Retract")
@@ -117,12 +108,18 @@ class Controls:
         if state is not None and state.mode == "auto":
             self._mode("teleop")
             return
-        seen = self.link.event_count
-        self.link.send_raster(**RASTER)
+        if self.trajectory is None:
+            self.last_result = "auto: no trajectory panel"
+            return
         # The trajectory put and the mode query travel at different priorities: a mode query
-        # that overtook the put would be refused for want of a trajectory.
-        self.link.wait_event("trajectory set", seen, timeout=1.0)
+        # that overtook the put would be refused for want of a trajectory, or start the one
+        # set before. So auto is asked for only once the controller said it set this one.
+        if refused := self.trajectory.send():
+            self.last_result = f"auto: not asked: {refused}"
+            return
+        seen = self.link.event_count
         self._mode("auto")
+        self.trajectory.await_start(seen)
 
     def _on_hold(self) -> None:
         with self._hold_lock:

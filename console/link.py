@@ -182,13 +182,23 @@ class ControllerLink:
     def wait_event(self, text: str, after: int, timeout: float = 1.0) -> bool:
         """Waits until an event holding ``text`` arrives after the ``after``-th event (a value
         of ``event_count``); True if it did within ``timeout`` [s]."""
+        return self.first_event(lambda e: text in e, after, timeout) is not None
+
+    def first_event(
+        self, match: Callable[[str], bool], after: int, timeout: float = 1.0
+    ) -> str | None:
+        """The first event (``[level] text``) after the ``after``-th one (a value of
+        ``event_count``) that ``match`` accepts, waiting up to ``timeout`` [s]; None if none
+        came."""
         deadline = time.monotonic() + timeout
         while True:
             new = min(self.event_count - after, len(self.events))
-            if new > 0 and any(text in e for e in list(self.events)[-new:]):
-                return True
+            if new > 0:
+                found = next((e for e in list(self.events)[-new:] if match(e)), None)
+                if found is not None:
+                    return found
             if time.monotonic() >= deadline:
-                return False
+                return None
             time.sleep(0.01)
 
     # --- commands -----------------------------------------------------------------------------
@@ -251,23 +261,30 @@ class ControllerLink:
         passes: int = 8,
         speed: float = 0.05,
         start_direction: str = "+x",
-    ) -> None:
+    ) -> bool:
         """Puts a raster TrajectoryRequest for automatic mode ([m], [m], count, [m/s])."""
-        if self.commands_off:
-            return
-        msg = msg_class(t.TRAJECTORY_REQUEST)(
-            header=header(time.monotonic()),
-            seq=self._next_seq(),
-            kind="raster",
-            width=float(width),
-            step_over=float(step_over),
-            passes=int(passes),
-            speed=float(speed),
+        return self.send_trajectory(
+            "raster",
+            speed,
+            width=width,
+            step_over=step_over,
+            passes=passes,
             start_direction=start_direction,
-            pitch=0.0,
-            outer_radius=0.0,
-            direction="",
+        )
+
+    def send_trajectory(self, kind: str, speed: float, **fields: Any) -> bool:
+        """Puts a TrajectoryRequest for automatic mode (``trajectory_request``); True when it
+        left, False when commands are off or the session is not open. The controller answers
+        with an event: ``trajectory set by console ...`` or ``trajectory refused: ...``."""
+        if self.commands_off or self._session is None:
+            return False
+        msg = trajectory_request(
+            kind,
+            speed,
+            stamp=time.monotonic(),
+            seq=self._next_seq(),
             console_id=self.console_id,
+            **fields,
         )
         self._session.put(
             keys.trajectory(self.robot),
@@ -276,6 +293,7 @@ class ControllerLink:
             **qos.TRAJECTORY.put_options(),
         )
         self._last_sent = time.monotonic()
+        return True
 
     # --- internals ----------------------------------------------------------------------------
 
@@ -358,3 +376,42 @@ class ControllerLink:
         while not self._stop.wait(PING_PERIOD):
             if self.connection() == CONNECTED:
                 self.ping()
+
+
+TRAJECTORY_FIELDS: dict[str, Any] = {  # a TrajectoryRequest's kind-specific fields, unused: zero
+    "width": 0.0,
+    "step_over": 0.0,
+    "passes": 0,
+    "start_direction": "",
+    "pitch": 0.0,
+    "outer_radius": 0.0,
+    "direction": "",
+}
+
+
+def trajectory_request(
+    kind: str, speed: float, *, stamp: float, seq: int, console_id: str, **fields: Any
+) -> Any:
+    """A ``TrajectoryRequest``: ``kind`` raster or spiral, ``speed`` [m/s], and that kind's
+    fields (raster: ``width`` [m], ``step_over`` [m], ``passes``, ``start_direction``; spiral:
+    ``pitch`` [m], ``outer_radius`` [m], ``direction``); the others are zero or empty. The
+    controller checks the ranges.
+
+    Raises:
+        TypeError: a field the message does not have.
+    """
+    unknown = sorted(set(fields) - set(TRAJECTORY_FIELDS))
+    if unknown:
+        raise TypeError(f"trajectory fields {unknown}: allowed {sorted(TRAJECTORY_FIELDS)}")
+    values = {
+        name: type(default)(fields.get(name, default))
+        for name, default in TRAJECTORY_FIELDS.items()
+    }
+    return msg_class(t.TRAJECTORY_REQUEST)(
+        header=header(stamp),
+        seq=int(seq),
+        kind=kind,
+        speed=float(speed),
+        console_id=console_id,
+        **values,
+    )
