@@ -7,8 +7,9 @@ base pose in ``joint_positions``; the manipulability warning threshold from the 
 parameters (``manipulability_warn``).
 
 Gauges (0-100): manipulability on a log scale from the warning threshold (0) to
-``MANIPULABILITY_FULL`` (100); reach margin against ``REACH_FULL``; joint-limit margin against
-``JOINT_FULL``. Red below 25, yellow below 50, green above.
+``MANIPULABILITY_FULL`` (100), or to ``FULL_OVER_WARN`` times the threshold when that is more
+(the threshold may be set anywhere in (0, 1)); reach margin against ``REACH_FULL``; joint-limit
+margin against ``JOINT_FULL``. Red below 25, yellow below 50, green above.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ import viser
 
 MANIPULABILITY_FULL = 0.1  # |det J_arm| near the UR5e's best (a sampled maximum is ~0.11)
 MANIPULABILITY_WARN = 0.004  # default of the controller's manipulability_warn
+FULL_OVER_WARN = 2.0  # the full gauge is at least this many times the warning threshold
 REACH_FULL = 0.3  # reach margin shown as a full gauge [m]
 JOINT_FULL = 1.0  # joint-limit margin shown as a full gauge [rad]
 ARROW_LENGTH = 0.6  # arrow length at magnitude 1 [m]
@@ -31,13 +33,14 @@ GaugeColor = Literal["gray", "red", "yellow", "green"]
 
 
 def manipulability_gauge(m: float, warn: float = MANIPULABILITY_WARN) -> float:
-    """0 at (or below) the warning threshold, 100 at ``MANIPULABILITY_FULL``, log in between;
-    NaN stays NaN (stopped)."""
+    """0 at (or below) the warning threshold, 100 at ``MANIPULABILITY_FULL`` (or at
+    ``FULL_OVER_WARN × warn`` when that is more), log in between; NaN stays NaN (stopped)."""
     if not math.isfinite(m):
         return math.nan
-    if m <= warn:
+    if not warn > 0.0 or m <= warn:
         return 0.0
-    return 100.0 * min(1.0, math.log(m / warn) / math.log(MANIPULABILITY_FULL / warn))
+    full = max(MANIPULABILITY_FULL, FULL_OVER_WARN * warn)  # log(full / warn) >= log 2 > 0
+    return 100.0 * min(1.0, max(0.0, math.log(m / warn) / math.log(full / warn)))
 
 
 def margin_gauge(margin: float, full: float) -> float:

@@ -60,3 +60,14 @@ def test_suggestion_arrow_starts_at_the_base_and_turns_with_its_yaw():
     assert np.allclose(end - start, [0.0, 0.3, 0.0])  # base_link +x is odom +y; 0.6 m × 0.5
     state.dexterity_magnitude = 0.0
     assert suggestion_arrow(state) is None
+
+
+@pytest.mark.parametrize("warn", [0.05, 0.1, 0.15, 0.5, 0.99])
+def test_manipulability_gauge_stays_within_0_and_100_for_every_allowed_warning(warn):
+    """``manipulability_warn`` may be anything in (0, 1): at or above MANIPULABILITY_FULL the log
+    scale has no span, and the gauge must neither divide by zero nor go negative."""
+    for m in (0.0, 0.5 * warn, warn, 0.09, 0.1, 0.11, 1.01 * warn, 0.5, 1.0):
+        value = manipulability_gauge(m, warn=warn)
+        assert 0.0 <= value <= 100.0, (m, warn, value)
+    assert manipulability_gauge(0.5 * warn, warn=warn) == 0.0
+    assert manipulability_gauge(1.01 * warn, warn=warn) > 0.0  # above the warning: not empty
