@@ -96,8 +96,11 @@ class ConsoleApp:
 
     def run(self, stop: threading.Event) -> None:
         """Opens the link and updates the GUI until ``stop`` is set; closes everything."""
+        # The GUI is live already: nothing leaves until the replay panel has asked whether a
+        # replay is shown (it turns commands back on when none answers).
+        self.link.commands_off = "checking whether a replay is shown"
         self.link.open()
-        self.replay.open()  # before any command can leave: a replay turns them off
+        self.replay.open()
         next_plot = next_status = next_description = next_coverage = 0.0
         next_scene = time.monotonic()
         try:

@@ -92,6 +92,9 @@ class ReplayPanel:
         reply = self._client.send("status", timeout=timeout)
         if reply.status is not None:
             self._observe(reply.status)
+        with self._lock:
+            if self.status is None:  # no replay answered: commands may go (see ConsoleApp.run)
+                self.link.commands_off = ""
 
     def close(self) -> None:
         """Undeclares the status subscriber."""
@@ -109,9 +112,11 @@ class ReplayPanel:
         now = time.monotonic() if now is None else now
         with self._lock:
             status, arrival = self.status, self._arrival
-        fresh = status is not None and arrival is not None and now - arrival < STALE_AFTER
-        if fresh != self.active:
-            self._set_active(fresh)
+            fresh = status is not None and arrival is not None and now - arrival < STALE_AFTER
+            if fresh != self.active:
+                # Under the lock: a status arriving meanwhile (Zenoh thread) cannot be undone
+                # by this turning commands back on.
+                self._set_active(fresh)
         if not fresh:
             return
         state = "ended" if status.ended else "paused" if status.paused else "playing"
@@ -172,8 +177,9 @@ class ReplayPanel:
                 self._point = point
                 self.status = status
                 self._arrival = time.monotonic()
-        # At once, on this (Zenoh) thread: no command may leave before the GUI loop runs.
-        self.link.commands_off = COMMANDS_OFF
+                # At once, on this (Zenoh) thread: no command may leave before the GUI loop
+                # runs.
+                self.link.commands_off = COMMANDS_OFF
 
     def _set_active(self, active: bool) -> None:
         self.active = active

@@ -1,0 +1,38 @@
+"""Before a console knows whether a replay is shown, nothing leaves on the command keys; with no
+replay answering, commands come back on."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import pytest
+import viser
+
+from console.link import ControllerLink
+from console.replay_panel import ReplayPanel
+from transport.session import free_tcp_endpoint
+
+ROBOT = "replaystart"
+
+
+@pytest.fixture
+def server() -> Iterator[viser.ViserServer]:
+    s = viser.ViserServer(host="127.0.0.1", port=int(free_tcp_endpoint().rsplit(":", 1)[1]))
+    yield s
+    s.stop()
+
+
+def test_commands_stay_off_until_the_replay_check_and_come_back_without_a_replay(server):
+    link = ControllerLink(ROBOT, [free_tcp_endpoint()])  # nothing listens there: no replay
+    panel = ReplayPanel(server, link, [])
+    link.commands_off = "checking whether a replay is shown"  # as ConsoleApp.run does
+    link.open()
+    try:
+        reply = link.mode("approach")  # a click in the window between open and the check
+        assert not reply.ok and reply.reason == "checking whether a replay is shown"
+        panel.open(timeout=0.3)
+        assert link.commands_off == ""
+        assert not panel.active
+    finally:
+        panel.close()
+        link.close()
