@@ -93,6 +93,7 @@ def plot(
     measured data otherwise (the figures that need the truth are null)."""
     import json
 
+    from transport.recording_reader import has_footer, killed_note
     from transport.recording_run import load_recorded_run, write_recorded_outputs
 
     try:
@@ -100,6 +101,8 @@ def plot(
     except (OSError, ValueError) as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(2) from None
+    if not has_footer(file):
+        typer.echo(killed_note(file), err=True)
     metrics = write_recorded_outputs(run_, out)
     typer.echo(json.dumps(metrics, indent=2))
     if not run_.has_truth:
@@ -149,9 +152,13 @@ def recording_info_command(
     """Prints a recording's duration, channels (counts, rates) and metadata."""
     import json
 
-    from transport.recording_reader import format_info, recording_info
+    from transport.recording_reader import RecordingError, format_info, recording_info
 
-    info = recording_info(file)
+    try:
+        info = recording_info(file)
+    except (OSError, RecordingError) as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2) from None
     typer.echo(json.dumps(info, indent=2) if as_json else format_info(info))
 
 
@@ -164,9 +171,16 @@ def recording_export_command(
     """Writes one CSV per channel into DIR: log_time_s, then the flattened fields (nested with
     '.', arrays as name[i])."""
     from transport.recording_export import export_csv, stderr_progress
+    from transport.recording_reader import RecordingError, has_footer, killed_note
 
-    exports = export_csv(file, csv_dir, topics=topic or None, progress=stderr_progress())
+    try:
+        exports = export_csv(file, csv_dir, topics=topic or None, progress=stderr_progress())
+    except (OSError, RecordingError) as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2) from None
     typer.echo("", err=True)
+    if not has_footer(file):
+        typer.echo(killed_note(file), err=True)
     for ex in exports:
         typer.echo(f"{ex.path}  {ex.topic}  {ex.rows} rows, {len(ex.columns)} columns")
 
@@ -208,6 +222,7 @@ def replay_command(
     import signal
 
     from transport.errors import TransportError
+    from transport.recording_reader import killed_note
     from transport.replay import Replayer, format_stats
     from transport.replay_control import ReplayControlServer
     from transport.replay_description import DescriptionServer, recorded_description
@@ -233,6 +248,8 @@ def replay_command(
             hold=hold,
         )
         server = ReplayControlServer(session, robot, replayer)
+        if not replayer.info["complete"]:
+            typer.echo(f"replay: {killed_note(file)}", err=True)
         recorded = recorded_description(replayer.info)
         for note in recorded.notes:
             typer.echo(f"replay: {note}", err=True)

@@ -23,6 +23,8 @@ from typing import Any
 
 from mcap.reader import NonSeekingReader, make_reader
 
+from transport.recording_reader import check_recording
+
 Progress = Callable[[int, int], None]
 """``progress(done, total)``: messages exported so far and in the file (0 when unknown)."""
 
@@ -80,10 +82,15 @@ def csv_name(topic: str) -> str:
 def iter_decoded(path: str | Path) -> Iterator[tuple[str, str, int, Any]]:
     """``(topic, type, log_time_ns, decoded message)`` of every message, in log-time order.
 
-    A file without its footer (the recorder was killed) is read front to back up to its last
-    complete record.
+    A file without its footer (the recorder was killed) is read front to back, in the order the
+    recorder wrote, up to its last complete record.
+
+    Raises:
+        RecordingError: not an MCAP file.
     """
     from mcap_ros2.decoder import DecoderFactory
+
+    check_recording(path)
 
     factories = [DecoderFactory()]
     with Path(path).open("rb") as f:
@@ -95,7 +102,8 @@ def iter_decoded(path: str | Path) -> Iterator[tuple[str, str, int, Any]]:
         except Exception:
             f.seek(0)
             reader = NonSeekingReader(f, decoder_factories=factories)
-            items = reader.iter_decoded_messages()
+            # log_time_order=False: sorting would buffer the whole file and meet the cut tail
+            items = reader.iter_decoded_messages(log_time_order=False)
         try:
             for schema, channel, message, decoded in items:
                 yield channel.topic, schema.name if schema else "", message.log_time, decoded

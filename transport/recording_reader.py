@@ -9,6 +9,45 @@ from typing import Any
 from mcap.reader import NonSeekingReader, make_reader
 from mcap.stream_reader import StreamReader
 
+MAGIC = b"\x89MCAP0\r\n"
+_HEADER_OPCODE = 0x01
+REPAIR_HINT = "run `omnisurf recording repair` on it to recover what it holds"
+
+
+class RecordingError(ValueError):
+    """A file is not an MCAP recording (bad magic or no Header record)."""
+
+
+def check_recording(path: str | Path) -> None:
+    """Refuses a file that does not start as an MCAP file does (magic, then a Header record).
+
+    Raises:
+        RecordingError: what the file starts with instead.
+        OSError: the file cannot be read.
+    """
+    with Path(path).open("rb") as f:
+        head = f.read(len(MAGIC) + 1)
+    if head[: len(MAGIC)] != MAGIC:
+        raise RecordingError(
+            f"{path}: not an MCAP recording (starts with {head[:8]!r}, not the MCAP magic)"
+        )
+    if len(head) <= len(MAGIC) or head[len(MAGIC)] != _HEADER_OPCODE:
+        raise RecordingError(f"{path}: not an MCAP recording (no Header record after the magic)")
+
+
+def has_footer(path: str | Path) -> bool:
+    """Whether the file ends with its summary and footer (False: the writer was killed)."""
+    try:
+        with Path(path).open("rb") as f:
+            return make_reader(f).get_summary() is not None
+    except Exception:
+        return False
+
+
+def killed_note(path: str | Path) -> str:
+    """The note the tools print when reading a file without its footer."""
+    return f"{path}: no footer (its writer was killed): read up to the cut; {REPAIR_HINT}"
+
 
 def recording_info(path: str | Path) -> dict[str, Any]:
     """A summary of a recording: duration, channels with counts and rates, metadata.
@@ -16,12 +55,16 @@ def recording_info(path: str | Path) -> dict[str, Any]:
     Reads the summary section when the file has one; a file without its footer (the process was
     killed) is scanned with ``StreamReader`` instead (``complete`` is then False).
 
+    Raises:
+        RecordingError: not an MCAP file.
+
     Returns:
         ``{"path", "complete", "profile", "start_ns", "end_ns", "duration_s", "message_count",
         "channels": [{"topic", "type", "encoding", "count", "rate_hz"}], "metadata": {name:
         {key: value}}, "attachments": [name]}``; a rate is count / duration [Hz].
     """
     path = Path(path)
+    check_recording(path)
     try:
         info = _from_summary(path)
     except Exception:  # no footer / summary: recover what is complete
@@ -40,9 +83,13 @@ def iter_messages(
 ) -> Iterator[tuple[str, str, int, bytes]]:
     """``(topic, type, log_time_ns, data)`` of ``topics`` in log-time order, from ``start_ns``.
 
-    A file without its footer (the recorder was killed) is read in file order up to its last
-    complete chunk.
+    A file without its footer (the recorder was killed) is read in file order (which is the
+    order the recorder wrote) up to its last complete chunk.
+
+    Raises:
+        RecordingError: not an MCAP file.
     """
+    check_recording(path)
     with Path(path).open("rb") as f:
         try:
             reader: Any = make_reader(f)
@@ -53,7 +100,8 @@ def iter_messages(
         except Exception:
             f.seek(0)
             reader = NonSeekingReader(f)
-            items = reader.iter_messages(list(topics))
+            # log_time_order=False: sorting would buffer the whole file and meet the cut tail
+            items = reader.iter_messages(list(topics), log_time_order=False)
         try:
             for schema, channel, message in items:
                 if start_ns is not None and message.log_time < start_ns:

@@ -7,9 +7,11 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from mcap.records import Attachment, Channel, Message, Metadata, Schema
+from mcap.records import Attachment, Channel, DataEnd, Footer, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
+
+from transport.recording_reader import check_recording
 
 
 def repair_recording(src: str | Path, dst: str | Path) -> dict[str, Any]:
@@ -18,10 +20,15 @@ def repair_recording(src: str | Path, dst: str | Path) -> dict[str, Any]:
     Returns:
         What was recovered: messages, channels, schemas, metadata, attachments, and whether the
         source ended cleanly (``truncated`` False means it had its footer and nothing was lost).
+
+    Raises:
+        RecordingError: ``src`` is not an MCAP file (nothing is written).
+        ValueError: ``dst`` is ``src``.
     """
     src, dst = Path(src), Path(dst)
     if src.resolve() == dst.resolve():
         raise ValueError(f"repair writes a new file: output {dst} must differ from the input")
+    check_recording(src)
     counts = {"messages": 0, "channels": 0, "schemas": 0, "metadata": 0, "attachments": 0}
     truncated = False
     schema_ids: dict[int, int] = {}
@@ -43,12 +50,18 @@ def repair_recording(src: str | Path, dst: str | Path) -> dict[str, Any]:
                 profile = getattr(record, "profile", profile)
                 writer.start(profile=profile, library="omnisurf recording repair")
                 started = True
+            if isinstance(record, DataEnd | Footer):
+                break  # the summary section repeats the schemas and channels: not data
             if isinstance(record, Schema):
+                if record.id in schema_ids:
+                    continue  # a record repeated (as the summary section does)
                 schema_ids[record.id] = writer.register_schema(
                     record.name, record.encoding, record.data
                 )
                 counts["schemas"] += 1
             elif isinstance(record, Channel):
+                if record.id in channel_ids:
+                    continue
                 channel_ids[record.id] = writer.register_channel(
                     record.topic,
                     record.message_encoding,
@@ -70,7 +83,7 @@ def repair_recording(src: str | Path, dst: str | Path) -> dict[str, Any]:
                 counts["metadata"] += 1
             elif isinstance(record, Attachment):
                 writer.add_attachment(
-                    record.log_time, record.create_time, record.name, record.media_type,
+                    record.create_time, record.log_time, record.name, record.media_type,
                     record.data,
                 )  # fmt: skip
                 counts["attachments"] += 1
