@@ -6,6 +6,11 @@ parameters last read (``admittance.mass = 1.2``, ``weights = "shared_base"``, ..
 controller checks the whole change and accepts or refuses it all (it needs this console to
 hold the lease). The panel shows ``accepted`` or the controller's reason, and after an accepted
 change reads the description again so the inputs show what is in force.
+
+While a replay is shown the panel is locked: its inputs stay disabled even when the parameters
+arrive (or are read again) meanwhile, and are enabled once the replay is gone. The replay panel
+(``console.replay_panel``) disables every input among the panel's attributes; one of them is the
+panel's ``lock`` (a ``LockSwitch``), so that the panel knows.
 """
 
 from __future__ import annotations
@@ -14,6 +19,7 @@ import logging
 import threading
 import time
 import tomllib
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -99,6 +105,34 @@ def send_parameters(
     )
 
 
+class LockSwitch:
+    """Looks like a viser input (``value``, ``disabled``) to whoever disables a panel's inputs:
+    ``disabled = True`` locks the panel, ``False`` unlocks it.
+
+    Args:
+        on_change: called with the new locked state when it changes.
+    """
+
+    def __init__(self, on_change: Callable[[bool], None]) -> None:
+        self._on_change = on_change
+        self._locked = False
+
+    @property
+    def value(self) -> bool:
+        """Locked."""
+        return self._locked
+
+    @property
+    def disabled(self) -> bool:
+        return self._locked
+
+    @disabled.setter
+    def disabled(self, locked: bool) -> None:
+        if bool(locked) != self._locked:
+            self._locked = bool(locked)
+            self._on_change(self._locked)
+
+
 class TuningPanel:
     """The "Tuning" folder of one viser server.
 
@@ -112,6 +146,7 @@ class TuningPanel:
         self.params: dict[str, Any] | None = None  # the parameters last read
         self.result = ""
         self._lock = threading.Lock()  # one apply at a time
+        self.lock = LockSwitch(self._on_lock)  # held while a replay is shown
         gui = server.gui
         with gui.add_folder("Tuning", expand_by_default=False):
             self.inputs = [gui.add_number(f.label, 0.0, step=f.step, disabled=True) for f in FIELDS]
@@ -144,12 +179,16 @@ class TuningPanel:
         self.params = params
         for handle, value in zip(self.inputs, values, strict=True):
             handle.value = value  # type: ignore[misc]  # viser 1.1's stub: setter exists at run time
-            handle.disabled = False
         self.weights.value = weights_option(params.get(WEIGHTS_KEY))  # type: ignore[misc]
-        self.weights.disabled = False
-        self.apply_button.disabled = False
+        self._enable(not self.locked)
         if not self.result:
             self._show("parameters as in force")
+
+    @property
+    def locked(self) -> bool:
+        """The inputs must stay disabled: a replay is shown (the lock is held, or the link
+        already refuses commands before the replay panel's first update)."""
+        return self.lock.disabled or bool(self.link.commands_off)
 
     def changes(self) -> dict[str, Any]:
         """The dotted-key overrides whose panel value differs from the parameters last read."""
@@ -191,6 +230,17 @@ class TuningPanel:
                 self._show(f"**refused:** {reply.reason}")
             log.info("console tuning: %s -> %s", said, "accepted" if reply.ok else reply.reason)
             return reply
+
+    def _on_lock(self, locked: bool) -> None:
+        if locked:
+            self._enable(False)
+        elif self.params is not None and not self.link.commands_off:
+            self._enable(True)
+
+    def _enable(self, enabled: bool) -> None:
+        for handle in (*self.inputs, self.weights, self.apply_button):
+            if handle.disabled == enabled:
+                handle.disabled = not enabled
 
     def _show(self, text: str) -> None:
         self.result = text
