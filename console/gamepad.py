@@ -6,7 +6,14 @@ thread and keeps the newest value of every axis (-1 ... 1) and button. ``Gamepad
 that into the same command the GUI sliders give: tool x, y [m/s], base v_x, v_y [m/s], yaw rate
 [rad/s], and the deadman. ``GamepadDriver`` streams it while the deadman button is held (one
 OperatorCommand per call, at the app's rate), puts a single ``enable = False`` command when the
-deadman is released or the device goes away, and sends an E-stop on its button's press.
+deadman is released, the device goes away or the reader stops, and sends an E-stop on its
+button's press.
+
+The deadman counts on its press only: held when the console starts, or while commands are off
+(``link.commands_off``, a replay is shown) and still held when they come back, it streams nothing
+until it has been let go once. The E-stop request goes from a thread of its own (a query may take
+up to its timeout; the app's loop does not wait) and is sent again while the button is held until
+the controller accepts it.
 
 Default layout (the Linux ``xpad`` driver's numbering of an Xbox-style pad): left stick = tool
 (up = tool +x, left = tool +y), right stick = base (up = forward, left = left), LT / RT
@@ -21,14 +28,16 @@ import os
 import select
 import struct
 import threading
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import NamedTuple, Protocol
+from typing import Any, NamedTuple, Protocol
 
 log = logging.getLogger(__name__)
 
 EVENT = struct.Struct("<IhBB")  # struct js_event
 JS_EVENT_BUTTON, JS_EVENT_AXIS, JS_EVENT_INIT = 0x01, 0x02, 0x80
 AXIS_MAX = 32767.0
+ESTOP_RETRY = 0.1  # [s] between E-stop requests while the button is held and none was accepted
 
 
 def find_device(pattern: str = "/dev/input/js*") -> str | None:
@@ -62,6 +71,7 @@ class GamepadReader:
         self._lock = threading.Lock()
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="console-gamepad", daemon=True)
+        self.on_stop: list[Callable[[], None]] = []  # called once by stop(), before it stops
 
     def start(self) -> GamepadReader:
         """Opens the device and starts reading.
@@ -75,6 +85,10 @@ class GamepadReader:
         return self
 
     def stop(self) -> None:
+        """Runs the ``on_stop`` callbacks (once), then stops reading."""
+        hooks, self.on_stop = self.on_stop, []
+        for hook in hooks:
+            hook()
         self._stop.set()
         if self._thread.is_alive():
             self._thread.join(1.0)
@@ -183,20 +197,26 @@ def pad_command(snap: Snapshot, m: GamepadMapping) -> PadCommand:
 
 
 class OperatorSink(Protocol):
-    """Where pad commands go (``console.link.ControllerLink``)."""
+    """Where pad commands go (``console.link.ControllerLink``); ``commands_off`` is non-empty
+    while commands are refused (a replay is shown)."""
+
+    commands_off: str
 
     def send_operator(
         self, tool_xy: tuple[float, float], base: tuple[float, float, float], enable: bool
     ) -> None: ...
 
-    def mode(self, request: str, timeout: float = ...) -> object: ...
+    def mode(self, request: str, timeout: float = ...) -> Any: ...
+
+
+RELEASE = PadCommand((0.0, 0.0), (0.0, 0.0, 0.0), False, False)
 
 
 class GamepadDriver:
     """Streams pad commands to a link, one per ``tick`` call.
 
     Args:
-        reader: the pad.
+        reader: the pad; stopping it (``reader.stop()``) closes this driver too.
         link: where commands go.
         mapping: the layout.
     """
@@ -207,19 +227,82 @@ class GamepadDriver:
         self.reader = reader
         self.link = link
         self.mapping = mapping or GamepadMapping()
-        self.enabled = False  # the deadman was held at the last tick
+        self.enabled = False  # streaming at the last tick
+        self.estops_accepted = 0  # E-stop requests the controller accepted
+        self._armed = False  # the deadman was seen up since the start / commands_off changed
+        self._commands_off = link.commands_off
         self._estop_held = False
+        self._estop_pressed = threading.Event()  # a press the E-stop thread has not taken yet
+        self._estop_busy = threading.Event()  # the E-stop thread is sending or retrying
+        self._estop_thread: threading.Thread | None = None
+        self._closed = threading.Event()
+        reader.on_stop.append(self.close)
+
+    @property
+    def estop_retrying(self) -> bool:
+        """An E-stop press is being sent (or sent again) and was not accepted yet."""
+        return self._estop_pressed.is_set() or self._estop_busy.is_set()
 
     def tick(self) -> PadCommand:
-        """Sends this tick's command: streaming while the deadman is held, one release command
-        when it is let go (or the pad disappears), an E-stop on the button's press."""
+        """Sends this tick's command: streaming while the deadman is held (after a release, see
+        the module), one release command when it is let go (or the pad disappears, or commands
+        go off), an E-stop on the button's press. Returns the command streamed (``RELEASE``
+        when none was)."""
         cmd = pad_command(self.reader.snapshot(), self.mapping)
         if cmd.estop and not self._estop_held:
-            self.link.mode("estop")
+            self._request_estop()
         self._estop_held = cmd.estop
-        if cmd.enable:
+        off = self.link.commands_off
+        if off != self._commands_off:  # a replay began or ended: the deadman must be let go
+            self._commands_off = off
+            self._armed = False
+        if not cmd.enable:
+            self._armed = True
+        streaming = cmd.enable and self._armed and not off and not self._closed.is_set()
+        if streaming:
             self.link.send_operator(cmd.tool, cmd.base, enable=True)
         elif self.enabled:
-            self.link.send_operator((0.0, 0.0), (0.0, 0.0, 0.0), enable=False)
-        self.enabled = cmd.enable
-        return cmd
+            self.link.send_operator(RELEASE.tool, RELEASE.base, enable=False)
+        self.enabled = streaming
+        return cmd if streaming else RELEASE._replace(estop=cmd.estop)
+
+    def close(self) -> None:
+        """Puts one release command if the deadman was streaming and ends the E-stop thread
+        (its request in flight, if any, still completes)."""
+        if self._closed.is_set():
+            return
+        self._closed.set()
+        if self.enabled:
+            self.link.send_operator(RELEASE.tool, RELEASE.base, enable=False)
+            self.enabled = False
+
+    def _request_estop(self) -> None:
+        self._estop_pressed.set()
+        if self._estop_thread is None or not self._estop_thread.is_alive():
+            self._estop_thread = threading.Thread(
+                target=self._estop_loop, name="console-gamepad-estop", daemon=True
+            )
+            self._estop_thread.start()
+
+    def _estop_loop(self) -> None:
+        while not self._closed.is_set():
+            if not self._estop_pressed.wait(0.2):
+                continue
+            self._estop_busy.set()
+            self._estop_pressed.clear()
+            try:
+                while True:
+                    reply = self.link.mode("estop")
+                    if getattr(reply, "ok", False):
+                        self.estops_accepted += 1
+                        break
+                    reason = getattr(reply, "reason", "no reply")
+                    log.warning("gamepad: E-stop not accepted: %s", reason)
+                    if not self._estop_button() or self._closed.wait(ESTOP_RETRY):
+                        break
+            finally:
+                self._estop_busy.clear()
+
+    def _estop_button(self) -> bool:
+        snap = self.reader.snapshot()
+        return snap.connected and snap.buttons.get(self.mapping.estop, False)
