@@ -69,6 +69,9 @@ class SessionRecorder:
     Attributes:
         path: the file.
         dropped: messages dropped because the queue was full.
+        failed: messages that could not be encoded (a wrong field, an unknown type); the others
+            are written on.
+        last_failure: what the last failed message was, or None.
         written: messages written so far.
     """
 
@@ -85,6 +88,8 @@ class SessionRecorder:
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.dropped = 0
+        self.failed = 0
+        self.last_failure: str | None = None
         self.written = 0
         # A deque, not a queue.Queue: append is atomic and wakes nobody (a Queue's notify per
         # message tripled the cost per tick); the writer polls every ``poll_s``.
@@ -136,22 +141,27 @@ class SessionRecorder:
     def close(self) -> None:
         """Writes what is queued, the recorder's counts (metadata ``recording``) and the footer.
 
+        After a write error the footer is still attempted, so that what reached the file stays
+        readable by seeking readers when the error has passed (a full disk freed meanwhile).
+
         Raises:
-            RecorderError: the background thread failed (the file may lack its footer).
+            RecorderError: writing failed (the file may lack its footer).
         """
         if self._closed:
             return
         self._closed = True
         self._stop.set()
         self._thread.join()
+        counts = {"written": self.written, "dropped": self.dropped, "failed": self.failed}
         try:
-            if self._error is None:
-                self._writer.add_metadata(
-                    "recording", {"written": str(self.written), "dropped": str(self.dropped)}
-                )
-                self._writer.finish()
-        finally:
+            self._writer.add_metadata("recording", {k: str(v) for k, v in counts.items()})
+            self._writer.finish()
+        except Exception as exc:
+            self._error = self._error or exc
+        try:
             self._file.close()
+        except OSError as exc:  # the buffer's last flush
+            self._error = self._error or exc
         if self._error is not None:
             raise RecorderError(f"{self.path}: recording failed: {self._error}") from self._error
 
@@ -190,21 +200,31 @@ class SessionRecorder:
             self._busy = True
             item = q.popleft()
             if self._error is not None:
-                continue  # keep draining; close() reports the error
+                if item[0] == "msg":
+                    self._count_drop()  # the file cannot take it: counted, close() says why
+                continue
             try:
                 self._write(item)
-            except BaseException as exc:
+            except BaseException as exc:  # I/O: the file is broken from here on
                 self._error = exc
         if self._busy and self._error is None:
-            self._file.flush()  # completed chunks reach the OS: a kill keeps them
+            try:
+                self._file.flush()  # completed chunks reach the OS: a kill keeps them
+            except BaseException as exc:
+                self._error = exc
         self._busy = False
 
     def _write(self, item: tuple[Any, ...]) -> None:
         kind = item[0]
         if kind == "msg":
             _, topic, type_name, payload, log_time = item
-            data = payload if isinstance(payload, bytes | bytearray) else encode(payload)
-            channel = self._channel(topic, type_name)
+            try:
+                data = payload if isinstance(payload, bytes | bytearray) else encode(payload)
+                channel = self._channel(topic, type_name)
+            except Exception as exc:  # this message only (CodecError, unknown type): skip it
+                self.failed += 1
+                self.last_failure = f"{topic} ({type_name}): {exc}"
+                return
             seq = self._sequence[channel] = self._sequence[channel] + 1
             self._writer.add_message(channel, log_time, bytes(data), log_time, seq)
             self.written += 1

@@ -21,7 +21,8 @@ The loop thread only appends a reference to the tick's feedback and command to a
 messages every 10 ms (``transport.cdr_template``: new numbers written into fixed CDR bytes,
 ~15 µs per tick instead of ~55 µs through message objects) and hands the bytes to
 ``SessionRecorder``, whose own thread writes them (and drops and counts when its queue is full).
-``dropped`` is both counts.
+``dropped`` is both counts; ``failed`` counts the ticks and messages that could not be encoded
+(each skipped, the rest recorded on).
 """
 
 from __future__ import annotations
@@ -99,6 +100,7 @@ class ServiceRecording:
     Attributes:
         path: the file (absolute).
         ticks: ticks recorded so far.
+        last_failure: why the last tick could not be converted, or None.
     """
 
     def __init__(
@@ -135,6 +137,8 @@ class ServiceRecording:
             self.recorder.add_metadata("scenario_toml", {"text": scenario_toml})
         self.ticks = 0
         self._dropped_ticks = 0
+        self._failed_ticks = 0
+        self.last_failure: str | None = None
         self._cdr = _tick_templates()
         self._pending: collections.deque[tuple[Feedback, Command]] = collections.deque()
         self._halt = threading.Event()
@@ -146,6 +150,11 @@ class ServiceRecording:
     def dropped(self) -> int:
         """Ticks and messages dropped so far (the loop and the writer never wait)."""
         return self._dropped_ticks + self.recorder.dropped
+
+    @property
+    def failed(self) -> int:
+        """Ticks and messages that could not be encoded, skipped (the rest is recorded)."""
+        return self._failed_ticks + self.recorder.failed
 
     # --- producers (never block) --------------------------------------------------------------
 
@@ -173,12 +182,18 @@ class ServiceRecording:
         if self._closed:
             return
         self._closed = True
-        self._halt.set()
-        self._thread.join(timeout=10.0)
-        self._convert()
-        counts = {"ticks": str(self.ticks), "dropped_ticks": str(self._dropped_ticks)}
-        self.recorder.add_metadata("service_recording", counts)
-        self.recorder.close()
+        try:
+            self._halt.set()
+            self._thread.join(timeout=10.0)
+            self._convert()
+            counts = {
+                "ticks": self.ticks,
+                "dropped_ticks": self._dropped_ticks,
+                "failed_ticks": self._failed_ticks,
+            }
+            self.recorder.add_metadata("service_recording", {k: str(v) for k, v in counts.items()})
+        finally:
+            self.recorder.close()
 
     # --- the converter thread -----------------------------------------------------------------
 
@@ -187,22 +202,32 @@ class ServiceRecording:
             self._convert()
 
     def _convert(self) -> None:
-        pending, record = self._pending, self.recorder.record
-        joints, wrench, odom, arm, base = self._cdr
+        pending = self._pending
         while pending:
             fb, cmd = pending.popleft()
-            ns, stamp = _ns(fb.stamp), fb.stamp
-            q = (*fb.q_arm, *fb.qd_arm)
-            record(TOPIC_JOINT_STATES, t.JOINT_STATE, joints.encode(stamp, q), ns)
-            record(TOPIC_WRENCH, t.WRENCH_STAMPED, wrench.encode(stamp, fb.wrench_sensor), ns)
-            x, y, yaw = fb.base_pose
-            v = (x, y, math.sin(yaw / 2.0), math.cos(yaw / 2.0), *fb.base_velocity)
-            record(TOPIC_ODOMETRY, t.ODOMETRY, odom.encode(stamp, v), ns)
-            record(TOPIC_ARM_CMD, t.FLOAT64_MULTI_ARRAY, arm.encode(stamp, cmd.qd_arm), ns)
-            base_cmd = base.encode(stamp, cmd.base_velocity)
-            record(TOPIC_BASE_CMD, t.TWIST_STAMPED, base_cmd, ns)
-            self.ticks += 1
+            try:
+                self._convert_tick(fb, cmd)
+            except Exception as exc:  # one bad tick (a NaN stamp, a wrong shape): skip it
+                self._failed_ticks += 1
+                self.last_failure = f"tick {self.ticks + self._failed_ticks}: {exc!r}"
             time.sleep(0)  # hand the GIL over after each tick: the loop and callbacks first
+
+    def _convert_tick(self, fb: Feedback, cmd: Command) -> None:
+        """Encodes all of a tick's messages before recording any: a failed tick leaves none."""
+        joints, wrench, odom, arm, base = self._cdr
+        ns, stamp = _ns(fb.stamp), fb.stamp
+        x, y, yaw = fb.base_pose
+        v = (x, y, math.sin(yaw / 2.0), math.cos(yaw / 2.0), *fb.base_velocity)
+        messages = (
+            (TOPIC_JOINT_STATES, t.JOINT_STATE, joints.encode(stamp, (*fb.q_arm, *fb.qd_arm))),
+            (TOPIC_WRENCH, t.WRENCH_STAMPED, wrench.encode(stamp, fb.wrench_sensor)),
+            (TOPIC_ODOMETRY, t.ODOMETRY, odom.encode(stamp, v)),
+            (TOPIC_ARM_CMD, t.FLOAT64_MULTI_ARRAY, arm.encode(stamp, cmd.qd_arm)),
+            (TOPIC_BASE_CMD, t.TWIST_STAMPED, base.encode(stamp, cmd.base_velocity)),
+        )
+        for topic, type_name, data in messages:
+            self.recorder.record(topic, type_name, data, ns)
+        self.ticks += 1
 
 
 def _odometry(stamp: float, v: np.ndarray) -> Any:

@@ -82,7 +82,7 @@ def test_round_trip_counts_fields_and_metadata(tmp_path: Path) -> None:
         meta = {m.name: m.metadata for m in reader.iter_metadata()}
         atts = {a.name: a.data for a in reader.iter_attachments()}
     assert meta["session"] == {"robot": "test-bot", "scenario": "unit"}
-    assert meta["recording"] == {"written": str(2 * n + 4), "dropped": "0"}
+    assert meta["recording"] == {"written": str(2 * n + 4), "dropped": "0", "failed": "0"}
     assert atts["scenario.toml"].startswith(b"[scenario]")
 
 

@@ -169,7 +169,9 @@ def test_controller_records_commands_as_received_every_tick_and_finalizes_on_sig
     assert [counts[topic] for topic in per_tick] == [ticks] * 5, (counts, ticks)
     # one reading per tick, in tick order (the rate itself is the loop's: its status reports it)
     assert bool(np.all(np.diff(joint_ns) > 0))
-    assert metadata["service_recording"] == {"ticks": str(ticks), "dropped_ticks": "0"}
+    assert metadata["service_recording"] == {
+        "ticks": str(ticks), "dropped_ticks": "0", "failed_ticks": "0"
+    }  # fmt: skip
     assert metadata["recording"]["dropped"] == "0"
     # State (50 Hz), status (10 Hz), events as published.
     assert counts["/omnisurf/state"] >= ticks // 10 // 2
