@@ -157,16 +157,21 @@ def controller(
     # The loop thread shares the GIL with Zenoh callbacks and the publishers: hand it over
     # sooner than the default 5 ms so a waiting 2 ms tick is not held up by another thread.
     sys.setswitchinterval(0.0005)
-    service = ControllerService(
-        sim.loop,
-        session,
-        robot,
-        mjcf=sim.mjcf,
-        scenario_toml=sim.scenario_toml,
-        target="sim",
-        state_decimation=max(1, round(500.0 / state_rate)),
-        recording=recording,
-    )
+    try:
+        service = ControllerService(
+            sim.loop,
+            session,
+            robot,
+            mjcf=sim.mjcf,
+            scenario_toml=sim.scenario_toml,
+            target="sim",
+            state_decimation=max(1, round(500.0 / state_rate)),
+            recording=recording,
+        )
+    except BaseException:
+        _close_recording(recording)  # its footer: the file stays readable
+        session.close()
+        raise
     try:
         service.start()
         if tare is None or tare:
@@ -258,13 +263,14 @@ def _controller_ros(
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.set())
     sys.setswitchinterval(0.0005)
-    service = None
+    service = recording = None
     try:
         typer.echo(f"omnisurf controller: waiting for the robot on {connect or listen}", err=True)
         while not ros.wait_ready(1.0):
             if stop.is_set():
                 return
         mjcf = Path(model.path or description.MJCF_PATH).read_text()
+        recording = _open_recording(record_to, robot, "ros", params, "", "", options, mjcf=mjcf)
         service = ControllerService(
             loop,
             session,
@@ -272,7 +278,7 @@ def _controller_ros(
             mjcf=mjcf,
             target="ros",
             state_decimation=max(1, round(500.0 / state_rate)),
-            recording=_open_recording(record_to, robot, "ros", params, "", "", options, mjcf=mjcf),
+            recording=recording,
         )
         ros.on_fault, ros.on_clear = service.on_robot_fault, service.on_robot_clear
         loop.on_event = service.emit
@@ -289,8 +295,7 @@ def _controller_ros(
             pass
         service.stop()
     finally:
-        if service is not None:
-            _close_recording(service.recording)
+        _close_recording(recording)  # also when the service could not be built
         ros.close()
         session.close()
     if service is not None and service.failed.is_set():
@@ -365,7 +370,8 @@ def _close_recording(recording: Any) -> None:
         typer.echo(f"error: {exc}", err=True)
         return
     typer.echo(
-        f"recorded {recording.ticks} ticks to {recording.path} ({recording.dropped} dropped)",
+        f"recorded {recording.ticks} ticks to {recording.path} ({recording.dropped} dropped, "
+        f"{recording.failed} failed to encode)",
         err=True,
     )
 
