@@ -5,10 +5,18 @@ surface, so a trace or a coverage grid drawn in it keeps distances:
 
 - ``pipe`` (axis local x): u = axial position, v = arc length ``r·atan2(z, y)`` (0 on local +y,
   growing toward local +z);
-- ``cylinder`` (axis local z): u = axial position, v = arc length ``r·atan2(y, x)``;
+- ``cylinder`` (axis local z): u = axial position, v = arc length ``r·atan2(-y, -x)`` (0 on
+  local -x);
 - ``plane`` and ``wavy_panel``: u, v = local x, y (the wavy panel's height is ignored: its slope
   stays small);
-- ``sphere``: u = ``r·longitude``, v = ``r·latitude`` (equirectangular).
+- ``sphere``: longitude ``atan2(-y, -x)`` (0 on local -x), latitude ``asin(z / |p|)``;
+  u = ``r·longitude·cos(latitude)`` (the arc along the parallel), v = ``r·latitude`` (the
+  sinusoidal projection: equal-area, true to distances along every parallel and along the
+  central meridian; away from it, a distance north-south is stretched as the meridians slant).
+
+The seams of the cylinder and the sphere (longitude ±π) are on local +x, away from the robot: a
+scenario puts these surfaces ahead of the robot (world +x, unrotated), so the side worked on
+faces local -x, and the chart is continuous there.
 
 ``locate`` picks the surface nearest a point (within ``max_distance``), which is how the console
 knows which surface the tool is working on.
@@ -59,12 +67,13 @@ def chart(shape: Shape, p_world: np.ndarray) -> tuple[np.ndarray, np.ndarray, np
         dist = np.hypot(np.hypot(y, z) - r, np.maximum(np.abs(x) - half, 0.0))
     elif k == "cylinder":
         r, half = prm["radius"], prm["length"] / 2
-        u, v = z, r * np.arctan2(y, x)
+        u, v = z, r * np.arctan2(-y, -x)
         dist = np.hypot(np.hypot(x, y) - r, np.maximum(np.abs(z) - half, 0.0))
     elif k == "sphere":
         r = prm["radius"]
         norm = np.maximum(np.linalg.norm(local, axis=1), 1e-12)
-        u, v = r * np.arctan2(y, x), r * np.arcsin(np.clip(z / norm, -1.0, 1.0))
+        lat = np.arcsin(np.clip(z / norm, -1.0, 1.0))
+        u, v = r * np.arctan2(-y, -x) * np.cos(lat), r * lat
         dist = np.abs(norm - r)
     else:  # plane, wavy_panel
         sx, sy = (s / 2 for s in prm["size"])
@@ -87,13 +96,10 @@ def point(shape: Shape, u: np.ndarray, v: np.ndarray) -> np.ndarray:
     elif k == "cylinder":
         r = prm["radius"]
         a = v / r
-        local = np.stack([r * np.cos(a), r * np.sin(a), u], axis=-1)
+        local = np.stack([-r * np.cos(a), -r * np.sin(a), u], axis=-1)
     elif k == "sphere":
         r = prm["radius"]
-        lon, lat = u / r, v / r
-        local = r * np.stack(
-            [np.cos(lat) * np.cos(lon), np.cos(lat) * np.sin(lon), np.sin(lat)], axis=-1
-        )
+        local = r * _sphere_direction(u, v, r)
     else:
         h = (
             wavy_height(u, v, prm["amplitude"], prm["wavelength"])
@@ -127,10 +133,17 @@ def normal(shape: Shape, u: np.ndarray, v: np.ndarray) -> np.ndarray:
         local = np.stack([zero, np.cos(a), np.sin(a)], axis=-1)
     elif k == "cylinder":
         a = v / prm["radius"]
-        local = np.stack([np.cos(a), np.sin(a), zero], axis=-1)
+        local = np.stack([-np.cos(a), -np.sin(a), zero], axis=-1)
     elif k == "sphere":
-        lon, lat = u / prm["radius"], v / prm["radius"]
-        local = np.stack([np.cos(lat) * np.cos(lon), np.cos(lat) * np.sin(lon), np.sin(lat)], -1)
+        local = _sphere_direction(u, v, prm["radius"])
     else:
         local = np.stack([zero, zero, one], axis=-1)
     return local @ shape.rotation.T
+
+
+def _sphere_direction(u: np.ndarray, v: np.ndarray, r: float) -> np.ndarray:
+    """The unit direction (N, 3) in the sphere's frame of chart coordinates (u, v) [m]."""
+    lat = v / r
+    cos_lat = np.cos(lat)
+    lon = u / (r * np.maximum(cos_lat, 1e-12))  # at a pole every longitude is the same point
+    return np.stack([-cos_lat * np.cos(lon), -cos_lat * np.sin(lon), np.sin(lat)], axis=-1)

@@ -90,3 +90,65 @@ def test_pipe_chart_is_axial_and_arc_length_and_inverts():
     found = surface_coords.locate([pipe], p[0])
     assert found is not None and found.shape is pipe
     assert surface_coords.locate([pipe], np.array([0.0, 0.0, 0.0])) is None
+
+
+def _dome():
+    shapes, _ = parse_scenario((ROOT / "scenarios" / "dome.toml").read_text())
+    return shapes[0]
+
+
+def _cylinder():
+    text = """
+[[world.surfaces]]
+kind = "cylinder"
+pos = [1.2, 0.0, 0.6]
+radius = 0.3
+length = 1.0
+"""
+    shapes, notes = parse_scenario(text)
+    assert notes == []
+    return shapes[0]
+
+
+@pytest.mark.parametrize("kind", ["sphere", "cylinder"])
+def test_two_deposits_2_mm_apart_facing_the_robot_are_2_mm_apart_in_the_chart(kind):
+    """The side facing the robot (local -x) is where the work is: no seam there."""
+    shape = _dome() if kind == "sphere" else _cylinder()
+    r = shape.params["radius"]
+    front = shape.position + np.array([-r, 0.0, 0.0])  # the point nearest the robot (world -x)
+    a, b = front + [0.0, -0.001, 0.0], front + [0.0, 0.001, 0.0]
+    u, v, _ = surface_coords.chart(shape, np.stack([a, b]))
+    assert math.hypot(u[1] - u[0], v[1] - v[0]) == pytest.approx(0.002, rel=0.01)
+    assert abs(u[0]) < 0.01 or abs(v[0]) < 0.01  # the chart's origin faces the robot
+
+
+def test_sphere_chart_keeps_distances_along_parallels_and_inverts():
+    dome = _dome()
+    r = dome.params["radius"]
+    lat = math.radians(60.0)
+    # Two points 2 mm apart along the parallel at 60° latitude, on the robot's side.
+    lon = np.array([-0.001, 0.001]) / (r * math.cos(lat))
+    local = r * np.stack(
+        [-np.cos(lat) * np.cos(lon), -np.cos(lat) * np.sin(lon), np.full(2, np.sin(lat))], axis=1
+    )
+    u, v, d = surface_coords.chart(dome, local @ dome.rotation.T + dome.position)
+    assert u[1] - u[0] == pytest.approx(0.002, rel=1e-3) and np.allclose(v, r * lat)
+    assert np.allclose(d, 0.0, atol=1e-12)
+    # Round trip over the hemisphere facing the robot and beyond it.
+    uu, vv = np.meshgrid(np.linspace(-0.5, 0.5, 7), np.linspace(-0.5, 0.5, 7))
+    uu, vv = uu.ravel() * math.cos(0.5), vv.ravel()  # inside |lon| < 0.5 rad·r cos(lat)
+    p = surface_coords.point(dome, uu * r, vv * r)
+    n = surface_coords.normal(dome, uu * r, vv * r)
+    assert np.allclose(np.linalg.norm(p - dome.position, axis=1), r)
+    assert np.allclose(n, (p - dome.position) / r)
+    u2, v2, _ = surface_coords.chart(dome, p)
+    assert np.allclose(u2, uu * r) and np.allclose(v2, vv * r)
+
+
+def test_cylinder_chart_inverts_on_its_front():
+    cyl = _cylinder()
+    u, v = np.array([0.1, -0.2, 0.0]), np.array([0.0, 0.2, -0.4])
+    p = surface_coords.point(cyl, u, v)
+    assert np.allclose(p[0], [1.2 - 0.3, 0.0, 0.7])  # v = 0 faces the robot
+    u2, v2, d = surface_coords.chart(cyl, p + 0.01 * surface_coords.normal(cyl, u, v))
+    assert np.allclose(u2, u) and np.allclose(v2, v) and np.allclose(d, 0.01)
