@@ -87,10 +87,12 @@ class CoverageView:
             self.accumulator.reset()
 
     def reset(self) -> None:
-        """Forgets the work done so far."""
+        """Forgets the work done so far; the state in hand counts again (after a seek in a
+        replay it may be the first from the new position)."""
         with self._lock:
             self.map.reset()
             self.accumulator.reset()
+            self._last_tick = -1
 
     def observe(self, state: Any) -> None:
         """Accumulates one ControllerState (ignored if None or already seen)."""

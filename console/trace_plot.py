@@ -39,6 +39,7 @@ class TraceHistory:
     def __init__(self, samples: int = SAMPLES, max_points: int = MAX_POINTS) -> None:
         self.max_points = max_points
         self.surface: int | None = None
+        self.version = 0  # counts changes: an unchanged trace need not be sent again
         self._samples: deque[tuple[float, float, float]] = deque(maxlen=samples)
 
     def __len__(self) -> int:
@@ -50,10 +51,12 @@ class TraceHistory:
             self._samples.clear()
             self.surface = surface
         self._samples.append((u, v, force))
+        self.version += 1
 
     def clear(self) -> None:
         self._samples.clear()
         self.surface = None
+        self.version += 1
 
     def data(self, setpoint: float) -> tuple[np.ndarray, ...] | None:
         """``(u, v below, v within, v above)``, NaN where a point is in another series, sorted
@@ -99,6 +102,7 @@ class TracePlot:
         self._last_tick = -1
         self._setpoint = 25.0
         self._ranges: tuple[tuple[float, float], tuple[float, float]] | None = None
+        self._drawn: tuple[int, float] | None = None  # (history version, setpoint) last sent
         self.redraws = 0  # data updates sent
         nan2 = np.full(2, np.nan)
         self.handle = server.gui.add_uplot(
@@ -125,6 +129,7 @@ class TracePlot:
         nan2 = np.full(2, np.nan)
         self.handle.data = (np.array([0.0, RANGE_STEP]), nan2, nan2, nan2)
         self._ranges = None
+        self._drawn = None
 
     def add(self, state: Any) -> None:
         """Records one ControllerState in contact (ignored if None or already seen)."""
@@ -141,10 +146,15 @@ class TracePlot:
             self.history.add(surface, found.u, found.v, float(state.press_force))
 
     def redraw(self) -> None:
-        """Sends the downsampled trace (nothing below two samples)."""
+        """Sends the downsampled trace (nothing below two samples, nothing when it is as last
+        sent: viser sends a message per assignment)."""
+        drawn = (self.history.version, self._setpoint)
+        if drawn == self._drawn:
+            return
         data = self.history.data(self._setpoint)
         if data is None:
             return
+        self._drawn = drawn
         ranges = (_snap_range(data[0]), _snap_range(np.concatenate(data[1:])))
         if ranges != self._ranges:
             self._ranges = ranges
