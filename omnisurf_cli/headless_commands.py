@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import typer
 
@@ -61,6 +62,7 @@ def run(
     """Runs a scenario headless in lockstep; writes metrics.json, plots, the log and the recorded
     session into OUT."""
     import json
+    import signal
 
     from sim.headless import run_scenario, write_outputs
 
@@ -75,12 +77,36 @@ def run(
     def runner(s, on_progress):  # noqa: ANN001, ANN202
         return run_scenario(s, on_progress=on_progress, recorder=recorder)
 
-    result = run_with_progress(sc, runner)
-    metrics = write_outputs(result, out, recorder=recorder)
+    def interrupt(*_: object) -> None:
+        raise KeyboardInterrupt  # SIGTERM as Ctrl-C: the recording is closed below
+
+    previous = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        try:
+            result = run_with_progress(sc, runner)
+        except BaseException:
+            if recorder is not None:
+                _close_partial(recorder)
+            raise
+        metrics = write_outputs(result, out, recorder=recorder)  # closes the recording
+    finally:
+        signal.signal(signal.SIGTERM, previous)
     typer.echo(json.dumps(metrics, indent=2))
     typer.echo(
         f"wrote {out}/metrics.json, plots, log" + (" and session.mcap" if record else ""), err=True
     )
+
+
+def _close_partial(recorder: Any) -> None:
+    """Closes the recording of a run that stopped early: the ticks so far, with the footer."""
+    from transport.recorder import RecorderError
+
+    try:
+        recorder.close()
+    except RecorderError as exc:
+        typer.echo(f"error: {exc}", err=True)
+        return
+    typer.echo(f"stopped: the ticks run so far are in {recorder.recorder.path}", err=True)
 
 
 @app.command("plot")

@@ -116,19 +116,21 @@ def write_outputs(
     from sim.plots import write_plots
 
     out.mkdir(parents=True, exist_ok=True)
-    metrics = compute_metrics(
-        result.log,
-        coverage_radius=result.scenario.coverage_radius,
-        wall_seconds=result.wall_seconds,
-        tick_percentiles_us=result.tick_percentiles_us,
-    )
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
-    (out / "scenario.toml").write_text(result.scenario.source)
-    result.log.save(out)
-    write_plots(result.log, out, title=result.scenario.name)
-    if recorder is not None:
-        recorder.run_summary(result.wall_seconds, result.tick_percentiles_us)
-        recorder.close_into(out / "session.mcap")
+    try:
+        metrics = compute_metrics(
+            result.log,
+            coverage_radius=result.scenario.coverage_radius,
+            wall_seconds=result.wall_seconds,
+            tick_percentiles_us=result.tick_percentiles_us,
+        )
+        (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+        (out / "scenario.toml").write_text(result.scenario.source)
+        result.log.save(out)
+        write_plots(result.log, out, title=result.scenario.name)
+    finally:  # the run is recorded whole even if a figure or Ctrl-C stops the outputs
+        if recorder is not None:
+            recorder.run_summary(result.wall_seconds, result.tick_percentiles_us)
+            recorder.close_into(out / "session.mcap")
     return metrics
 
 

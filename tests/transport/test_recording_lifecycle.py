@@ -4,6 +4,9 @@ to start, a headless run interrupted by an exception or SIGTERM."""
 from __future__ import annotations
 
 import signal
+import subprocess
+import sys
+import time
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -44,3 +47,49 @@ def test_controller_closes_its_recording_when_the_service_cannot_be_built(
     assert isinstance(out.exception, RuntimeError), out.output
     (path,) = tmp_path.glob("*.mcap")
     assert has_footer(path)
+
+
+def test_headless_run_stopped_by_sigterm_leaves_a_finished_recording(tmp_path: Path) -> None:
+    from transport.recording_reader import recording_info
+
+    exe = Path(sys.executable).with_name("omnisurf")
+    argv = [str(exe), "run", str(REPO / "scenarios" / "flat_panel.toml"), "--out", str(tmp_path)]
+    proc = subprocess.Popen(
+        [*argv, "--set", "scenario.duration=120"],
+        cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    part = tmp_path / "session.mcap.part"
+    try:
+        while proc.poll() is None and not (part.exists() and part.stat().st_size > 200_000):
+            time.sleep(0.05)  # until a few chunks of ticks are in the file
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode != 0 and "stopped: the ticks run so far are in" in err, err
+    assert has_footer(part)
+    info = recording_info(part)
+    counts = {c["topic"]: c["count"] for c in info["channels"]}
+    assert info["complete"] and counts["/omnisurf/state"] > 100
+
+
+def test_headless_outputs_failing_still_finish_the_recording(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import sim.plots
+    from sim.headless import run_scenario, write_outputs
+    from sim.scenario import load_scenario
+    from transport.tick_recorder import headless_recorder
+
+    sc = load_scenario(REPO / "scenarios" / "flat_panel.toml", ["scenario.duration=0.2"])
+    rec = headless_recorder(tmp_path / "spool.mcap", sc)
+    result = run_scenario(sc, recorder=rec)
+
+    def broken(*_a: object, **_k: object) -> None:
+        raise RuntimeError("no figures today")
+
+    monkeypatch.setattr(sim.plots, "write_plots", broken)
+    with pytest.raises(RuntimeError, match="no figures"):
+        write_outputs(result, tmp_path / "out", recorder=rec)
+    assert has_footer(tmp_path / "out" / "session.mcap")
