@@ -273,6 +273,9 @@ def replay_command(
             paused=paused,
             hold=hold,
         )
+        for signum in (signal.SIGINT, signal.SIGTERM):  # a clean stop, with the summary
+            # only a flag: stop() takes locks this very thread may be holding
+            signal.signal(signum, lambda *_: replayer.request_stop())
         server = ReplayControlServer(session, robot, replayer)
         if not replayer.info["complete"]:
             typer.echo(f"replay: {killed_note(file)}", err=True)
@@ -280,8 +283,6 @@ def replay_command(
         for note in recorded.notes:
             typer.echo(f"replay: {note}", err=True)
         description = DescriptionServer(session, robot, recorded)
-        for signum in (signal.SIGINT, signal.SIGTERM):  # a clean stop, with the summary
-            signal.signal(signum, lambda *_: replayer.stop())
         stats = replayer.run(wait_subscriber_s=wait)
     except TransportError as exc:
         typer.echo(f"error: {exc}", err=True)

@@ -178,6 +178,8 @@ class Replayer:
         self.on_change: Callable[[], None] | None = None  # after every change (any thread)
         self._cond = threading.Condition()
         self._stopped = False
+        # Set by request_stop (a signal handler): a plain attribute, read by run without a lock.
+        self._stop_requested = False
         self._preview = paused  # publish one state while paused, so a console shows where
 
     # --- control (any thread) ------------------------------------------------------------------
@@ -233,8 +235,13 @@ class Replayer:
         self._changed()
         return to
 
+    def request_stop(self) -> None:
+        """Ends ``run`` within its wait period (0.2 s), taking no lock: the one way to stop from
+        a signal handler, which may run while this thread holds the replay's locks."""
+        self._stop_requested = True
+
     def stop(self) -> None:
-        """Ends ``run``."""
+        """Ends ``run`` at once (any thread but a signal handler: see ``request_stop``)."""
         with self._cond:
             self._stopped = True
         self._changed()
@@ -272,7 +279,7 @@ class Replayer:
             )
             publishers[TOPIC_STATE] = state_pub
             declared.append(state_pub)
-            _wait_matching(state_pub, wait_subscriber_s)
+            _wait_matching(state_pub, wait_subscriber_s, lambda: self._should_stop(stop))
             with self._cond:
                 self.clock.restart_at(time.perf_counter())
             wall0: float | None = None
@@ -281,8 +288,10 @@ class Replayer:
             pending: tuple[str, str, int, bytes] | None = None
             now = time.perf_counter
             while True:
+                if self._stop_requested:
+                    break
                 with self._cond:
-                    if self._stopped or (stop is not None and stop()):
+                    if self._should_stop(stop):
                         break
                     if self.clock.seeks != seeks:  # (re)start reading at the position
                         seeks = self.clock.seeks
@@ -338,6 +347,9 @@ class Replayer:
                     pub.undeclare()
         return stats
 
+    def _should_stop(self, stop: Callable[[], bool] | None) -> bool:
+        return self._stopped or self._stop_requested or (stop is not None and stop())
+
     def _reached_end(self) -> bool:
         """Marks the end; with ``hold`` pauses there and waits a while (True: keep running)."""
         first = False
@@ -351,7 +363,7 @@ class Replayer:
         if not self.hold:
             return False
         with self._cond:
-            if not self._stopped and self.ended:
+            if not (self._stopped or self._stop_requested) and self.ended:
                 self._cond.wait(_WAIT_S)
         return True
 
@@ -389,11 +401,14 @@ def _publisher(session: Any, route: Route, encoding: str) -> Any:
     )
 
 
-def _wait_matching(pub: Any, timeout_s: float) -> bool:
+def _wait_matching(pub: Any, timeout_s: float, stopped: Callable[[], bool]) -> bool:
+    """Waits until ``pub`` has a subscriber, ``timeout_s`` [s] pass or ``stopped()``."""
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
         if pub.matching_status.matching:
             return True
+        if stopped():
+            return False
         time.sleep(0.01)
     return timeout_s <= 0 or bool(pub.matching_status.matching)
 
