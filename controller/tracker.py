@@ -142,14 +142,6 @@ class SurfaceTracker:
             drift=BiasObserverState(),
         )
 
-    def _lever(self, press: float) -> float:
-        """Sensor-to-contact distance along the tool axis [m], the pad compressed by ``press``."""
-        tool = self.robot.tool
-        depth = 0.0
-        if tool.pad_stiffness > 0.0:
-            depth = min(max(press / tool.pad_stiffness, 0.0), tool.pad_travel)
-        return float(tool.contact_tool0[2]) - depth
-
     # --- the tick -----------------------------------------------------------------------------
 
     def step(
@@ -186,7 +178,7 @@ class SurfaceTracker:
         drift = state.drift
         raw_tx, raw_ty = float(cw.wrench_contact[3]), float(cw.wrench_contact[4])
         if self._observe_drift:
-            lever = self._lever(cw.press_force)
+            lever = cw.contact_point[2]  # sensor to the compressed pad tip, along the axis
             c_x, c_y = torque_correction(drift, lever)
             raw_tx, raw_ty = raw_tx - c_x, raw_ty - c_y
         x1 += a * (raw_tx - x1)

@@ -28,10 +28,13 @@ class ContactWrench(NamedTuple):
     Attributes:
         wrench_contact: [f (3) N, τ (3) N·m] in contact-frame axes about the contact point, (6,).
         press_force: −f_z [N], positive when pressing.
+        contact_point: where the moment is taken, in tool0 [m]: the pad tip moved in by the
+            pad's compression under ``press_force``.
     """
 
     wrench_contact: np.ndarray
     press_force: float
+    contact_point: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 
 def tool_gravity_wrench(R_odom_flange: np.ndarray, tool: ToolInertial) -> np.ndarray:
@@ -82,9 +85,9 @@ def contact_wrench(
     tz = w[5] - g[5] - (px * fy - py * fx)
     # Into contact-frame axes: Rᵀ f, Rᵀ τ (nothing to do for a tool coaxial with the flange).
     if R_flange_contact is IDENTITY:
-        return ContactWrench(wrench_contact=np.array((fx, fy, fz, tx, ty, tz)), press_force=-fz)
+        return ContactWrench(np.array((fx, fy, fz, tx, ty, tz)), -fz, (px, py, pz))
     out = np.array(((fx, fy, fz), (tx, ty, tz))) @ R_flange_contact
-    return ContactWrench(wrench_contact=out.reshape(6), press_force=-float(out[0, 2]))
+    return ContactWrench(out.reshape(6), -float(out[0, 2]), (px, py, pz))
 
 
 def tare(
