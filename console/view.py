@@ -68,32 +68,13 @@ class SceneView:
         self.tool_axis = scene.add_line_segments(
             "/tool_axis", np.zeros((1, 2, 3)), (255, 140, 0), thickness=0.006
         )
-        self.force = scene.add_arrows(
-            "/contact_force",
-            np.zeros((1, 2, 3)),
-            (220, 30, 30),
-            shaft_radius=0.006,
-            head_radius=0.014,
-            head_length=0.03,
-        )
+        self.force = _arrow(scene, "/contact_force", (220, 30, 30), 0.006, 0.014, 0.03)
         self.trace = scene.add_point_cloud(
             "/trace", np.zeros((1, 3)), np.zeros((1, 3), dtype=np.uint8), point_size=0.008
         )
-        self.normal = scene.add_arrows(
-            "/surface_normal",
-            np.zeros((1, 2, 3)),
-            (40, 160, 60),
-            shaft_radius=0.004,
-            head_radius=0.01,
-            head_length=0.02,
-        )
-        self.base_command = scene.add_arrows(
-            "/operator_base_command",
-            np.zeros((1, 2, 3)),
-            (30, 110, 220),
-            shaft_radius=0.01,
-            head_radius=0.025,
-            head_length=0.05,
+        self.normal = _arrow(scene, "/surface_normal", (40, 160, 60), 0.004, 0.01, 0.02)
+        self.base_command = _arrow(
+            scene, "/operator_base_command", (30, 110, 220), 0.01, 0.025, 0.05
         )
 
     def set_robot(self, mjcf_text: str) -> None:
@@ -196,6 +177,20 @@ class SceneView:
         data = np.array(self._trace)
         self.trace.points = data[:, :3].astype(np.float32)
         self.trace.colors = force_colors(data[:, 3], float(state.force_setpoint))
+
+
+def _arrow(
+    scene: Any, name: str, color: tuple[int, int, int], shaft: float, head: float, length: float
+) -> Any:
+    """An arrow node, zero-length until posed: shaft and head radius, head length [m]."""
+    return scene.add_arrows(
+        name,
+        np.zeros((1, 2, 3)),
+        color,
+        shaft_radius=shaft,
+        head_radius=head,
+        head_length=length,
+    )
 
 
 def estimated_normal(state: Any, R_contact: np.ndarray) -> np.ndarray:
