@@ -34,20 +34,10 @@ from typing import Any
 import msgspec
 import zstandard
 
+from bench.browser import CHROMIUM, CHROMIUM_ARGS
 from transport.session import free_tcp_endpoint
 
 ROOT = Path(__file__).resolve().parents[1]
-CHROMIUM = "/usr/bin/chromium"
-CHROMIUM_ARGS = [
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--enable-unsafe-swiftshader",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--no-first-run",
-]
 TARGETS = {"scene_hz": 30.0, "plot_hz": 10.0, "console_cpu_cores": 0.5}
 OPERATOR_HZ = 20.0
 

@@ -16,21 +16,11 @@ from typing import Any
 
 import pytest
 
+from bench.browser import CHROMIUM, CHROMIUM_ARGS
 from transport import codec, keys
 from transport import msgtypes as t
 from transport.session import free_tcp_endpoint, open_session
 
-CHROMIUM = "/usr/bin/chromium"
-CHROMIUM_ARGS = [
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--enable-unsafe-swiftshader",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--no-first-run",
-]
 ROOT = Path(__file__).resolve().parents[2]
 ARTIFACTS = ROOT / "test-artifacts"
 

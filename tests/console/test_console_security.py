@@ -20,19 +20,10 @@ import viser
 import websockets.exceptions
 from websockets.sync.client import connect as ws_connect
 
+from bench.browser import CHROMIUM, CHROMIUM_ARGS
 from console.security import TOKEN_COOKIE, secure_viser_server
 from transport.session import free_tcp_endpoint
 
-CHROMIUM = "/usr/bin/chromium"
-CHROMIUM_ARGS = [
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--enable-unsafe-swiftshader",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--no-first-run",
-]
 ROOT = Path(__file__).resolve().parents[2]
 SUBPROTOCOL = f"viser-v{viser.__version__}"
 TOKEN = "s3cret-console-token"
