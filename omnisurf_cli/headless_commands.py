@@ -58,6 +58,12 @@ def run(
     record: bool = typer.Option(
         True, "--record/--no-record", help="Record the session into OUT/session.mcap (MCAP)."
     ),
+    world: str = typer.Option(
+        "process",
+        "--world",
+        help="process: the world steps in a child process while the law computes (two cores); "
+        "inline: in this process. Same run either way.",
+    ),
 ) -> None:
     """Runs a scenario headless in lockstep; writes metrics.json, plots, the log and the recorded
     session into OUT."""
@@ -67,6 +73,7 @@ def run(
     from sim.headless import run_scenario, write_outputs
 
     sc = load_or_exit(scenario, set_, seed)
+    _check_world(world)
     recorder = None
     if record:
         from transport.tick_recorder import headless_recorder
@@ -75,7 +82,7 @@ def run(
         recorder = headless_recorder(out / "session.mcap.part", sc)
 
     def runner(s, on_progress):  # noqa: ANN001, ANN202
-        return run_scenario(s, on_progress=on_progress, recorder=recorder)
+        return run_scenario(s, on_progress=on_progress, recorder=recorder, world=world)
 
     def interrupt(*_: object) -> None:
         raise KeyboardInterrupt  # SIGTERM as Ctrl-C: the recording is closed below
@@ -95,6 +102,15 @@ def run(
     typer.echo(
         f"wrote {out}/metrics.json, plots, log" + (" and session.mcap" if record else ""), err=True
     )
+
+
+def _check_world(world: str) -> None:
+    from sim.headless import WORLD_MODES
+
+    if world not in WORLD_MODES:
+        allowed = ", ".join(WORLD_MODES)
+        typer.echo(f"error: --world {world!r} is not allowed: one of {allowed}", err=True)
+        raise typer.Exit(2)
 
 
 def _close_partial(recorder: Any) -> None:
@@ -147,6 +163,12 @@ def ablate(
     out: Path = typer.Option(..., "--out", help="Output directory (created)."),
     seed: int | None = typer.Option(None, "--seed", help="Disturbance seed (replaces the file's)."),
     set_: list[str] = typer.Option([], "--set", help="Override a key: key=value (TOML value)."),
+    world: str = typer.Option(
+        "process",
+        "--world",
+        help="process: the world steps in a child process while the law computes (two cores); "
+        "inline: in this process. Same run either way.",
+    ),
 ) -> None:
     """Runs a scenario with and without the paper's base shaping, with W (12), and without
     the alignment's curvature feed-forward or drift observer; writes
@@ -156,10 +178,15 @@ def ablate(
     from sim.headless import run_scenario
 
     load_or_exit(scenario, set_, seed)  # refuse a bad file before any run
+    _check_world(world)
+
+    def runner(s, on_progress):  # noqa: ANN001, ANN202
+        return run_scenario(s, on_progress=on_progress, world=world)
+
     results = run_ablation(
         scenario,
         out,
-        lambda sc, name: run_with_progress(sc, run_scenario, label=name),
+        lambda sc, name: run_with_progress(sc, runner, label=name),
         set_,
         seed,
     )

@@ -14,7 +14,8 @@ Sources:
   reference (the paper's Fig. 3 shows the odometry trailing a square reference by ~0.1-0.2 s).
 - Mecanum rollers: vibration that grows with speed; wheel slip makes odometry drift from ground
   truth (a few percent of distance is typical of mecanum platforms).
-- UR e-Series speedj: internal servo on the integrated reference at 500 Hz, one cycle of latency.
+- UR e-Series speedj: internal servo on the integrated reference at 500 Hz, one cycle of latency
+  (a command answering the state of cycle k acts from cycle k + 1).
 """
 
 from __future__ import annotations
@@ -109,7 +110,9 @@ class BaseProfile:
 @dataclass(frozen=True, slots=True)
 class ArmProfile:
     """Attributes:
-    latency_ticks: control periods between a speedj command and its effect [-].
+    latency_ticks: control periods between the reading a speedj command answers and the
+        command's effect [-] (a headless run's world steps with the previous period's command,
+        which is one of them: there, 0 acts as 1).
     """
 
     latency_ticks: int = 1

@@ -20,10 +20,9 @@ from controller.spiral import Spiral, SpiralParams
 from controller.tracker import SurfaceTracker
 from controller.trajectory import Trajectory
 from sim.operator_script import OperatorScript
-from sim.robot import SimRobot
-from sim.run_log import RunLog, auto_segments, raw_truth
+from sim.run_log import RunLog, auto_segments
 from sim.scenario import Scenario, TrajectorySpec
-from sim.world import build_world
+from sim.world_process import DelayedCommands, WorldProcess, scenario_robot
 
 if TYPE_CHECKING:
     from transport.tick_recorder import TickRecorder
@@ -47,27 +46,51 @@ def make_trajectory(spec: TrajectorySpec) -> Trajectory:
     raise TypeError(f"unknown trajectory {spec!r}")
 
 
+WORLD_MODES = ("process", "inline")
+
+
 def run_scenario(
     scenario: Scenario,
     on_progress: ProgressCallback | None = None,
     robot_model: RobotModel | None = None,
     recorder: TickRecorder | None = None,
+    world: str = "process",
 ) -> RunResult:
     """Runs a scenario to its end in lockstep and returns the log; ``recorder`` (e.g.
-    ``transport.recorder.headless_recorder``) records every tick, closed by ``write_outputs``."""
-    world = build_world(
-        scenario.surfaces,
-        timestep=scenario.timestep,
-        base_start=scenario.base_start,
-        arm_start=scenario.arm_start,
-    )
+    ``transport.recorder.headless_recorder``) records every tick, closed by ``write_outputs``.
+
+    Each command takes effect one control period after the reading it answers
+    (``sim.world_process``). ``world``: ``process`` steps the world in a child process while
+    the law computes (about twice as fast on two cores), ``inline`` steps it in this process;
+    both give the same run, bit for bit.
+    """
+    if world not in WORLD_MODES:
+        raise ValueError(f"world = {world!r} is not allowed: one of {', '.join(WORLD_MODES)}")
+    if world == "process":
+        robot: WorldProcess | DelayedCommands = WorldProcess(scenario)
+    else:
+        robot = DelayedCommands(scenario_robot(scenario))
+    try:
+        return _run(scenario, robot, on_progress, robot_model, recorder)
+    finally:
+        robot.close()
+
+
+def _run(
+    scenario: Scenario,
+    robot: WorldProcess | DelayedCommands,
+    on_progress: ProgressCallback | None,
+    robot_model: RobotModel | None,
+    recorder: TickRecorder | None,
+) -> RunResult:
     params = scenario.controller
-    robot = SimRobot(world, scenario.disturbances, control_dt=params.dt)
     tracker = SurfaceTracker(params, robot_model or RobotModel())
     loop = ControlLoop(tracker, robot, clock=lambda: robot.t)
     script = OperatorScript(scenario.timeline)
     ticks = int(round(scenario.duration / robot.control_dt))
     log = RunLog(n=ticks)
+    if recorder is not None:
+        recorder.begin(log)  # the recording is written from the log's rows when it closes
     submitted: list[tuple[float, TrajectorySpec]] = []  # (stamp [s], trajectory)
     report_every = max(1, ticks // 200)
     start = time.perf_counter()
@@ -92,11 +115,9 @@ def run_scenario(
         result = loop.tick()
         feedback = loop.last_feedback
         assert feedback is not None
-        truth = raw_truth(robot)
+        truth = robot.truth()
         setpoint = loop.tracker.params.force_setpoint
-        log.record(feedback, result, robot, op.base, setpoint, truth=truth)
-        if recorder is not None:
-            recorder.tick_sim(i, robot, feedback, result, op, setpoint, truth=truth)
+        log.record(feedback, result, op.base, setpoint, truth, op.tool)
         if on_progress is not None and (i % report_every == 0 or i == ticks - 1):
             on_progress(robot.t, scenario.duration)
     log.segments = auto_segments(log, submitted, end=robot.t)

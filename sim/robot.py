@@ -62,7 +62,13 @@ class Truth:
 
 
 class SimRobot:
-    """A simulated rbKairos + UR5e in a World, with the disturbance profile applied."""
+    """A simulated rbKairos + UR5e in a World, with the disturbance profile applied.
+
+    ``delayed_ticks``: control periods by which the caller delays every command before it
+    reaches ``write`` (``sim.world_process``: 1); the arm's latency
+    (``disturbances.arm.latency_ticks``, counted from the reading a command answers) includes
+    them, so the servo queues only the rest.
+    """
 
     def __init__(
         self,
@@ -70,6 +76,7 @@ class SimRobot:
         disturbances: Disturbances | None = None,
         control_dt: float = 0.002,
         paced: bool = False,
+        delayed_ticks: int = 0,
     ) -> None:
         self.world = world
         self.model, self.data = world.model, world.data
@@ -85,9 +92,10 @@ class SimRobot:
         self.drive = BaseDrive(self.disturbances.base, rng_base, self.control_dt)
         limits = joint_limits()
         q0 = self.data.qpos[world.arm_qpos_adr].copy()
-        self.servo = SpeedjServo(
-            q0, limits.velocity, limits.arm_acceleration, self.disturbances.arm.latency_ticks
-        )
+        # The UR's latency counts from the reading a command answers: periods the caller already
+        # holds each command for (``sim.world_process``) are part of it.
+        queued = max(self.disturbances.arm.latency_ticks - int(delayed_ticks), 0)
+        self.servo = SpeedjServo(q0, limits.velocity, limits.arm_acceleration, queued)
         self.odom_pose = self.data.qpos[world.base_qpos_adr].copy()  # odom starts on the truth
         self.base_command = np.zeros(3)
         self.odom_velocity = np.zeros(3)

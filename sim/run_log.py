@@ -8,14 +8,14 @@ from __future__ import annotations
 
 import dataclasses
 import json
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from controller.modes import Mode
+from controller.modes import Fault, Mode
 from controller.raster import RasterParams
 from controller.robot import Feedback
 from controller.tracker import StepResult
@@ -35,7 +35,10 @@ FLAGS = (
     "force_limit",
     "stale_input",
     "contact_lost",
+    "dexterity_assist",
 )
+FAULTS = tuple(Fault)
+_FAULT_INDEX = {f.value: i for i, f in enumerate(FAULTS)}
 _FLAG_BIT = {name: 1 << i for i, name in enumerate(FLAGS)}
 
 # column name -> trailing shape
@@ -66,6 +69,20 @@ COLUMNS: dict[str, tuple[int, ...]] = {
     "sigma_min": (),
     "manipulability": (),
     "base_normal_scale": (),
+    # the rest of what the controller read and sent (the recorded session is written from these)
+    "fault": (),
+    "q_arm": (6,),
+    "qd_arm": (6,),
+    "base_pose_odometry": (3,),
+    "wrench_sensor": (6,),
+    "wrench_contact": (6,),
+    "tool_twist": (6,),
+    "qd_arm_command": (6,),
+    "tool_operator": (2,),
+    "reach_margin": (),
+    "joint_limit_margin": (),
+    "dexterity_direction": (2,),
+    "dexterity_magnitude": (),
     # raw truth captured per tick, turned into the truth columns above by ``finalize``
     "pad_force_world": (3,),
     "pad_surface": (),
@@ -181,14 +198,14 @@ class RunLog:
         self,
         feedback: Feedback,
         result: StepResult,
-        robot: SimRobot,
         base_operator: np.ndarray,
         setpoint: float,
-        truth: dict[str, Any] | None = None,
+        truth: Mapping[str, Any],
+        tool_operator: np.ndarray | None = None,
     ) -> None:
-        """One tick: the controller's side, and the world's raw state (cheap copies only; the
-        truth is derived from it after the run by ``finalize``). ``truth``: this tick's
-        ``raw_truth(robot)`` when the caller has it already."""
+        """One tick: the controller's side, and the world's raw state after the tick's step
+        (``raw_truth``: cheap copies only; the truth is derived from it after the run by
+        ``finalize``); ``tool_operator`` the operator's tool velocity (x, y) [m/s]."""
         i = self.rows
         if i >= self.n:
             return
@@ -211,7 +228,21 @@ class RunLog:
         c["sigma_min"][i] = d.sigma_min
         c["manipulability"][i] = d.manipulability
         c["base_normal_scale"][i] = d.base_normal_scale
-        for name, value in (raw_truth(robot) if truth is None else truth).items():
+        c["fault"][i] = _FAULT_INDEX[result.fault]
+        c["q_arm"][i] = feedback.q_arm
+        c["qd_arm"][i] = feedback.qd_arm
+        c["base_pose_odometry"][i] = feedback.base_pose
+        c["wrench_sensor"][i] = feedback.wrench_sensor
+        c["wrench_contact"][i] = d.wrench_contact
+        c["tool_twist"][i] = d.tool_twist
+        c["qd_arm_command"][i] = result.command.qd_arm
+        if tool_operator is not None:
+            c["tool_operator"][i] = tool_operator
+        c["reach_margin"][i] = d.reach_margin
+        c["joint_limit_margin"][i] = d.joint_limit_margin
+        c["dexterity_direction"][i] = d.dexterity_direction
+        c["dexterity_magnitude"][i] = d.dexterity_magnitude
+        for name, value in truth.items():
             c[name][i] = value
         self.rows = i + 1
         if result.events:

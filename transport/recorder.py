@@ -130,6 +130,19 @@ class SessionRecorder:
         self._queue.append(("msg", topic, type_name, msg_or_bytes, int(log_time_ns)))
         return True
 
+    @property
+    def closed(self) -> bool:
+        return self._closed
+
+    def record_blocking(
+        self, topic: str, type_name: str, msg_or_bytes: Any, log_time_ns: int
+    ) -> None:
+        """Queues one message, waiting while the queue is full (a batch written at once, e.g.
+        a headless run's ticks, is never dropped)."""
+        while len(self._queue) >= self._queue_size and not self._closed:
+            time.sleep(0.001)
+        self._queue.append(("msg", topic, type_name, msg_or_bytes, int(log_time_ns)))
+
     def add_metadata(self, name: str, data: Mapping[str, str]) -> None:
         """Queues a metadata record (never dropped)."""
         self._queue.append(("metadata", name, {str(k): str(v) for k, v in data.items()}))

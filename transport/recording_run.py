@@ -26,22 +26,42 @@ from typing import Any
 import numpy as np
 
 from controller.modes import Mode
-from sim.run_log import DERIVED_TRUTH, MODES, RAW_TRUTH, RunLog, auto_segments, flag_bits
+from sim.run_log import (
+    DERIVED_TRUTH,
+    FAULTS,
+    MODES,
+    RAW_TRUTH,
+    RunLog,
+    auto_segments,
+    flag_bits,
+)
 from sim.scenario import Scenario, parse_scenario
 from transport import codec
 from transport import msgtypes as t
-from transport.geometry import vector3_array
+from transport.geometry import twist6_array, vector3_array, wrench_array
 from transport.recorder import (
     TOPIC_EVENTS,
+    TOPIC_JOINT_STATES,
     TOPIC_ODOMETRY,
+    TOPIC_OPERATOR,
     TOPIC_SIM_TRUTH,
     TOPIC_STATE,
     TOPIC_TRAJECTORY,
+    TOPIC_WRENCH,
 )
 from transport.recording_reader import iter_messages, recording_info
 from transport.sim_truth import read_sim_truth
 
-_TOPICS = (TOPIC_STATE, TOPIC_SIM_TRUTH, TOPIC_EVENTS, TOPIC_TRAJECTORY, TOPIC_ODOMETRY)
+_TOPICS = (
+    TOPIC_STATE,
+    TOPIC_SIM_TRUTH,
+    TOPIC_EVENTS,
+    TOPIC_TRAJECTORY,
+    TOPIC_ODOMETRY,
+    TOPIC_JOINT_STATES,
+    TOPIC_WRENCH,
+    TOPIC_OPERATOR,
+)
 _TIMING = ("tick_p50_us", "tick_p99_us")
 
 
@@ -79,6 +99,7 @@ def load_recorded_run(path: str | Path) -> RecordedRun:
     states: list[Any] = []
     truth: dict[int, Any] = {}
     odometry: dict[int, Any] = {}
+    measured: dict[str, dict[int, Any]] = {"joints": {}, "wrench": {}, "operator": {}}
     events: list[tuple[int, str]] = []
     requests: list[tuple[int, Any]] = []
     for topic, type_name, log_time, data in iter_messages(path, _TOPICS):
@@ -89,6 +110,12 @@ def load_recorded_run(path: str | Path) -> RecordedRun:
             truth[int(msg.tick)] = msg
         elif topic == TOPIC_ODOMETRY:
             odometry[log_time] = codec.decode(data, t.ODOMETRY)
+        elif topic == TOPIC_JOINT_STATES:
+            measured["joints"][log_time] = codec.decode(data, t.JOINT_STATE)
+        elif topic == TOPIC_WRENCH:
+            measured["wrench"][log_time] = codec.decode(data, t.WRENCH_STAMPED)
+        elif topic == TOPIC_OPERATOR:
+            measured["operator"][log_time] = codec.decode(data, t.OPERATOR_COMMAND)
         elif topic == TOPIC_EVENTS:
             events.append((log_time, codec.decode(data, t.CONTROLLER_EVENT).text))
         elif topic == TOPIC_TRAJECTORY:
@@ -97,7 +124,7 @@ def load_recorded_run(path: str | Path) -> RecordedRun:
         raise ValueError(f"{path}: no {TOPIC_STATE} messages: nothing to rebuild a run from")
     states.sort(key=lambda m: int(m.tick))
     has_truth = all(int(m.tick) in truth for m in states)
-    log = _log(states, truth if has_truth else {}, odometry)
+    log = _log(states, truth if has_truth else {}, odometry, measured)
     scenario = _scenario(info)
     time_of = {_stamp_ns(m.header.stamp): float(log["t"][i]) for i, m in enumerate(states)}
     log.events = [(time_of.get(ns, ns / 1e9), text) for ns, text in events]
@@ -141,7 +168,12 @@ def write_recorded_outputs(run: RecordedRun, out: Path) -> dict[str, Any]:
     return metrics
 
 
-def _log(states: list[Any], truth: dict[int, Any], odometry: dict[int, Any]) -> RunLog:
+def _log(
+    states: list[Any],
+    truth: dict[int, Any],
+    odometry: dict[int, Any],
+    measured: dict[str, dict[int, Any]],
+) -> RunLog:
     n = len(states)
     log = RunLog(n=n)
     log.has_truth = bool(truth)
@@ -150,6 +182,8 @@ def _log(states: list[Any], truth: dict[int, Any], odometry: dict[int, Any]) -> 
         for name in (*RAW_TRUTH, *DERIVED_TRUTH):
             c[name][:] = np.nan
     modes = {m.value: k for k, m in enumerate(MODES)}
+    faults = {f.value: k for k, f in enumerate(FAULTS)}
+    joints, wrenches, operators = measured["joints"], measured["wrench"], measured["operator"]
     for i, s in enumerate(states):
         ns = _stamp_ns(s.header.stamp)
         sim = truth.get(int(s.tick))
@@ -170,6 +204,22 @@ def _log(states: list[Any], truth: dict[int, Any], odometry: dict[int, Any]) -> 
         c["sigma_min"][i] = s.sigma_min
         c["manipulability"][i] = s.manipulability
         c["base_normal_scale"][i] = s.base_normal_scale
+        c["fault"][i] = faults.get(s.fault, 0)
+        q = np.asarray(s.joint_positions, dtype=float)
+        c["base_pose_odometry"][i], c["q_arm"][i] = q[:3], q[3:9]
+        c["qd_arm_command"][i] = np.asarray(s.joint_velocity_command, dtype=float)[3:9]
+        c["wrench_contact"][i] = wrench_array(s.wrench_contact)
+        c["tool_twist"][i] = twist6_array(tw)
+        c["reach_margin"][i] = s.reach_margin
+        c["joint_limit_margin"][i] = s.joint_limit_margin
+        c["dexterity_direction"][i] = (s.dexterity_direction.x, s.dexterity_direction.y)
+        c["dexterity_magnitude"][i] = s.dexterity_magnitude
+        js, w, op = joints.get(ns), wrenches.get(ns), operators.get(ns)
+        c["qd_arm"][i] = np.asarray(js.velocity, dtype=float) if js is not None else np.nan
+        c["wrench_sensor"][i] = codec.read_wrench_stamped(w) if w is not None else np.nan
+        c["tool_operator"][i] = (
+            (op.tool_velocity.x, op.tool_velocity.y) if op is not None else (np.nan, np.nan)
+        )
         odom = odometry.get(ns)
         c["base_odometry"][i] = _planar(odom.twist.twist) if odom is not None else np.nan
         if sim is not None:

@@ -31,7 +31,7 @@ import collections
 import math
 import threading
 import time
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -139,7 +139,7 @@ class ServiceRecording:
         self._dropped_ticks = 0
         self._failed_ticks = 0
         self.last_failure: str | None = None
-        self._cdr = _tick_templates()
+        self._cdr = tick_templates()
         self._pending: collections.deque[tuple[Feedback, Command]] = collections.deque()
         self._halt = threading.Event()
         self._closed = False
@@ -238,10 +238,11 @@ def _odometry(stamp: float, v: np.ndarray) -> Any:
     return msg
 
 
-def _tick_templates() -> tuple[CdrTemplate, ...]:
+def tick_templates(arm_joints: Sequence[str] = ARM_JOINTS) -> tuple[CdrTemplate, ...]:
     """Joint states, wrench, odometry, arm command, base command: the per-tick messages."""
+    names = tuple(arm_joints)
     return (
-        CdrTemplate(lambda s, v: codec.joint_state_msg(ARM_JOINTS, v[:6], v[6:], stamp=s), 12),
+        CdrTemplate(lambda s, v: codec.joint_state_msg(names, v[:6], v[6:], stamp=s), 12),
         CdrTemplate(lambda s, v: codec.wrench_stamped_msg(v, stamp=s), 6),
         CdrTemplate(_odometry, 7),
         CdrTemplate(lambda s, v: codec.float64_multi_array_msg(v), 6, stamped=False),

@@ -11,11 +11,11 @@ from controller.description import ARM_JOINTS
 from transport import codec
 from transport.cdr_template import CdrTemplate
 from transport.errors import CodecError
-from transport.service_recording import _tick_templates
+from transport.service_recording import tick_templates
 
 
-def test_per_tick_templates_match_the_codec_byte_for_byte() -> None:
-    joints, wrench, odom, arm, base = _tick_templates()
+def test_pertick_templates_match_the_codec_byte_for_byte() -> None:
+    joints, wrench, odom, arm, base = tick_templates()
     rng = np.random.default_rng(7)
     for stamp in (0.0, 0.002, 12.345678901, 98765.4321, 2.0**31 - 2.0):
         q, qd, w = rng.normal(size=6), rng.normal(size=6), rng.normal(size=6) * 30
@@ -32,7 +32,7 @@ def test_per_tick_templates_match_the_codec_byte_for_byte() -> None:
 
 
 def test_zeros_and_negative_zero_round_trip() -> None:
-    _, wrench, *_ = _tick_templates()
+    _, wrench, *_ = tick_templates()
     w = np.array([0.0, -0.0, 1e-300, -1e300, 0.0, 5.0])
     data = wrench.encode(1.5, w)
     assert data == codec.encode(codec.wrench_stamped_msg(w, stamp=1.5))
@@ -45,3 +45,29 @@ def test_a_message_deriving_its_fields_from_the_values_is_refused() -> None:
     # the yaw becomes a quaternion: the probe value is not in the bytes
     with pytest.raises(CodecError, match="found 0 times, allowed once"):
         CdrTemplate(lambda s, v: codec.odometry_msg(v[:3], v[3:], stamp=s), 6)
+
+
+def test_encode_many_gives_each_rows_single_encoding() -> None:
+    joints, wrench, *_ = tick_templates()
+    rng = np.random.default_rng(3)
+    stamps = np.concatenate(([0.0, 0.002, 1.0 - 1e-10], rng.uniform(0, 1e5, size=20)))
+    values = rng.normal(size=(stamps.size, 12))
+    many = joints.encode_many(stamps, values)
+    assert many == [joints.encode(s, v) for s, v in zip(stamps, values, strict=True)]
+    with pytest.raises(CodecError, match="finite time"):
+        wrench.encode_many(np.array([1.0, np.nan]), np.zeros((2, 6)))
+
+
+def test_integer_fields_are_written_in_their_format() -> None:
+    template = CdrTemplate(
+        lambda s, v, k: codec.operator_command_to_msg(v[:2], v[2:5], stamp=s, seq=int(k[0])),
+        5,
+        ints=("<Q",),
+    )
+    v = np.array([0.01, -0.02, 0.1, 0.0, -0.3])
+    for seq in (0, 1, 2**40 + 3):
+        expected = codec.encode(codec.operator_command_to_msg(v[:2], v[2:], stamp=2.5, seq=seq))
+        assert template.encode(2.5, v, (seq,)) == expected
+        assert template.encode_many(np.array([2.5]), v[None], np.array([[seq]])) == [expected]
+    with pytest.raises(ValueError, match="allowed"):
+        CdrTemplate(lambda s, v, k: None, 1, ints=("<h",))

@@ -70,6 +70,7 @@ sc = load_scenario(Path("scenarios/flat_panel.toml"), ["scenario.duration=0.6"])
 rec = headless_recorder(sys.argv[1], sc)
 rec.recorder._writer._chunk_size = 16 * 1024  # small chunks: little is lost at the cut
 run_scenario(sc, recorder=rec)
+rec.flush()  # the ticks go to the file (a run hands them over when it stops)
 assert rec.recorder.wait_idle()
 print("ready", flush=True)
 time.sleep(60)

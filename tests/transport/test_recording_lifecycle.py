@@ -60,8 +60,9 @@ def test_headless_run_stopped_by_sigterm_leaves_a_finished_recording(tmp_path: P
     )  # fmt: skip
     part = tmp_path / "session.mcap.part"
     try:
-        while proc.poll() is None and not (part.exists() and part.stat().st_size > 200_000):
-            time.sleep(0.05)  # until a few chunks of ticks are in the file
+        while proc.poll() is None and not part.exists():
+            time.sleep(0.05)  # the recording is open: the world starts, then the loop runs
+        time.sleep(3.0)  # within the loop: 120 s simulated take far longer than this
         proc.send_signal(signal.SIGTERM)
         _, err = proc.communicate(timeout=60)
     finally:

@@ -149,9 +149,7 @@ def test_random_bytes_on_the_operator_key_are_counted(rig: Rig) -> None:
     assert wait_for(lambda: any("refused (decode)" in e for e in c.events), 2.0)
     ticks, n_states = c.status[-1].ticks, len(c.states)
     # The service keeps running: more ticks in its (10 Hz) status and more states.
-    assert wait_for(
-        lambda: c.status[-1].ticks > ticks + 100 and len(c.states) > n_states + 10, 2.0
-    )
+    assert wait_for(lambda: c.status[-1].ticks > ticks + 100 and len(c.states) > n_states + 10, 2.0)
     raw.undeclare()
 
 

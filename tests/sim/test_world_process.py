@@ -1,0 +1,73 @@
+"""The world in its own process: the same run as the world stepped inline, bit for bit; a child
+that fails is reported with its traceback; nothing is left behind."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from controller.robot import Command
+from sim.errors import SimError
+from sim.headless import run_scenario
+from sim.robot import SimRobot
+from sim.scenario import load_scenario
+from sim.world import build_world
+from sim.world_process import DelayedCommands, WorldProcess
+
+SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
+
+
+def test_the_world_process_gives_the_inline_run_bit_for_bit():
+    scenario = load_scenario(SCENARIOS / "pipe_brushing.toml", ["scenario.duration=4"], seed=3)
+    a = run_scenario(scenario, world="process")
+    b = run_scenario(scenario, world="inline")
+    assert a.log.rows == b.log.rows == 2000
+    for name in a.log.columns:
+        np.testing.assert_array_equal(a.log[name], b.log[name], err_msg=name)
+    assert a.log.events == b.log.events
+    assert any(text.startswith("contact established") for _, text in a.log.events)
+
+
+@pytest.mark.parametrize("latency", [0, 1, 3])
+def test_a_command_acts_latency_periods_after_the_reading_it_answers(latency: int):
+    """The UR's latency counts from the reading: the delay of ``DelayedCommands`` is one of its
+    periods (0 acts as 1, the least a world stepping with the previous command has)."""
+    scenario = load_scenario(
+        SCENARIOS / "flat_panel.toml", [f"disturbances.arm.latency_ticks={latency}"]
+    )
+    world = build_world(
+        scenario.surfaces, base_start=scenario.base_start, arm_start=scenario.arm_start
+    )
+    sim = SimRobot(world, scenario.disturbances, delayed_ticks=1)
+    robot = DelayedCommands(sim)
+    move = Command(qd_arm=np.array([0.2, 0, 0, 0, 0, 0.0]), base_velocity=np.zeros(3))
+    moving = []
+    for k in range(5):
+        robot.read()
+        robot.write(move if k == 0 else Command.zero())  # answers reading k
+        moving.append(sim.servo.velocity[0] > 0.0)  # after period k
+    first = moving.index(True)
+    assert first == max(latency, 1)
+
+
+def test_a_child_that_fails_is_reported_with_its_traceback_and_cleaned_up():
+    with pytest.raises(SimError, match="the world process stopped: exit code 1") as err:
+        WorldProcess(object())  # not a scenario: the child cannot build a world from it
+    assert "AttributeError" in str(err.value)
+    assert "surfaces" in str(err.value)
+
+
+def test_close_stops_the_child_and_frees_the_mailbox():
+    scenario = load_scenario(SCENARIOS / "flat_panel.toml")
+    world = WorldProcess(scenario)
+    assert world.control_dt == pytest.approx(0.002)
+    stamp = world.read().stamp
+    world.write(Command.zero())
+    assert world.t == pytest.approx(stamp + 0.002)
+    name = world._shm.name
+    world.close()
+    world.close()  # idempotent
+    assert world._proc.returncode == 0
+    assert not Path("/dev/shm", name.lstrip("/")).exists()

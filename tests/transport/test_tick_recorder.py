@@ -1,0 +1,104 @@
+"""A headless recording, written from the run log, holds exactly what the codec encodes from
+each tick's objects: the controller state, the operator command and the simulator's truth."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from controller.modes import Mode
+from controller.robot import Command, Feedback
+from controller.tracker import Diagnostics, StepResult
+from sim.run_log import RunLog
+from transport import codec
+from transport import msgtypes as t
+from transport.recorder import TOPIC_OPERATOR, TOPIC_SIM_TRUTH, TOPIC_STATE
+from transport.sim_truth import sim_truth_msg
+from transport.tick_recorder import tick_messages
+
+
+def _tick(rng: np.random.Generator, i: int, mode: Mode, flags: frozenset[str]):
+    stamp = 0.002 * i
+    fb = Feedback(
+        stamp,
+        rng.normal(size=6),
+        rng.normal(size=6),
+        rng.normal(size=3),
+        rng.normal(size=3),
+        rng.normal(size=6) * 10,
+    )
+    diag = Diagnostics(
+        press_force=24.0 + rng.normal(),
+        force_error=0.5,
+        wrench_contact=rng.normal(size=6),
+        tilt_estimate=0.01,
+        tool_twist=rng.normal(size=6),
+        lambda_=0.02,
+        sigma_min=0.3,
+        manipulability=0.05,
+        base_normal_scale=0.9,
+        induced_normal_speed=0.0,
+        arm_speed_scale=1.0,
+        alignment_gain=2.0,
+        trajectory_progress=0.25,
+        flags=flags,
+        reach_margin=0.2,
+        joint_limit_margin=1.1,
+        dexterity_direction=rng.normal(size=2),
+        dexterity_magnitude=0.3,
+    )
+    cmd = Command(rng.normal(size=6), rng.normal(size=3))
+    result = StepResult(cmd, mode, "none", (), diag)
+    R = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+    R *= np.sign(np.linalg.det(R))
+    truth = {
+        "contact_point": rng.normal(size=3),
+        "R_tool": R.reshape(9),
+        "tip_velocity": rng.normal(size=3),
+        "pad_force_world": rng.normal(size=3),
+        "pad_surface": int(i % 3) - 1,
+        "base_pose_true": rng.normal(size=3),
+        "base_true": rng.normal(size=3),
+    }
+    return fb, result, truth, rng.normal(size=2), rng.normal(size=3)
+
+
+def test_messages_from_the_log_equal_the_codecs_from_the_ticks_objects() -> None:
+    rng = np.random.default_rng(11)
+    combos = [
+        (Mode.TELEOP, frozenset()),
+        (Mode.AUTO, frozenset({"base_scaled", "dexterity_assist"})),
+        (Mode.TELEOP, frozenset({"contact_lost", "damping_active", "near_singularity"})),
+    ]
+    ticks = [_tick(rng, i, *combos[i % 3]) for i in range(9)]
+    log = RunLog(n=9)
+    for fb, result, truth, tool, base in ticks:
+        log.record(fb, result, base, 25.0, truth, tool)
+    topics = {topic: msgs for topic, _, msgs in tick_messages(log, slice(0, 9), ARM, 1, True)}
+    for i, (fb, result, truth, tool, base) in enumerate(ticks):
+        T = np.eye(4)
+        T[:3, :3] = truth["R_tool"].reshape(3, 3)
+        T[:3, 3] = truth["contact_point"]
+        state = codec.step_result_to_state_msg(
+            fb, result, T_odom_contact=T, force_setpoint=25.0, operator_base_velocity=base, tick=i
+        )
+        assert topics[TOPIC_STATE][i] == bytes(codec.encode(state)), i
+        op = codec.operator_command_to_msg(tool, base, stamp=fb.stamp, seq=i)
+        assert topics[TOPIC_OPERATOR][i] == bytes(codec.encode(op)), i
+        sim = sim_truth_msg(fb.stamp, i, truth)
+        assert topics[TOPIC_SIM_TRUTH][i] == bytes(codec.encode(sim)), i
+    decoded = codec.decode(topics[TOPIC_STATE][4], t.CONTROLLER_STATE)
+    assert decoded.flags == ["base_scaled", "dexterity_assist"] and decoded.mode == "auto"
+
+
+def test_state_every_n_ticks_leaves_the_others_out() -> None:
+    rng = np.random.default_rng(2)
+    log = RunLog(n=10)
+    for i in range(10):
+        fb, result, truth, tool, base = _tick(rng, i, Mode.TELEOP, frozenset())
+        log.record(fb, result, base, 25.0, truth, tool)
+    topics = {topic: msgs for topic, _, msgs in tick_messages(log, slice(0, 10), ARM, 4, False)}
+    assert TOPIC_SIM_TRUTH not in topics
+    assert [m is not None for m in topics[TOPIC_STATE]] == [i % 4 == 0 for i in range(10)]
+
+
+ARM = tuple(f"joint{k}" for k in range(6))
