@@ -96,6 +96,42 @@ class Configuration:
         J[:, :2] = J[:, :2] @ np.array(((c, -s), (s, c)))
         self.J_tool = J  # (6, 9) contact twist in tool axes per qd
 
+    @classmethod
+    def from_arrays(
+        cls,
+        q: np.ndarray,
+        T_odom_flange: np.ndarray,
+        T_odom_contact: np.ndarray,
+        J_tool: np.ndarray,
+    ) -> Configuration:
+        """A configuration whose kinematics were computed elsewhere (same robot model):
+        q (9,), the two poses (4, 4) and ``J_tool`` (6, 9), taken as they are."""
+        cfg = cls.__new__(cls)
+        cfg.q, cfg.T_odom_flange, cfg.T_odom_contact, cfg.J_tool = (
+            q,
+            T_odom_flange,
+            T_odom_contact,
+            J_tool,
+        )
+        return cfg
+
+    def as_vector(self) -> np.ndarray:
+        """The two poses and ``J_tool``, flat (16 + 16 + 54): ``from_vector``'s input."""
+        return np.concatenate(
+            (
+                self.T_odom_flange.reshape(16),
+                self.T_odom_contact.reshape(16),
+                self.J_tool.reshape(54),
+            )
+        )
+
+    @classmethod
+    def from_vector(cls, q: np.ndarray, v: np.ndarray) -> Configuration:
+        """The configuration at q (9,) of ``as_vector``'s output (86,)."""
+        return cls.from_arrays(
+            q, v[:16].reshape(4, 4), v[16:32].reshape(4, 4), v[32:86].reshape(6, 9)
+        )
+
     @property
     def R_odom_contact(self) -> np.ndarray:
         return self.T_odom_contact[:3, :3]

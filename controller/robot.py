@@ -7,7 +7,7 @@ loop and the same law run on each.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -24,6 +24,10 @@ class Feedback:
         base_velocity: odometry twist (v_x, v_y [m/s], ω [rad/s]) in ``base_link``, (3,).
         wrench_sensor: wrist F/T reading [f (N), τ (N·m)] in tool0 about its origin, (6,), as
             ``controller.wrench`` defines the sign.
+        kinematics: the forward kinematics of this reading (a
+            ``controller.configuration.Configuration`` at ``q()``) when the robot computed them
+            already (the simulated world's process does, while the law computes); None: the law
+            runs them.
     """
 
     stamp: float
@@ -32,6 +36,7 @@ class Feedback:
     base_pose: np.ndarray
     base_velocity: np.ndarray
     wrench_sensor: np.ndarray
+    kinematics: Any = None
 
     def q(self) -> np.ndarray:
         """The whole-body configuration [x, y, yaw, q_arm], (9,)."""

@@ -153,7 +153,9 @@ class SurfaceTracker:
     ) -> tuple[TrackerState, StepResult]:
         """One control period: feedback in, command and diagnostics out."""
         p, dt, t = self.params, self.params.dt, feedback.stamp
-        cfg = self.robot.configuration(feedback.q())
+        cfg = feedback.kinematics
+        if cfg is None:
+            cfg = self.robot.configuration(feedback.q())
         R_odom_contact = cfg.R_odom_contact
         cw = contact_wrench(
             feedback.wrench_sensor,

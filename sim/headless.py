@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -66,12 +67,13 @@ def run_scenario(
     """
     if world not in WORLD_MODES:
         raise ValueError(f"world = {world!r} is not allowed: one of {', '.join(WORLD_MODES)}")
+    model = robot_model or RobotModel()
     if world == "process":
-        robot: WorldProcess | DelayedCommands = WorldProcess(scenario)
+        robot: WorldProcess | DelayedCommands = WorldProcess(scenario, model.path)
     else:
-        robot = DelayedCommands(scenario_robot(scenario))
+        robot = DelayedCommands(scenario_robot(scenario), model)
     try:
-        return _run(scenario, robot, on_progress, robot_model, recorder)
+        return _run(scenario, robot, on_progress, model, recorder)
     finally:
         robot.close()
 
@@ -80,11 +82,11 @@ def _run(
     scenario: Scenario,
     robot: WorldProcess | DelayedCommands,
     on_progress: ProgressCallback | None,
-    robot_model: RobotModel | None,
+    robot_model: RobotModel,
     recorder: TickRecorder | None,
 ) -> RunResult:
     params = scenario.controller
-    tracker = SurfaceTracker(params, robot_model or RobotModel())
+    tracker = SurfaceTracker(params, robot_model)
     loop = ControlLoop(tracker, robot, clock=lambda: robot.t)
     script = OperatorScript(scenario.timeline)
     ticks = int(round(scenario.duration / robot.control_dt))
@@ -93,6 +95,9 @@ def _run(
         recorder.begin(log)  # the recording is written from the log's rows when it closes
     submitted: list[tuple[float, TrajectorySpec]] = []  # (stamp [s], trajectory)
     report_every = max(1, ticks // 200)
+    # What exists now lives through the run: keep the collector from rescanning it every few
+    # ticks (the loop allocates a few hundred objects a tick; a scan costs ~10 µs a tick).
+    gc.freeze()
     start = time.perf_counter()
     for i in range(ticks):
         t = robot.t
@@ -120,6 +125,7 @@ def _run(
         log.record(feedback, result, op.base, setpoint, truth, op.tool)
         if on_progress is not None and (i % report_every == 0 or i == ticks - 1):
             on_progress(robot.t, scenario.duration)
+    gc.unfreeze()
     log.segments = auto_segments(log, submitted, end=robot.t)
     log.finalize(scenario.surfaces)
     wall = time.perf_counter() - start

@@ -38,33 +38,28 @@ FLAGS = (
     "dexterity_assist",
 )
 FAULTS = tuple(Fault)
+_MODE_INDEX = {m: i for i, m in enumerate(MODES)}
+_ZERO2 = (0.0, 0.0)
 _FAULT_INDEX = {f.value: i for i, f in enumerate(FAULTS)}
 _FLAG_BIT = {name: 1 << i for i, name in enumerate(FLAGS)}
 
-# column name -> trailing shape
+# column name -> trailing shape. Every column is a view into one float block, in this order:
+# first what ``record`` writes from the controller's side (in the order it writes them), then
+# the raw truth (``RAW_TRUTH``, one slice), then the truth ``finalize`` derives from it.
 COLUMNS: dict[str, tuple[int, ...]] = {
     "t": (),
     "mode": (),
     "flags": (),
     "setpoint": (),
-    "press_true": (),
     "press_measured": (),
-    "in_contact_true": (),
-    "tilt_true": (),
     "tilt_estimate": (),
-    "tangential_speed_true": (),
-    "tangential_velocity_true": (2,),
     "tool_velocity_cmd": (2,),
     "tool_rate_cmd": (2,),
     "torque_contact": (2,),
     "trajectory_progress": (),
-    "contact_point": (3,),
-    "surface_normal": (3,),
     "base_operator": (3,),
     "base_command": (3,),
-    "base_true": (3,),
     "base_odometry": (3,),
-    "base_pose_true": (3,),
     "lambda": (),
     "sigma_min": (),
     "manipulability": (),
@@ -83,11 +78,21 @@ COLUMNS: dict[str, tuple[int, ...]] = {
     "joint_limit_margin": (),
     "dexterity_direction": (2,),
     "dexterity_magnitude": (),
-    # raw truth captured per tick, turned into the truth columns above by ``finalize``
-    "pad_force_world": (3,),
-    "pad_surface": (),
+    # raw truth captured per tick (RAW_TRUTH order), turned into the columns below by ``finalize``
+    "contact_point": (3,),
     "R_tool": (9,),
     "tip_velocity": (3,),
+    "pad_force_world": (3,),
+    "pad_surface": (),
+    "base_pose_true": (3,),
+    "base_true": (3,),
+    # derived truth
+    "press_true": (),
+    "in_contact_true": (),
+    "surface_normal": (3,),
+    "tilt_true": (),
+    "tangential_speed_true": (),
+    "tangential_velocity_true": (2,),
 }
 # The simulator's raw truth of one tick (``raw_truth``): what a recording carries as SimTruth.
 RAW_TRUTH = (
@@ -99,6 +104,7 @@ RAW_TRUTH = (
     "base_pose_true",
     "base_true",
 )
+RAW_TRUTH_SIZE = 25  # floats of one tick's raw truth, flat (``raw_truth_vector``)
 # Columns ``finalize`` derives from the raw truth.
 DERIVED_TRUTH = (
     "press_true",
@@ -108,6 +114,19 @@ DERIVED_TRUTH = (
     "tangential_speed_true",
     "tangential_velocity_true",
 )
+
+
+def _layout() -> tuple[dict[str, tuple[int, int, tuple[int, ...]]], int, int]:
+    at, out = 0, {}
+    for name, shape in COLUMNS.items():
+        width = int(np.prod(shape)) if shape else 1
+        out[name] = (at, at + width, shape)
+        at += width
+    return out, out["contact_point"][0], at
+
+
+_LAYOUT, _TRUTH_AT, _WIDTH = _layout()
+_CONTROLLER_WIDTH = _TRUTH_AT  # the columns record writes from the controller's side
 
 
 def flag_bits(flags: Iterable[str]) -> int:
@@ -132,6 +151,11 @@ def raw_truth(robot: SimRobot) -> dict[str, Any]:
         "base_pose_true": data.qpos[world.base_qpos_adr].copy(),
         "base_true": robot.base_velocity_true.copy(),
     }
+
+
+def raw_truth_vector(truth: Mapping[str, Any]) -> np.ndarray:
+    """``raw_truth``'s entries flat, in ``RAW_TRUTH`` order, (25,)."""
+    return np.concatenate([np.ravel(np.asarray(truth[name], dtype=float)) for name in RAW_TRUTH])
 
 
 @dataclass
@@ -188,8 +212,13 @@ class RunLog:
     has_truth: bool = True  # False: rebuilt from a recording without SimTruth (truth is NaN)
 
     def __post_init__(self) -> None:
+        self._block: np.ndarray | None = None
         if not self.columns:
-            self.columns = {k: np.zeros((self.n, *shape)) for k, shape in COLUMNS.items()}
+            self._block = np.zeros((self.n, _WIDTH))
+            self.columns = {
+                name: self._block[:, a] if not shape else self._block[:, a:b]
+                for name, (a, b, shape) in _LAYOUT.items()
+            }
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.columns[name][: self.rows]
@@ -200,50 +229,63 @@ class RunLog:
         result: StepResult,
         base_operator: np.ndarray,
         setpoint: float,
-        truth: Mapping[str, Any],
+        truth: np.ndarray | Mapping[str, Any],
         tool_operator: np.ndarray | None = None,
     ) -> None:
         """One tick: the controller's side, and the world's raw state after the tick's step
-        (``raw_truth``: cheap copies only; the truth is derived from it after the run by
-        ``finalize``); ``tool_operator`` the operator's tool velocity (x, y) [m/s]."""
+        (``raw_truth`` or its ``raw_truth_vector``; the truth is derived from it after the run
+        by ``finalize``); ``tool_operator`` the operator's tool velocity (x, y) [m/s].
+
+        One row of the block at once, in ``COLUMNS`` order (a write per column costs ~10 µs a
+        tick)."""
         i = self.rows
         if i >= self.n:
             return
-        c = self.columns
         d = result.diagnostics
-        c["t"][i] = feedback.stamp
-        c["mode"][i] = MODES.index(result.mode)
-        c["flags"][i] = flag_bits(d.flags)
-        c["setpoint"][i] = setpoint
-        c["press_measured"][i] = d.press_force
-        c["tilt_estimate"][i] = d.tilt_estimate
-        c["tool_velocity_cmd"][i] = d.tool_twist[:2]
-        c["tool_rate_cmd"][i] = d.tool_twist[3:5]
-        c["torque_contact"][i] = d.wrench_contact[3:5]
-        c["trajectory_progress"][i] = d.trajectory_progress
-        c["base_operator"][i] = base_operator
-        c["base_command"][i] = result.command.base_velocity
-        c["base_odometry"][i] = feedback.base_velocity
-        c["lambda"][i] = d.lambda_
-        c["sigma_min"][i] = d.sigma_min
-        c["manipulability"][i] = d.manipulability
-        c["base_normal_scale"][i] = d.base_normal_scale
-        c["fault"][i] = _FAULT_INDEX[result.fault]
-        c["q_arm"][i] = feedback.q_arm
-        c["qd_arm"][i] = feedback.qd_arm
-        c["base_pose_odometry"][i] = feedback.base_pose
-        c["wrench_sensor"][i] = feedback.wrench_sensor
-        c["wrench_contact"][i] = d.wrench_contact
-        c["tool_twist"][i] = d.tool_twist
-        c["qd_arm_command"][i] = result.command.qd_arm
-        if tool_operator is not None:
-            c["tool_operator"][i] = tool_operator
-        c["reach_margin"][i] = d.reach_margin
-        c["joint_limit_margin"][i] = d.joint_limit_margin
-        c["dexterity_direction"][i] = d.dexterity_direction
-        c["dexterity_magnitude"][i] = d.dexterity_magnitude
-        for name, value in truth.items():
-            c[name][i] = value
+        twist = d.tool_twist.tolist()
+        wrench = d.wrench_contact.tolist()
+        row = [
+            feedback.stamp,
+            _MODE_INDEX[result.mode],
+            flag_bits(d.flags),
+            setpoint,
+            d.press_force,
+            d.tilt_estimate,
+            twist[0],
+            twist[1],
+            twist[3],
+            twist[4],
+            wrench[3],
+            wrench[4],
+            d.trajectory_progress,
+            *base_operator.tolist(),
+            *result.command.base_velocity.tolist(),
+            *feedback.base_velocity.tolist(),
+            d.lambda_,
+            d.sigma_min,
+            d.manipulability,
+            d.base_normal_scale,
+            _FAULT_INDEX[result.fault],
+            *feedback.q_arm.tolist(),
+            *feedback.qd_arm.tolist(),
+            *feedback.base_pose.tolist(),
+            *feedback.wrench_sensor.tolist(),
+            *wrench,
+            *twist,
+            *result.command.qd_arm.tolist(),
+            *(_ZERO2 if tool_operator is None else tool_operator.tolist()),
+            d.reach_margin,
+            d.joint_limit_margin,
+            *d.dexterity_direction.tolist(),
+            d.dexterity_magnitude,
+        ]
+        block = self._block
+        if block is None:
+            raise ValueError("RunLog.record: a log built from columns cannot record")
+        block[i, :_CONTROLLER_WIDTH] = row
+        if not isinstance(truth, np.ndarray):
+            truth = raw_truth_vector(truth)
+        block[i, _TRUTH_AT : _TRUTH_AT + RAW_TRUTH_SIZE] = truth
         self.rows = i + 1
         if result.events:
             t = feedback.stamp

@@ -15,38 +15,32 @@ the next reading, the world posts a reading once it has the command it needs. Ea
 
 from __future__ import annotations
 
+import gc
 import os
 import pickle
 import subprocess
 import sys
 import traceback
+from dataclasses import replace
 from multiprocessing import resource_tracker, shared_memory
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from controller.configuration import Configuration, RobotModel
 from controller.robot import Command, Feedback
 from sim.errors import SimError
-from sim.run_log import RAW_TRUTH
 
 # Mailbox layout (float64 slots). The command and the reading live on separate cache lines.
 _CMD_SEQ, _CMD, _STOP = 0, 1, 10  # command k posted: seq k + 1; 9 values: qd_arm(6), base(3)
 _DT = 11  # the world's control period [s], set by the child
 _FB_SEQ = 16  # reading k posted: seq k + 1
 _FB = 17  # stamp, q_arm(6), qd_arm(6), base_pose(3), base_velocity(3), wrench(6): 25
-_TRUTH = _FB + 25  # raw truth, RAW_TRUTH order (sizes _TRUTH_SIZES)
-_ERROR = _TRUTH + 25  # 1: the world process failed (its traceback on the pipe)
+_TRUTH = _FB + 25  # raw truth, sim.run_log.raw_truth_vector (25)
+_KIN = _TRUTH + 25  # the reading's kinematics, Configuration.as_vector (86)
+_ERROR = _KIN + 86  # 1: the world process failed (its traceback on stderr)
 _SLOTS = _ERROR + 1
-_TRUTH_SIZES = {
-    "contact_point": 3,
-    "R_tool": 9,
-    "tip_velocity": 3,
-    "pad_force_world": 3,
-    "pad_surface": 1,
-    "base_pose_true": 3,
-    "base_true": 3,
-}
 _CHECK_EVERY = 4096  # spins between checks that the other process still runs
 
 
@@ -75,43 +69,53 @@ class DelayedCommands:
     cycle of latency); ``truth`` is the raw truth after the last step
     (``sim.run_log.raw_truth``)."""
 
-    def __init__(self, robot: Any) -> None:
+    def __init__(self, robot: Any, kinematics: RobotModel | None = None) -> None:
         self.robot = robot
         self.control_dt = robot.control_dt
         self._pending = Command.zero()
+        self._model = kinematics
 
     @property
     def t(self) -> float:
         return float(self.robot.t)
 
     def read(self) -> Feedback:
-        return self.robot.read()
+        """The world's reading; with ``kinematics`` (a ``RobotModel``), its forward kinematics
+        attached as ``WorldProcess`` attaches them."""
+        fb = self.robot.read()
+        if self._model is None:
+            return fb
+        q = fb.q()
+        cfg = Configuration.from_vector(q, self._model.configuration(q).as_vector())
+        return replace(fb, kinematics=cfg)
 
     def write(self, command: Command) -> None:
         self.robot.write(self._pending)
         self._pending = command
 
-    def truth(self) -> dict[str, Any]:
-        from sim.run_log import raw_truth
+    def truth(self) -> np.ndarray:
+        from sim.run_log import raw_truth, raw_truth_vector
 
-        return raw_truth(self.robot)
+        return raw_truth_vector(raw_truth(self.robot))
 
     def close(self) -> None:
         pass
 
 
 class WorldProcess:
-    """``DelayedCommands`` on a world stepped by a child process.
+    """``DelayedCommands`` on a world stepped by a child process, which also runs the forward
+    kinematics of each reading (attached as ``Feedback.kinematics``).
 
     Args:
         scenario: the ``sim.scenario.Scenario`` whose world, start and disturbances to build
-            (the child builds it exactly as ``sim.headless.run_scenario`` does).
+            (``scenario_robot``).
+        mjcf_path: the robot description of the law's ``RobotModel`` (None: the default one).
 
     Raises:
         SimError: the world could not be built, or the child stopped (its traceback included).
     """
 
-    def __init__(self, scenario: Any) -> None:
+    def __init__(self, scenario: Any, mjcf_path: str | Path | None = None) -> None:
         self._shm = shared_memory.SharedMemory(create=True, size=_SLOTS * 8)
         self._box = np.ndarray((_SLOTS,), dtype=np.float64, buffer=self._shm.buf)
         self._box[:] = 0.0
@@ -123,7 +127,7 @@ class WorldProcess:
             cwd=str(Path(__file__).resolve().parents[1]),
         )
         assert self._proc.stdin is not None
-        self._proc.stdin.write(pickle.dumps(scenario))
+        self._proc.stdin.write(pickle.dumps((scenario, mjcf_path)))
         self._proc.stdin.close()
         self._k = 0  # readings received
         self._closed = False
@@ -148,7 +152,8 @@ class WorldProcess:
         box[_CMD_SEQ] = self._k  # command k - 1 (the reading it answered is k - 1)
         self._receive()
 
-    def truth(self) -> dict[str, Any]:
+    def truth(self) -> np.ndarray:
+        """The raw truth after the last step, flat (``sim.run_log.raw_truth_vector``)."""
         return self._truth
 
     def close(self) -> None:
@@ -187,15 +192,19 @@ class WorldProcess:
         v = box[_FB:_ERROR].copy()
         self._t = float(v[0])
         self._control_dt = box[_DT]
+        base_pose, q_arm = v[13:16], v[1:7]
         self._feedback = Feedback(
             stamp=float(v[0]),
-            q_arm=v[1:7],
+            q_arm=q_arm,
             qd_arm=v[7:13],
-            base_pose=v[13:16],
+            base_pose=base_pose,
             base_velocity=v[16:19],
             wrench_sensor=v[19:25],
+            kinematics=Configuration.from_vector(
+                np.concatenate((base_pose, q_arm)), v[_KIN - _FB : _ERROR - _FB]
+            ),
         )
-        self._truth = _unpack_truth(v[25:])
+        self._truth = v[25 : _KIN - _FB]
 
     def _child_error(self) -> str:
         try:
@@ -208,34 +217,17 @@ class WorldProcess:
         return f"exit code {code}" + (f"\n{err}" if err else "")
 
 
-def _unpack_truth(v: np.ndarray) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    at = 0
-    for name in RAW_TRUTH:
-        n = _TRUTH_SIZES[name]
-        out[name] = int(v[at]) if name == "pad_surface" else v[at : at + n]
-        at += n
-    return out
-
-
-def _pack_truth(truth: dict[str, Any], out: np.ndarray) -> None:
-    at = 0
-    for name in RAW_TRUTH:
-        n = _TRUTH_SIZES[name]
-        out[at : at + n] = truth[name]
-        at += n
-
-
-def _world_main(shm_name: str, scenario: Any) -> None:
+def _world_main(shm_name: str, scenario: Any, mjcf_path: str | Path | None) -> None:
     """The child: builds the world, posts reading 0, then per command: step, read, post."""
     shm = shared_memory.SharedMemory(name=shm_name)
     # The parent owns the block: the child's resource tracker must not unlink it at exit.
     resource_tracker.unregister(shm._name, "shared_memory")  # type: ignore[attr-defined]
     box = np.ndarray((_SLOTS,), dtype=np.float64, buffer=shm.buf)
     try:
-        from sim.run_log import raw_truth
+        from sim.run_log import raw_truth, raw_truth_vector
 
         robot = scenario_robot(scenario)
+        model = RobotModel(mjcf_path)
         box[_DT] = robot.control_dt
         staged = np.empty(_ERROR - _FB)
 
@@ -247,9 +239,11 @@ def _world_main(shm_name: str, scenario: Any) -> None:
             staged[13:16] = fb.base_pose
             staged[16:19] = fb.base_velocity
             staged[19:25] = fb.wrench_sensor
-            _pack_truth(raw_truth(robot), staged[25:])
+            staged[25 : _KIN - _FB] = raw_truth_vector(raw_truth(robot))
+            staged[_KIN - _FB :] = model.configuration(fb.q()).as_vector()
 
         stage()
+        gc.freeze()  # the world's objects live through the run: the collector leaves them be
         box[_FB:_ERROR] = staged
         box[_FB_SEQ] = 1.0
         pending = Command.zero()
@@ -283,4 +277,4 @@ def _world_main(shm_name: str, scenario: Any) -> None:
 
 
 if __name__ == "__main__":
-    _world_main(sys.argv[1], pickle.loads(sys.stdin.buffer.read()))
+    _world_main(sys.argv[1], *pickle.loads(sys.stdin.buffer.read()))

@@ -102,3 +102,31 @@ def test_state_every_n_ticks_leaves_the_others_out() -> None:
 
 
 ARM = tuple(f"joint{k}" for k in range(6))
+
+
+def test_the_log_row_puts_each_value_in_its_column() -> None:
+    rng = np.random.default_rng(5)
+    fb, result, truth, tool, base = _tick(rng, 3, Mode.AUTO, frozenset({"base_scaled"}))
+    log = RunLog(n=2)
+    log.record(fb, result, base, 25.0, truth, tool)
+    d, c = result.diagnostics, {k: v[0] for k, v in log.columns.items()}
+    expected = {
+        "t": fb.stamp, "mode": 3, "setpoint": 25.0, "press_measured": d.press_force,
+        "tilt_estimate": d.tilt_estimate, "tool_velocity_cmd": d.tool_twist[:2],
+        "tool_rate_cmd": d.tool_twist[3:5], "torque_contact": d.wrench_contact[3:5],
+        "trajectory_progress": d.trajectory_progress, "base_operator": base,
+        "base_command": result.command.base_velocity, "base_odometry": fb.base_velocity,
+        "lambda": d.lambda_, "sigma_min": d.sigma_min, "manipulability": d.manipulability,
+        "base_normal_scale": d.base_normal_scale, "fault": 0, "q_arm": fb.q_arm,
+        "qd_arm": fb.qd_arm, "base_pose_odometry": fb.base_pose, "wrench_sensor": fb.wrench_sensor,
+        "wrench_contact": d.wrench_contact, "tool_twist": d.tool_twist,
+        "qd_arm_command": result.command.qd_arm, "tool_operator": tool,
+        "reach_margin": d.reach_margin, "joint_limit_margin": d.joint_limit_margin,
+        "dexterity_direction": d.dexterity_direction, "dexterity_magnitude": d.dexterity_magnitude,
+        **truth,
+    }  # fmt: skip
+    assert Mode.AUTO is list(Mode)[3]
+    for name, value in expected.items():
+        np.testing.assert_array_equal(c[name], value, err_msg=name)
+    assert log.flag("base_scaled")[0] and not log.flag("contact_lost")[0]
+    assert log.rows == 1 and not log["press_true"].any()  # derived by finalize, not recorded
