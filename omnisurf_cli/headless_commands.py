@@ -26,6 +26,9 @@ def bench_controller(
 @bench_app.command("transport")
 def bench_transport(
     seconds: float = typer.Option(60.0, min=5.0, help="Measured streaming time [s]."),
+    state_rate: float = typer.Option(
+        50.0, "--state-rate", min=10.0, max=500.0, help="The service's state rate [Hz]."
+    ),
 ) -> None:
     """Operator-command-to-state latency, state rate and loop overruns across two processes
     over Zenoh on loopback (targets: p99 <= 5 ms, state >= 50 Hz)."""
@@ -33,7 +36,7 @@ def bench_transport(
 
     from bench.transport_latency import run
 
-    typer.echo(json.dumps(run(seconds=seconds)))
+    typer.echo(json.dumps(run(seconds=seconds, state_rate=state_rate)))
 
 
 @bench_app.command("console")

@@ -158,6 +158,18 @@ def raw_truth_vector(truth: Mapping[str, Any]) -> np.ndarray:
     return np.concatenate([np.ravel(np.asarray(truth[name], dtype=float)) for name in RAW_TRUTH])
 
 
+def unpack_raw_truth(v: np.ndarray) -> dict[str, Any]:
+    """``raw_truth_vector``'s output back into named entries (``pad_surface`` an int)."""
+    out: dict[str, Any] = {}
+    at = 0
+    for name in RAW_TRUTH:
+        a, b, _ = _LAYOUT[name]
+        n = b - a
+        out[name] = int(v[at]) if name == "pad_surface" else np.asarray(v[at : at + n])
+        at += n
+    return out
+
+
 @dataclass
 class AutoSegment:
     """One stretch of automatic mode: when, and which trajectory (for coverage)."""

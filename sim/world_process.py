@@ -8,9 +8,12 @@ after it has read the state. ``DelayedCommands`` is that timing in one process;
 ``WorldProcess`` runs the world in a child process with exactly the same sequence of steps and
 readings, so the two give the same run, bit for bit (``tests/sim/test_world_process.py``).
 
-The two processes meet in a small shared-memory mailbox: the law posts a command and waits for
-the next reading, the world posts a reading once it has the command it needs. Each side spins
-(yielding its core) while it waits, so a handover costs microseconds, not a wake-up.
+The two processes meet in a small shared-memory mailbox: the law posts a command, the world
+steps with it and posts the reading that follows as soon as it has it, in one of two slots
+(reading k in slot k mod 2: the world writes reading k + 2 only after the command that answers
+reading k, so the slot the law reads is never being written). While waiting, each side spins
+(yielding its core: a handover costs microseconds) or, for a loop paced in real time, sleeps on
+a pipe.
 """
 
 from __future__ import annotations
@@ -18,6 +21,7 @@ from __future__ import annotations
 import gc
 import os
 import pickle
+import signal
 import subprocess
 import sys
 import traceback
@@ -32,15 +36,23 @@ from controller.configuration import Configuration, RobotModel
 from controller.robot import Command, Feedback
 from sim.errors import SimError
 
-# Mailbox layout (float64 slots). The command and the reading live on separate cache lines.
-_CMD_SEQ, _CMD, _STOP = 0, 1, 10  # command k posted: seq k + 1; 9 values: qd_arm(6), base(3)
-_DT = 11  # the world's control period [s], set by the child
-_FB_SEQ = 16  # reading k posted: seq k + 1
-_FB = 17  # stamp, q_arm(6), qd_arm(6), base_pose(3), base_velocity(3), wrench(6): 25
-_TRUTH = _FB + 25  # raw truth, sim.run_log.raw_truth_vector (25)
-_KIN = _TRUTH + 25  # the reading's kinematics, Configuration.as_vector (86)
-_ERROR = _KIN + 86  # 1: the world process failed (its traceback on stderr)
-_SLOTS = _ERROR + 1
+# Mailbox layout (float64 slots), each part on cache lines of its own. Two command slots:
+# [seq (command k, answering reading k: k + 1), qd_arm(6), base(3)], command k in slot k mod 2
+# (the law may post command k + 1 before the world has taken command k).
+_CMD_AT = (0, 16)
+_STOP = 32  # 1: the law's side closes the mailbox
+_DT = 33  # the world's control period [s], set by the child
+_ERROR = 34  # 1: the world process failed (its traceback on stderr)
+# A reading slot: [seq (reading k: k + 1), stamp, q_arm(6), qd_arm(6), base_pose(3),
+# base_velocity(3), wrench(6), raw truth (25, sim.run_log.raw_truth_vector), kinematics (86,
+# Configuration.as_vector)]; two of them, 8-slot aligned.
+_READING = 25
+_TRUTH = 1 + _READING  # offsets within a slot
+_KIN = _TRUTH + 25
+_SLOT = _KIN + 86
+_SLOT_AT = (40, 40 + (_SLOT + 7) // 8 * 8)
+_SLOTS = _SLOT_AT[1] + _SLOT
+WAITS = ("spin", "block")
 _CHECK_EVERY = 4096  # spins between checks that the other process still runs
 
 
@@ -110,50 +122,74 @@ class WorldProcess:
         scenario: the ``sim.scenario.Scenario`` whose world, start and disturbances to build
             (``scenario_robot``).
         mjcf_path: the robot description of the law's ``RobotModel`` (None: the default one).
+        wait: ``spin``: each side spins (yielding its core) while it waits, the fastest
+            handover, for lockstep runs that keep both cores busy; ``block``: each side sleeps
+            on a pipe until the other posts (tens of µs to wake), for a loop paced in real
+            time that must leave the cores to others between its ticks.
 
     Raises:
         SimError: the world could not be built, or the child stopped (its traceback included).
     """
 
-    def __init__(self, scenario: Any, mjcf_path: str | Path | None = None) -> None:
+    def __init__(
+        self, scenario: Any, mjcf_path: str | Path | None = None, wait: str = "spin"
+    ) -> None:
+        if wait not in WAITS:
+            raise ValueError(f"wait = {wait!r} is not allowed: one of {', '.join(WAITS)}")
+        self._block = wait == "block"
+        # Pipes of the blocking handover: a byte says "posted" (the child's exit closes its end).
+        cmd_r, self._cmd_w = os.pipe()
+        self._fb_r, fb_w = os.pipe()
         self._shm = shared_memory.SharedMemory(create=True, size=_SLOTS * 8)
         self._box = np.ndarray((_SLOTS,), dtype=np.float64, buffer=self._shm.buf)
         self._box[:] = 0.0
         # A child of its own (not multiprocessing's spawn, which re-imports the caller's main).
+        argv = [sys.executable, "-m", "sim.world_process", self._shm.name, wait, str(cmd_r)]
         self._proc = subprocess.Popen(
-            [sys.executable, "-m", "sim.world_process", self._shm.name],
+            [*argv, str(fb_w)],
             stdin=subprocess.PIPE,
             stderr=subprocess.PIPE,
             cwd=str(Path(__file__).resolve().parents[1]),
+            pass_fds=(cmd_r, fb_w),
         )
+        os.close(cmd_r)
+        os.close(fb_w)
         assert self._proc.stdin is not None
         self._proc.stdin.write(pickle.dumps((scenario, mjcf_path)))
         self._proc.stdin.close()
-        self._k = 0  # readings received
+        self._k = 0  # readings taken
+        self._fresh = False
         self._closed = False
         try:
-            self._receive()
+            self._next_reading()
         except BaseException:
             self.close()
             raise
-        self.control_dt = float(self._control_dt)
+        self.control_dt = float(self._box[_DT])
 
     @property
     def t(self) -> float:
+        self._next_reading()
         return self._t
 
     def read(self) -> Feedback:
+        self._next_reading()
         return self._feedback
 
     def write(self, command: Command) -> None:
-        box = self._box
-        box[_CMD : _CMD + 6] = command.qd_arm
-        box[_CMD + 6 : _CMD + 9] = command.base_velocity
-        box[_CMD_SEQ] = self._k  # command k - 1 (the reading it answered is k - 1)
-        self._receive()
+        """Posts the command answering the last reading (returns at once)."""
+        box, k = self._box, self._k - 1  # command k answers reading k, the last one taken
+        at = _CMD_AT[k % 2]
+        box[at + 1 : at + 7] = command.qd_arm
+        box[at + 7 : at + 10] = command.base_velocity
+        box[at] = k + 1
+        if self._block:
+            os.write(self._cmd_w, b"\x01")
+        self._fresh = False
 
     def truth(self) -> np.ndarray:
         """The raw truth after the last step, flat (``sim.run_log.raw_truth_vector``)."""
+        self._next_reading()
         return self._truth
 
     def close(self) -> None:
@@ -162,6 +198,7 @@ class WorldProcess:
             return
         self._closed = True
         self._box[_STOP] = 1.0
+        os.close(self._cmd_w)  # wakes a blocked child: end of file
         try:
             self._proc.wait(timeout=5.0)
         except subprocess.TimeoutExpired:
@@ -169,6 +206,7 @@ class WorldProcess:
             self._proc.wait()
         if self._proc.stderr is not None:
             self._proc.stderr.close()
+        os.close(self._fb_r)
         del self._box
         self._shm.close()
         self._shm.unlink()
@@ -179,32 +217,36 @@ class WorldProcess:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
-    def _receive(self) -> None:
+    def _next_reading(self) -> None:
+        """Takes the reading that follows the last command, once (waits for it if need be)."""
+        if self._fresh:
+            return
         box = self._box
         want = self._k + 1
+        at = _SLOT_AT[self._k % 2]
+        if self._block and not os.read(self._fb_r, 1):  # the child's end closed: it stopped
+            raise SimError(f"the world process stopped: {self._child_error()}")
         spins = 0
-        while box[_FB_SEQ] != want:
+        while box[at] != want:
             spins += 1
             if spins % _CHECK_EVERY == 0 and (box[_ERROR] or self._proc.poll() is not None):
                 raise SimError(f"the world process stopped: {self._child_error()}")
             os.sched_yield()
+        v = box[at : at + _SLOT].copy()
         self._k = want
-        v = box[_FB:_ERROR].copy()
-        self._t = float(v[0])
-        self._control_dt = box[_DT]
-        base_pose, q_arm = v[13:16], v[1:7]
+        self._fresh = True
+        self._t = float(v[1])
+        base_pose, q_arm = v[14:17], v[2:8]
         self._feedback = Feedback(
-            stamp=float(v[0]),
+            stamp=self._t,
             q_arm=q_arm,
-            qd_arm=v[7:13],
+            qd_arm=v[8:14],
             base_pose=base_pose,
-            base_velocity=v[16:19],
-            wrench_sensor=v[19:25],
-            kinematics=Configuration.from_vector(
-                np.concatenate((base_pose, q_arm)), v[_KIN - _FB : _ERROR - _FB]
-            ),
+            base_velocity=v[17:20],
+            wrench_sensor=v[20:26],
+            kinematics=Configuration.from_vector(np.concatenate((base_pose, q_arm)), v[_KIN:_SLOT]),
         )
-        self._truth = v[25 : _KIN - _FB]
+        self._truth = v[_TRUTH:_KIN]
 
     def _child_error(self) -> str:
         try:
@@ -217,8 +259,22 @@ class WorldProcess:
         return f"exit code {code}" + (f"\n{err}" if err else "")
 
 
-def _world_main(shm_name: str, scenario: Any, mjcf_path: str | Path | None) -> None:
-    """The child: builds the world, posts reading 0, then per command: step, read, post."""
+def _world_main(
+    shm_name: str,
+    wait: str,
+    cmd_r: int,
+    fb_w: int,
+    scenario: Any,
+    mjcf_path: str | Path | None,
+) -> None:
+    """The child: builds the world, posts reading 0, then per command: step, read, post.
+
+    Ctrl-C and SIGTERM reach the whole process group: the child leaves them to its parent,
+    which may still need the world (a service retracts the tool on SIGINT), and stops when the
+    parent closes the mailbox or goes away."""
+    block = wait == "block"
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
     shm = shared_memory.SharedMemory(name=shm_name)
     # The parent owns the block: the child's resource tracker must not unlink it at exit.
     resource_tracker.unregister(shm._name, "shared_memory")  # type: ignore[attr-defined]
@@ -229,31 +285,38 @@ def _world_main(shm_name: str, scenario: Any, mjcf_path: str | Path | None) -> N
         robot = scenario_robot(scenario)
         model = RobotModel(mjcf_path)
         box[_DT] = robot.control_dt
-        staged = np.empty(_ERROR - _FB)
+        staged = np.empty(_SLOT)
 
-        def stage() -> None:
+        def post(k: int) -> None:
+            """Posts reading k (the world's state now) in slot k mod 2."""
             fb = robot.read()
-            staged[0] = fb.stamp
-            staged[1:7] = fb.q_arm
-            staged[7:13] = fb.qd_arm
-            staged[13:16] = fb.base_pose
-            staged[16:19] = fb.base_velocity
-            staged[19:25] = fb.wrench_sensor
-            staged[25 : _KIN - _FB] = raw_truth_vector(raw_truth(robot))
-            staged[_KIN - _FB :] = model.configuration(fb.q()).as_vector()
+            staged[1] = fb.stamp
+            staged[2:8] = fb.q_arm
+            staged[8:14] = fb.qd_arm
+            staged[14:17] = fb.base_pose
+            staged[17:20] = fb.base_velocity
+            staged[20:26] = fb.wrench_sensor
+            staged[_TRUTH:_KIN] = raw_truth_vector(raw_truth(robot))
+            staged[_KIN:_SLOT] = model.configuration(fb.q()).as_vector()
+            at = _SLOT_AT[k % 2]
+            box[at + 1 : at + _SLOT] = staged[1:]
+            box[at] = k + 1
+            if block:
+                os.write(fb_w, b"\x01")
 
-        stage()
+        post(0)
         gc.freeze()  # the world's objects live through the run: the collector leaves them be
-        box[_FB:_ERROR] = staged
-        box[_FB_SEQ] = 1.0
-        pending = Command.zero()
-        k = 0  # readings posted so far, minus one
+        robot.write(Command.zero())  # period 0 runs before any command answers a reading
+        post(1)
+        k = 0  # the command awaited answers reading k
         parent = os.getppid()
         while True:
-            robot.write(pending)
-            stage()
+            at = _CMD_AT[k % 2]
+            # One byte per command, posted after it: then the command is there.
+            if block and (not os.read(cmd_r, 1) or box[_STOP]):
+                return  # closed, or the law's process is gone
             spins = 0
-            while box[_CMD_SEQ] != k + 1:
+            while box[at] != k + 1:
                 if box[_STOP]:
                     return
                 spins += 1
@@ -262,19 +325,19 @@ def _world_main(shm_name: str, scenario: Any, mjcf_path: str | Path | None) -> N
                 os.sched_yield()
             if box[_STOP]:
                 return
-            cmd = box[_CMD : _CMD + 9].copy()
-            pending = Command(qd_arm=cmd[:6], base_velocity=cmd[6:9])
-            box[_FB:_ERROR] = staged
+            cmd = box[at + 1 : at + 10].copy()
+            robot.write(Command(qd_arm=cmd[:6], base_velocity=cmd[6:9]))  # period k + 1
             k += 1
-            box[_FB_SEQ] = k + 1
+            post(k + 1)
     except BaseException:
         traceback.print_exc()
         box[_ERROR] = 1.0
         raise SystemExit(1) from None
     finally:
-        del box
+        box = np.empty(0)  # lets go of the shared block (post's closure holds this name)
         shm.close()
 
 
 if __name__ == "__main__":
-    _world_main(sys.argv[1], *pickle.loads(sys.stdin.buffer.read()))
+    name, wait, cmd_r, fb_w = sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4])
+    _world_main(name, wait, cmd_r, fb_w, *pickle.loads(sys.stdin.buffer.read()))

@@ -1,8 +1,11 @@
 """The controller service's simulated target: a scenario's MuJoCo world driven in wall-clock time.
 
 Pacing happens once, in ``ControlLoop.run_realtime`` (absolute deadlines of the monotonic clock,
-overruns counted). The robot is ``SimRobot(..., paced=False)``: each ``write`` advances the world
-by one control period and returns at once; a paced robot would sleep a second time per tick.
+overruns counted). The world steps in a process of its own (``sim.world_process.WorldProcess``,
+blocking handover): each ``write`` hands the command over and returns with the next reading,
+and the world steps with it while this process sleeps until the next tick, so the loop thread
+holds the GIL for the law only (not for the physics) and the Zenoh callbacks and publishers get
+it sooner. As in a headless run, a command acts one period after the reading it answers.
 
 Clocks: ``SimRobot`` stamps its feedback with simulated time (0 at start), while the tracker
 compares operator stamps with feedback stamps to detect stale input. ``WallClockRobot`` re-stamps
@@ -29,9 +32,8 @@ from controller.loop import ControlLoop
 from controller.params import ControllerParams, with_overrides
 from controller.robot import Command, Feedback, Robot
 from controller.tracker import SurfaceTracker
-from sim.robot import SimRobot
 from sim.scenario import Scenario, load_scenario
-from sim.world import build_world
+from sim.world_process import WorldProcess
 
 DEFAULT_SCENARIO = Path(__file__).resolve().parents[1] / "scenarios" / "pipe_brushing.toml"
 
@@ -63,17 +65,22 @@ class SimTarget:
 
     Attributes:
         scenario: the scenario (world, start, disturbances; its timeline is not played).
-        sim: the MuJoCo robot (ground truth for tests: ``sim.truth()``).
+        sim: the MuJoCo world (ground truth for tests: ``sim.truth()``, raw, flat); ``close``
+            stops it.
         loop: the control loop, reading through ``WallClockRobot``.
         mjcf: the robot description, MJCF text.
         scenario_toml: the scenario's TOML text.
     """
 
     scenario: Scenario
-    sim: SimRobot
+    sim: WorldProcess
     loop: ControlLoop
     mjcf: str
     scenario_toml: str
+
+    def close(self) -> None:
+        """Stops the world's process (idempotent)."""
+        self.sim.close()
 
 
 def load_params_file(path: str | Path, base: ControllerParams) -> ControllerParams:
@@ -121,14 +128,8 @@ def build_sim_target(
     params = scenario.controller
     if params_path is not None:
         params = load_params_file(params_path, params)
-    world = build_world(
-        scenario.surfaces,
-        timestep=scenario.timestep,
-        base_start=scenario.base_start,
-        arm_start=scenario.arm_start,
-    )
-    sim = SimRobot(world, scenario.disturbances, control_dt=params.dt, paced=False)
     model = RobotModel()
+    sim = WorldProcess(dataclasses.replace(scenario, controller=params), model.path, wait="block")
     loop = ControlLoop(SurfaceTracker(params, model), WallClockRobot(sim, clock), clock=clock)
     return SimTarget(
         scenario=scenario,

@@ -71,3 +71,20 @@ def test_close_stops_the_child_and_frees_the_mailbox():
     world.close()  # idempotent
     assert world._proc.returncode == 0
     assert not Path("/dev/shm", name.lstrip("/")).exists()
+
+
+def test_the_blocking_handover_gives_the_same_readings_as_spinning():
+    scenario = load_scenario(SCENARIOS / "flat_panel.toml")
+    move = Command(qd_arm=np.array([0.0, 0.1, -0.1, 0.0, 0.0, 0.05]), base_velocity=np.zeros(3))
+    readings = {}
+    for wait in ("spin", "block"):
+        with WorldProcess(scenario, wait=wait) as world:
+            rows = []
+            for _ in range(100):
+                fb = world.read()
+                rows.append(np.concatenate((fb.q(), fb.wrench_sensor, world.truth())))
+                world.write(move)
+            readings[wait] = np.array(rows)
+    np.testing.assert_array_equal(readings["spin"], readings["block"])
+    with pytest.raises(ValueError, match="wait = 'nap' is not allowed"):
+        WorldProcess(scenario, wait="nap")

@@ -206,6 +206,7 @@ def running_rig() -> Iterator[Rig]:
             service.stop(retract_timeout=0.0)
         for s in reversed(sessions):
             s.close()
+        target.close()
 
 
 def into_contact(c: Console) -> float:

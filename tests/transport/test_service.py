@@ -18,6 +18,7 @@ import pytest
 import zenoh
 
 from controller.params import ControllerParams, from_dict
+from sim.run_log import unpack_raw_truth
 from tests.transport.service_rig import (
     REPO,
     ROBOT,
@@ -82,7 +83,7 @@ def test_stop_retracts_from_contact(rig: Rig) -> None:
     rig.service.stop()
     elapsed = time.monotonic() - start
     assert elapsed < 3.5
-    assert not rig.target.sim.truth().in_contact
+    assert unpack_raw_truth(rig.target.sim.truth())["pad_surface"] < 0  # off every surface
     assert wait_for(lambda: any("retracted; idle" in e for e in c.events), 1.0), c.events
     assert any(e.startswith("shutting down: retracting") for e in c.events)
 
