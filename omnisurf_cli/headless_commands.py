@@ -23,6 +23,20 @@ def bench_controller(
     typer.echo(json.dumps(run(ticks=ticks, pin_cpu=pin_cpu)))
 
 
+@bench_app.command("headless")
+def bench_headless(
+    seconds: float = typer.Option(12.0, min=1.0, help="Simulated seconds of the pipe per run."),
+    repeats: int = typer.Option(3, min=1, help="Runs per mode."),
+) -> None:
+    """Real-time factor of a headless run, world in its own process against inline, alternated
+    in the same run (target: 15)."""
+    import json
+
+    from bench.headless_rtf import run
+
+    typer.echo(json.dumps(run(seconds=seconds, repeats=repeats)))
+
+
 @bench_app.command("transport")
 def bench_transport(
     seconds: float = typer.Option(60.0, min=5.0, help="Measured streaming time [s]."),

@@ -88,3 +88,13 @@ def test_the_blocking_handover_gives_the_same_readings_as_spinning():
     np.testing.assert_array_equal(readings["spin"], readings["block"])
     with pytest.raises(ValueError, match="wait = 'nap' is not allowed"):
         WorldProcess(scenario, wait="nap")
+
+
+def test_the_headless_bench_times_both_modes_in_one_run():
+    from bench.headless_rtf import run
+
+    figures = run(seconds=0.4, repeats=1)
+    assert len(figures["rtf_process"]) == len(figures["rtf_inline"]) == 1
+    assert figures["rtf_process_median"] > 0 and figures["rtf_inline_median"] > 0
+    ratio = figures["rtf_process_median"] / figures["rtf_inline_median"]
+    assert figures["process_over_inline"] == pytest.approx(ratio, abs=0.01)
