@@ -85,16 +85,11 @@ def controller(
     SIGTERM (then it retracts if in contact, stops and exits 0). The session is recorded to
     MCAP (commands as received, every tick's feedback and commands, state, status, events)."""
     import logging
-    import signal
-    import sys
-    import threading
 
     from controller.errors import ParameterError
     from sim.errors import SimError
     from transport.errors import TransportError
     from transport.keys import check_name
-    from transport.service import ControllerService
-    from transport.session import open_session
     from transport.sim_target import DEFAULT_SCENARIO, build_sim_target
 
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
@@ -135,66 +130,89 @@ def controller(
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(2) from None
     try:
-        # Before the session: a Zenoh session left open would keep the process alive on an error.
-        recording = _open_recording(
-            record_to,
-            robot,
-            "sim",
-            sim.loop.tracker.params,
-            sim.scenario.name,
-            sim.scenario_toml,
-            options,
-            mjcf=sim.mjcf,
-        )
-        try:
-            session = open_session(listen=listen, connect=connect, config_file=zenoh_config)
-        except (TransportError, ValueError) as exc:
-            _close_recording(recording)
-            typer.echo(f"error: {exc}", err=True)
-            raise typer.Exit(2) from None
-        stop = threading.Event()
-        for signum in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(signum, lambda *_: stop.set())
-        # The loop thread shares the GIL with Zenoh callbacks and the publishers: hand it over
-        # sooner than the default 5 ms so a waiting 2 ms tick is not held up by another thread.
-        sys.setswitchinterval(0.0005)
-        try:
-            service = ControllerService(
-                sim.loop,
-                session,
-                robot,
-                mjcf=sim.mjcf,
-                scenario_toml=sim.scenario_toml,
-                target="sim",
-                state_decimation=max(1, round(500.0 / state_rate)),
-                recording=recording,
-            )
-        except BaseException:
-            _close_recording(recording)  # its footer: the file stays readable
-            session.close()
-            raise
-        try:
-            service.start()
-            if tare is None or tare:
-                # The sensor's bias (up to 4 N, 0.3 N·m on a UR5e) would otherwise hold the tool
-                # tilted by tens of degrees; an approach asked for meanwhile waits for the tare.
-                sim.loop.submit_tare()
-            typer.echo(
-                f"omnisurf controller {service.controller_id}: robot {robot!r}, target sim, "
-                f"listen {listen}, connect {connect}; SIGINT or SIGTERM stops it",
-                err=True,
-            )
-            while not stop.wait(0.1) and not service.failed.is_set():
-                pass
-            service.stop()
-        finally:
-            _close_recording(service.recording)
-            session.close()
-        if service.failed.is_set():
-            typer.echo(f"error: the control loop stopped: {service.loop_error}", err=True)
-            raise typer.Exit(1)
+        _serve_sim(sim, robot, listen, connect, zenoh_config, state_rate, record_to, options, tare)
     finally:
         sim.close()  # the world's process
+
+
+def _serve_sim(
+    sim: Any,
+    robot: str,
+    listen: list[str],
+    connect: list[str],
+    zenoh_config: Path | None,
+    state_rate: float,
+    record_to: Path | None,
+    options: dict[str, str],
+    tare: bool | None,
+) -> None:
+    """The service on a built ``SimTarget`` until SIGINT or SIGTERM (the caller closes it)."""
+    import signal
+    import sys
+    import threading
+
+    from transport.errors import TransportError
+    from transport.service import ControllerService
+    from transport.session import open_session
+
+    # Before the session: a Zenoh session left open would keep the process alive on an error.
+    recording = _open_recording(
+        record_to,
+        robot,
+        "sim",
+        sim.loop.tracker.params,
+        sim.scenario.name,
+        sim.scenario_toml,
+        options,
+        mjcf=sim.mjcf,
+    )
+    try:
+        session = open_session(listen=listen, connect=connect, config_file=zenoh_config)
+    except (TransportError, ValueError) as exc:
+        _close_recording(recording)
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2) from None
+    stop = threading.Event()
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, lambda *_: stop.set())
+    # The loop thread shares the GIL with Zenoh callbacks and the publishers: hand it over
+    # sooner than the default 5 ms so a waiting 2 ms tick is not held up by another thread.
+    sys.setswitchinterval(0.0005)
+    try:
+        service = ControllerService(
+            sim.loop,
+            session,
+            robot,
+            mjcf=sim.mjcf,
+            scenario_toml=sim.scenario_toml,
+            target="sim",
+            state_decimation=max(1, round(500.0 / state_rate)),
+            recording=recording,
+        )
+    except BaseException:
+        _close_recording(recording)  # its footer: the file stays readable
+        session.close()
+        raise
+    try:
+        service.start()
+        if tare is None or tare:
+            # The sensor's bias (up to 4 N, 0.3 N·m on a UR5e) would otherwise hold the tool
+            # tilted by tens of degrees; an approach asked for meanwhile waits for the tare.
+            sim.loop.submit_tare()
+        typer.echo(
+            f"omnisurf controller {service.controller_id}: robot {robot!r}, target sim, "
+            f"listen {listen}, connect {connect}; SIGINT or SIGTERM stops it",
+            err=True,
+        )
+        while not stop.wait(0.1) and not service.failed.is_set():
+            pass
+        service.stop()
+    finally:
+        _close_recording(service.recording)
+        session.close()
+    if service.failed.is_set():
+        typer.echo(f"error: the control loop stopped: {service.loop_error}", err=True)
+        raise typer.Exit(1)
     stats = sim.loop.stats
     typer.echo(f"stopped after {stats.ticks} ticks, {stats.overruns} overruns", err=True)
 

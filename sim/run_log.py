@@ -153,6 +153,21 @@ def raw_truth(robot: SimRobot) -> dict[str, Any]:
     }
 
 
+def raw_truth_into(robot: SimRobot, out: np.ndarray) -> np.ndarray:
+    """``raw_truth(robot)`` written flat into ``out`` (25,), in ``RAW_TRUTH`` order (what
+    ``raw_truth_vector`` gives, without building the entries); returns ``out``."""
+    data, world = robot.data, robot.world
+    site = world.contact_site_id
+    out[0:3] = data.site_xpos[site]
+    out[3:12] = data.site_xmat[site]
+    out[12:15] = robot.tip_velocity()
+    out[15:18] = robot.pad_force_world
+    out[18] = robot.pad_surface
+    out[19:22] = data.qpos[world.base_qpos_adr]
+    out[22:25] = robot.base_velocity_true
+    return out
+
+
 def raw_truth_vector(truth: Mapping[str, Any]) -> np.ndarray:
     """``raw_truth``'s entries flat, in ``RAW_TRUTH`` order, (25,)."""
     return np.concatenate([np.ravel(np.asarray(truth[name], dtype=float)) for name in RAW_TRUTH])

@@ -43,9 +43,9 @@ _CMD_AT = (0, 16)
 _STOP = 32  # 1: the law's side closes the mailbox
 _DT = 33  # the world's control period [s], set by the child
 _ERROR = 34  # 1: the world process failed (its traceback on stderr)
-# A reading slot: [seq (reading k: k + 1), stamp, q_arm(6), qd_arm(6), base_pose(3),
-# base_velocity(3), wrench(6), raw truth (25, sim.run_log.raw_truth_vector), kinematics (86,
-# Configuration.as_vector)]; two of them, 8-slot aligned.
+# A reading slot: [seq (reading k: k + 1), stamp, base_pose(3), q_arm(6) (together: q),
+# qd_arm(6), base_velocity(3), wrench(6), raw truth (25, sim.run_log.raw_truth_vector),
+# kinematics (86, Configuration.as_vector)]; two of them, 8-slot aligned.
 _READING = 25
 _TRUTH = 1 + _READING  # offsets within a slot
 _KIN = _TRUTH + 25
@@ -106,9 +106,9 @@ class DelayedCommands:
         self._pending = command
 
     def truth(self) -> np.ndarray:
-        from sim.run_log import raw_truth, raw_truth_vector
+        from sim.run_log import RAW_TRUTH_SIZE, raw_truth_into
 
-        return raw_truth_vector(raw_truth(self.robot))
+        return raw_truth_into(self.robot, np.empty(RAW_TRUTH_SIZE))
 
     def close(self) -> None:
         pass
@@ -236,15 +236,14 @@ class WorldProcess:
         self._k = want
         self._fresh = True
         self._t = float(v[1])
-        base_pose, q_arm = v[14:17], v[2:8]
         self._feedback = Feedback(
             stamp=self._t,
-            q_arm=q_arm,
-            qd_arm=v[8:14],
-            base_pose=base_pose,
+            q_arm=v[5:11],
+            qd_arm=v[11:17],
+            base_pose=v[2:5],
             base_velocity=v[17:20],
             wrench_sensor=v[20:26],
-            kinematics=Configuration.from_vector(np.concatenate((base_pose, q_arm)), v[_KIN:_SLOT]),
+            kinematics=Configuration.from_vector(v[2:11], v[_KIN:_SLOT]),
         )
         self._truth = v[_TRUTH:_KIN]
 
@@ -280,24 +279,25 @@ def _world_main(
     resource_tracker.unregister(shm._name, "shared_memory")  # type: ignore[attr-defined]
     box = np.ndarray((_SLOTS,), dtype=np.float64, buffer=shm.buf)
     try:
-        from sim.run_log import raw_truth, raw_truth_vector
+        from sim.run_log import raw_truth_into
 
         robot = scenario_robot(scenario)
         model = RobotModel(mjcf_path)
         box[_DT] = robot.control_dt
         staged = np.empty(_SLOT)
+        truth = staged[_TRUTH:_KIN]
 
         def post(k: int) -> None:
             """Posts reading k (the world's state now) in slot k mod 2."""
             fb = robot.read()
             staged[1] = fb.stamp
-            staged[2:8] = fb.q_arm
-            staged[8:14] = fb.qd_arm
-            staged[14:17] = fb.base_pose
+            staged[2:5] = fb.base_pose
+            staged[5:11] = fb.q_arm
+            staged[11:17] = fb.qd_arm
             staged[17:20] = fb.base_velocity
             staged[20:26] = fb.wrench_sensor
-            staged[_TRUTH:_KIN] = raw_truth_vector(raw_truth(robot))
-            staged[_KIN:_SLOT] = model.configuration(fb.q()).as_vector()
+            raw_truth_into(robot, truth)
+            staged[_KIN:_SLOT] = model.configuration(staged[2:11].copy()).as_vector()
             at = _SLOT_AT[k % 2]
             box[at + 1 : at + _SLOT] = staged[1:]
             box[at] = k + 1
