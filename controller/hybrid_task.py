@@ -23,11 +23,12 @@ def ramp_vector(current: np.ndarray, target: np.ndarray, max_step: float, max_no
         max_step: largest change this tick [m/s] (acceleration limit × dt).
         max_norm: speed bound [m/s].
     """
-    dx, dy = float(target[0] - current[0]), float(target[1] - current[1])
+    (cx, cy), (tx, ty) = current.tolist(), target.tolist()
+    dx, dy = tx - cx, ty - cy
     d = math.hypot(dx, dy)
     if d > max_step:
         dx, dy = dx * max_step / d, dy * max_step / d
-    x, y = float(current[0]) + dx, float(current[1]) + dy
+    x, y = cx + dx, cy + dy
     n = math.hypot(x, y)
     if n > max_norm:
         x, y = x * max_norm / n, y * max_norm / n

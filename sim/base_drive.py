@@ -29,9 +29,15 @@ class BaseDrive:
         self.wheel_velocity = np.zeros(3)
         self.true_velocity = np.zeros(3)
         self.slip_velocity = np.zeros(3)
-        self._vib = np.zeros(3)
+        self._vib = [0.0, 0.0, 0.0]
         self._slip = profile.slip if profile else 0.0
         self._t = 0.0
+        if profile is not None:  # per-step constants
+            self._k = dt / (profile.lag + dt)
+            self._step = profile.acceleration_limit * dt
+            self._slip_sigma = profile.slip_noise * math.sqrt(dt)
+            self._a = min(1.0, 2.0 * math.pi * profile.vibration_hz * dt)
+            self._vib_norm = math.sqrt(2.0 / self._a)
 
     def step(self, command: np.ndarray) -> np.ndarray:
         """Advances by dt toward ``command`` (v_x, v_y, ω in base_link); returns true velocity."""
@@ -42,26 +48,24 @@ class BaseDrive:
             self.true_velocity = command.copy()
             return self.true_velocity
         # Drive: first-order lag, then the drive's acceleration limit (plain floats: 3 DOF).
-        k = dt / (p.lag + dt)
-        step = p.acceleration_limit * dt
+        k, step = self._k, self._step
         wheel = self.wheel_velocity.tolist()
         cmd = command.tolist()
         for i in range(3):
             desired = wheel[i] + (cmd[i] - wheel[i]) * k
             wheel[i] = min(max(desired, wheel[i] - step), wheel[i] + step)
         # Slip: a slowly varying fraction of the wheel motion is lost.
-        z = self.normal.take(4)
-        self._slip += (p.slip - self._slip) * dt + p.slip_noise * math.sqrt(dt) * float(z[3])
+        z = self.normal.take(4).tolist()
+        self._slip += (p.slip - self._slip) * dt + self._slip_sigma * z[3]
         self._slip = min(max(self._slip, 0.0), 0.3)
         # Roller vibration: band-limited noise around vibration_hz, σ proportional to speed.
         speed = math.hypot(wheel[0], wheel[1])
-        a = min(1.0, 2.0 * math.pi * p.vibration_hz * dt)
-        self._vib += a * (z[:3] - self._vib)
-        gain = p.vibration * speed * math.sqrt(2.0 / a)
-        vib = self._vib.tolist()
+        a = self._a
+        vib = self._vib = [v + a * (z[i] - v) for i, v in enumerate(self._vib)]
+        gain = p.vibration * speed * self._vib_norm
         slip = self._slip
         self.wheel_velocity = np.array(wheel)
-        self.slip_velocity = self.wheel_velocity * slip
+        self.slip_velocity = np.array([w * slip for w in wheel])
         true = [
             wheel[0] * (1.0 - slip) + vib[0] * gain,
             wheel[1] * (1.0 - slip) + vib[1] * gain,

@@ -208,10 +208,11 @@ class SimRobot:
         n = d.ncon
         if n:
             contact = d.contact
-            geoms = contact.geom[:n]
+            geoms = contact.geom[:n].tolist()  # a contact or two: plain ints beat a numpy mask
             pad = self._pad_geom
-            for i in np.flatnonzero((geoms[:, 0] == pad) | (geoms[:, 1] == pad)).tolist():
-                g0, g1 = int(geoms[i, 0]), int(geoms[i, 1])
+            for i, (g0, g1) in enumerate(geoms):
+                if pad not in (g0, g1):
+                    continue
                 k = self._surface_of_geom.get(g1 if g0 == pad else g0)
                 if k is None:
                     continue
