@@ -67,5 +67,5 @@ def limit_weights(
 
 def speed_scale(qd_arm: np.ndarray, velocity_limit: np.ndarray) -> float:
     """The factor in (0, 1] bringing every arm joint speed within its limit, keeping direction."""
-    peak = float(np.max(np.abs(qd_arm) / velocity_limit))
+    peak = max(map(abs, (qd_arm / velocity_limit).tolist()))  # limits > 0: |q / v| = |q| / v
     return 1.0 if peak <= 1.0 else 1.0 / peak

@@ -72,6 +72,7 @@ class RedundancyProblem(NamedTuple):
         eigvecs: their eigenvectors V, (m, m).
         free: the joints that take part in the primary solve (w < BLOCKED_WEIGHT): a mask (n,)
             or, in the usual case of the blocked base, the slice 3:.
+        unit_free: every free joint weighs 1 (the divisions by w are skipped: x / 1 = x).
     """
 
     J: np.ndarray
@@ -84,6 +85,7 @@ class RedundancyProblem(NamedTuple):
     eigvals: np.ndarray
     eigvecs: np.ndarray
     free: slice | np.ndarray
+    unit_free: bool = False
 
     @property
     def damped(self) -> bool:
@@ -120,15 +122,18 @@ def build_problem(
     damping: DampingParams,
     alpha: float = 1.0,
     free: slice | np.ndarray | None = None,
+    unit_free: bool = False,
 ) -> RedundancyProblem:
     """Computes σ_min of the weighted Jacobian and the damping; does not solve.
 
-    ``free`` may pass the columns below BLOCKED_WEIGHT when the caller already knows them.
+    ``free`` may pass the columns below BLOCKED_WEIGHT when the caller already knows them, and
+    ``unit_free`` that each of them weighs 1.
     """
     if free is None:
         free = free_columns(w)
     J_free = J[:, free]
-    eigvals, eigvecs = _eigh((J_free / w[free]) @ J_free.T)  # σ² of J W^(-1/2)
+    J_w = J_free if unit_free else J_free / w[free]
+    eigvals, eigvecs = _eigh(J_w @ J_free.T)  # σ² of J W^(-1/2)
     eigvals = np.maximum(eigvals, 0.0)
     sigma_min = float(np.sqrt(eigvals[0]))
     return RedundancyProblem(
@@ -142,6 +147,7 @@ def build_problem(
         eigvals=eigvals,
         eigvecs=eigvecs,
         free=free,
+        unit_free=unit_free,
     )
 
 
@@ -154,7 +160,8 @@ def solve(problem: RedundancyProblem) -> np.ndarray:
     residual = problem.rd - (J @ sd if alpha == 1.0 else alpha * (J @ sd))
     y = V @ (inv * (residual @ V))
     qd = sd.copy() if alpha == 1.0 else alpha * sd
-    qd[free] += (y @ J[:, free]) / w[free]
+    step = y @ J[:, free]
+    qd[free] += step if problem.unit_free else step / w[free]
     return qd
 
 

@@ -53,6 +53,7 @@ class SurfaceTracker:
         self.robot = robot or RobotModel()
         self._w = np.asarray(self.params.weights, dtype=float)
         self._free = free_columns(self._w)
+        self._unit_free = bool(np.all(self._w[self._free] == 1.0))
         self._lowpass = lowpass_coefficient(self.params.alignment.torque_cutoff_hz, self.params.dt)
         self._force_lowpass = lowpass_coefficient(self.params.force_cutoff_hz, self.params.dt)
         self._forget = 1.0 - self.params.dt / self.params.alignment.curvature_memory_s
@@ -361,7 +362,8 @@ class SurfaceTracker:
         else:
             sd = np.concatenate((shaped.velocity, _ZERO6))
             J_task, rd_task = J_tool, rd
-        problem = build_problem(J_task, w, rd_task, sd, p.damping, p.null_space_gain, free)
+        unit = free is self._free and self._unit_free
+        problem = build_problem(J_task, w, rd_task, sd, p.damping, p.null_space_gain, free, unit)
         qd = solve(problem)
         if problem.damped:
             flags.extend(("damping_active", "near_singularity"))
