@@ -20,6 +20,7 @@ class SpeedjServo:
         self.reference = q0.astype(float).copy()
         self.velocity = np.zeros(6)
         self.speed_limit = speed_limit
+        self._limit = np.asarray(speed_limit, dtype=float).tolist()
         self.acceleration_limit = acceleration_limit
         self._queue: deque[np.ndarray] = deque([np.zeros(6)] * latency_ticks)
 
@@ -34,7 +35,12 @@ class SpeedjServo:
     def step(self, qd_target: np.ndarray, dt: float) -> np.ndarray:
         """Integrates the reference by dt toward ``qd_target``; returns the reference (6,)."""
         step = self.acceleration_limit * dt
-        v = np.minimum(np.maximum(qd_target, self.velocity - step), self.velocity + step)
-        self.velocity = np.minimum(np.maximum(v, -self.speed_limit), self.speed_limit)
+        velocity = []  # six joints: plain floats beat numpy's per-call cost
+        for q, v, limit in zip(
+            qd_target.tolist(), self.velocity.tolist(), self._limit, strict=True
+        ):
+            x = min(max(q, v - step), v + step)
+            velocity.append(min(max(x, -limit), limit))
+        self.velocity = np.array(velocity)
         self.reference = self.reference + self.velocity * dt
         return self.reference

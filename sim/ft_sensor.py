@@ -30,6 +30,7 @@ class FtSensor:
             bound = np.array([profile.bias_force] * 3 + [profile.bias_torque] * 3)
             self.bias = rng.uniform(-bound, bound)
             self._noise_scale = np.array([profile.noise_force] * 3 + [profile.noise_torque] * 3)
+            self._noise_scale_list = self._noise_scale.tolist()
             self.normal = NormalStream(rng)
             tau = 1.0 / (2.0 * math.pi * profile.bandwidth_hz)
             self.alpha = dt / (dt + tau)
@@ -38,10 +39,21 @@ class FtSensor:
         """A reading (6,) from the true external wrench on the tool (6,), in tool0."""
         if self.state is None:
             self.state = wrench_true.copy()
-        self.state = self.state + self.alpha * (wrench_true - self.state)
+        # Six axes: plain floats beat numpy's per-call cost (the same operations, in order).
+        alpha = self.alpha
+        state = [
+            s + alpha * (w - s)
+            for s, w in zip(self.state.tolist(), wrench_true.tolist(), strict=True)
+        ]
+        self.state = np.array(state)
         p = self.profile
         if p is None:
             return self.state.copy()
-        z = self.normal.take(9)
-        self.bias[:3] += z[6:] * (p.drift_force * math.sqrt(self.dt))
-        return self.state + self.bias + z[:6] * self._noise_scale
+        z = self.normal.take(9).tolist()
+        drift = p.drift_force * math.sqrt(self.dt)
+        bias = self.bias.tolist()
+        for i in range(3):
+            bias[i] += z[6 + i] * drift
+        self.bias = np.array(bias)
+        scale = self._noise_scale_list
+        return np.array([state[i] + bias[i] + z[i] * scale[i] for i in range(6)])
