@@ -4,7 +4,7 @@ in its own process, a console-like client in this one, real Zenoh on loopback.
 - operator-command-to-applied latency: from the put of an OperatorCommand with a new base value
   to the first controller state showing that value as the operator's base command: the
   command's trip, the wait for the next tick, the wait for the next state (every 10th tick at
-  50 Hz, every tick at 500 Hz) and the state's trip back (an upper bound of command → applied);
+  100 Hz, every tick at 500 Hz) and the state's trip back (an upper bound of command → applied);
 - operator-command-to-applied latency, precise: every ControllerState carries, for the operator
   input in force, its ``header.stamp`` as the service received it (``operator_sent_stamp``, the
   console's monotonic clock) and the controller's monotonic clock at the first control tick that
@@ -17,12 +17,12 @@ in its own process, a console-like client in this one, real Zenoh on loopback.
   p99 is not the third-worst of a few hundred), each command that a received state shows as
   applied (a command superseded before a tick took it, or superseded before the next state was
   published, or whose states were all lost, is not counted: ``commands_sent`` −
-  ``every_command_samples``; at 50 Hz about half of them are counted);
+  ``every_command_samples``; at 100 Hz most of them are counted);
 - the achieved state rate; the loop's overruns and tick timing from its status; the session
   recording's drops (the service records as ``omnisurf controller`` does by default, into a
   temporary folder; ``--no-record`` turns it off).
 
-The service runs as ``omnisurf controller`` does by default (state at 50 Hz); ``--state-rate
+The service runs as ``omnisurf controller`` does by default (state at 100 Hz); ``--state-rate
 500`` publishes a state per tick, which costs the service ~50 µs of GIL per tick more.
 
 Prints one JSON line. Usage: ``python -m bench.transport_latency [--seconds S] [--state-rate HZ]
@@ -54,7 +54,7 @@ ROBOT = "sim"
 def run(
     seconds: float = 60.0,
     toggle_period: float = 0.25,
-    state_rate: float = 50.0,
+    state_rate: float = 100.0,
     record: bool = True,
     controller_args: Sequence[str] = (),
 ) -> dict[str, Any]:
@@ -250,7 +250,7 @@ def main() -> None:
     extra = args[args.index("--") + 1 :] if "--" in args else []
     args = args[: args.index("--")] if "--" in args else args
     seconds = float(args[args.index("--seconds") + 1]) if "--seconds" in args else 60.0
-    rate = float(args[args.index("--state-rate") + 1]) if "--state-rate" in args else 50.0
+    rate = float(args[args.index("--state-rate") + 1]) if "--state-rate" in args else 100.0
     record = "--no-record" not in args
     print(json.dumps(run(seconds, state_rate=rate, record=record, controller_args=extra)))
 

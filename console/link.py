@@ -4,9 +4,10 @@ The console only speaks ``transport`` messages (docs/protocol.md): it subscribes
 ``status`` and ``events``, queries ``description``, ``cmd/lease`` and ``cmd/mode``, and puts
 ``cmd/operator`` and ``cmd/trajectory``. It never touches controller or simulator objects.
 
-Connection state comes from the freshness of the state stream (50 Hz): ``connected`` while a
-sample arrived within ``STALE_AFTER``, ``controller absent`` before the first one, ``lost``
-after a silence; or, while the stream is silent on purpose, why (``quiet``: ``replay paused``).
+Connection state comes from the freshness of the state stream (100 Hz by default):
+``connected`` while a sample arrived within ``STALE_AFTER``, ``controller absent`` before the
+first one, ``lost`` after a silence; or, while the stream is silent on purpose, why (``quiet``:
+``replay paused``).
 
 Round trip: while connected, a probe every ``PING_PERIOD`` times one query through the
 controller's Python handlers and back: a lease ``renew`` (for a console that holds the lease it

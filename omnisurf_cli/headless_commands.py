@@ -41,7 +41,7 @@ def bench_headless(
 def bench_transport(
     seconds: float = typer.Option(60.0, min=5.0, help="Measured streaming time [s]."),
     state_rate: float = typer.Option(
-        50.0, "--state-rate", min=10.0, max=500.0, help="The service's state rate [Hz]."
+        100.0, "--state-rate", min=10.0, max=500.0, help="The service's state rate [Hz]."
     ),
 ) -> None:
     """Operator-command-to-state latency, state rate and loop overruns across two processes

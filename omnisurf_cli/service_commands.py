@@ -64,7 +64,12 @@ def controller(
         help="--target ros: odometry older than this [s] is a fault.",
     ),
     state_rate: float = typer.Option(
-        50.0, "--state-rate", min=10.0, max=500.0, help="Controller state publication rate [Hz]."
+        100.0,
+        "--state-rate",
+        min=10.0,
+        max=500.0,
+        help="Controller state publication rate [Hz] (a decimation of the 500 Hz loop: a "
+        "missed period delays the next state).",
     ),
     record_dir: Path = typer.Option(
         Path("recordings"),

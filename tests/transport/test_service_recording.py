@@ -173,14 +173,14 @@ def test_controller_records_commands_as_received_every_tick_and_finalizes_on_sig
         "ticks": str(ticks), "dropped_ticks": "0", "failed_ticks": "0"
     }  # fmt: skip
     assert metadata["recording"]["dropped"] == "0"
-    # State (50 Hz), status (10 Hz), events as published.
-    assert counts["/omnisurf/state"] >= ticks // 10 // 2
+    # State (100 Hz), status (10 Hz), events as published.
+    assert counts["/omnisurf/state"] >= ticks // 5 // 2
     assert counts["/omnisurf/status"] >= 10
     assert any("parameters changed by console 'rec1'" in e for e in events), events
     assert any(e.endswith("stopped") and e.startswith("controller ") for e in events), events
     # What the run was: robot, target, options, parameters at start, the scenario.
     assert metadata["session"]["robot"] == ROBOT and metadata["session"]["target"] == "sim"
-    assert metadata["config"]["state_rate"] == "50.0"
+    assert metadata["config"]["state_rate"] == "100.0"
     assert metadata["parameters"]["force_setpoint"] == "25.0"
     assert "pipe" in metadata["scenario_toml"]["text"].lower()
     # The robot description it ran, for a replay to draw (transport.replay_description).
