@@ -98,3 +98,51 @@ def test_the_headless_bench_times_both_modes_in_one_run():
     assert figures["rtf_process_median"] > 0 and figures["rtf_inline_median"] > 0
     ratio = figures["rtf_process_median"] / figures["rtf_inline_median"]
     assert figures["process_over_inline"] == pytest.approx(ratio, abs=0.01)
+
+
+_HOLDER = """
+import sys, time
+from pathlib import Path
+from sim.scenario import load_scenario
+from sim.world_process import WorldProcess
+world = WorldProcess(load_scenario(Path("scenarios/flat_panel.toml")), wait=sys.argv[1])
+print(world._proc.pid, world._shm.name, flush=True)
+time.sleep(60)
+"""
+
+
+@pytest.mark.parametrize("wait", ["spin", "block"])
+def test_a_killed_parent_leaves_neither_the_world_process_nor_its_mailbox(wait: str):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    repo = Path(__file__).resolve().parents[2]
+    holder = subprocess.Popen(
+        [sys.executable, "-c", _HOLDER, wait], cwd=repo, stdout=subprocess.PIPE, text=True
+    )
+    try:
+        assert holder.stdout is not None
+        pid_text, name = holder.stdout.readline().split()
+        child = int(pid_text)
+    finally:
+        holder.send_signal(signal.SIGKILL)
+        holder.wait(timeout=10)
+
+    def gone() -> bool:
+        try:
+            os.kill(child, 0)
+        except ProcessLookupError:
+            return True
+        # a zombie until its parent is reaped: its state says so
+        return Path(f"/proc/{child}/stat").read_text().split()[2] == "Z"
+
+    deadline = time.monotonic() + 10.0
+    while time.monotonic() < deadline and not (
+        gone() and not Path("/dev/shm", name.lstrip("/")).exists()
+    ):
+        time.sleep(0.05)
+    assert gone(), "the world process outlived its parent"
+    assert not Path("/dev/shm", name.lstrip("/")).exists(), "the mailbox was left behind"
