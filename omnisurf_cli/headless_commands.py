@@ -112,6 +112,8 @@ def run(
             if recorder is not None:
                 _close_partial(recorder)
             raise
+        what = "metrics, plots, log" + (" and the recording" if record else "")
+        typer.echo(f"writing {what} into {out} ...", err=True)
         metrics = write_outputs(result, out, recorder=recorder)  # closes the recording
     finally:
         signal.signal(signal.SIGTERM, previous)
