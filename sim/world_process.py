@@ -78,8 +78,8 @@ class DelayedCommands:
     with the previous command (zero at the first period) and keeps this one for the next.
 
     Wraps a ``sim.robot.SimRobot`` built with ``delayed_ticks=1`` (that period is the UR's
-    cycle of latency); ``truth`` is the raw truth after the last step
-    (``sim.run_log.raw_truth``)."""
+    cycle of latency); ``truth`` is the raw truth after the last step, flat
+    (``sim.run_log.raw_truth_vector``'s order)."""
 
     def __init__(self, robot: Any, kinematics: RobotModel | None = None) -> None:
         self.robot = robot
