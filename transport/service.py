@@ -265,7 +265,9 @@ class ControllerService:
                 self._op_sent, self._op_applied = sent, feedback.stamp
         tick = loop.stats.ticks
         if tick % self.state_decimation == 0:
-            cfg = loop.tracker.robot.configuration(feedback.q())  # loop thread: shared pin data
+            cfg = feedback.kinematics  # the world process computed them, or:
+            if cfg is None:
+                cfg = loop.tracker.robot.configuration(feedback.q())  # loop thread: shared pin data
             self.outbox.offer_state(
                 _StampedSnapshot(
                     feedback=feedback,

@@ -2,10 +2,11 @@
 
 Pacing happens once, in ``ControlLoop.run_realtime`` (absolute deadlines of the monotonic clock,
 overruns counted). The world steps in a process of its own (``sim.world_process.WorldProcess``,
-blocking handover): each ``write`` hands the command over and returns with the next reading,
-and the world steps with it while this process sleeps until the next tick, so the loop thread
-holds the GIL for the law only (not for the physics) and the Zenoh callbacks and publishers get
-it sooner. As in a headless run, a command acts one period after the reading it answers.
+blocking handover): each ``write`` hands the command over and returns at once, the world steps
+with it while this process sleeps until the next tick, and the next ``read`` finds the reading
+waiting; so the loop thread holds the GIL for the law only (not for the physics) and the Zenoh
+callbacks and publishers get it sooner. As in a headless run, a command acts one period after
+the reading it answers.
 
 Clocks: ``SimRobot`` stamps its feedback with simulated time (0 at start), while the tracker
 compares operator stamps with feedback stamps to detect stale input. ``WallClockRobot`` re-stamps
