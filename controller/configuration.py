@@ -68,6 +68,19 @@ class RobotModel:
         """Runs forward kinematics at q (9,) and returns the result."""
         return Configuration(self, q)
 
+    def kinematics_into(self, q: np.ndarray, out: np.ndarray) -> None:
+        """``configuration(q).as_vector()`` written into ``out`` (86,), without the object."""
+        model, data = self.model, self.data
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        oMf = data.oMf
+        out[0:16] = oMf[self.flange_frame].homogeneous.reshape(16)
+        out[16:32] = oMf[self.contact_frame].homogeneous.reshape(16)
+        J = pin.getFrameJacobian(model, data, self.contact_frame, _LOCAL)
+        c, s = math.cos(q[2]), math.sin(q[2])
+        J[:, :2] = J[:, :2] @ np.array(((c, -s), (s, c)))
+        out[32:86] = J.reshape(54)
+
 
 class Configuration:
     """Forward kinematics and Jacobians at one configuration.

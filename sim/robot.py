@@ -125,6 +125,17 @@ class SimRobot:
             wrench_sensor=self.ft.read(wrench_true),
         )
 
+    def read_into(self, out: np.ndarray) -> None:
+        """``read()`` written flat into ``out`` (25,): stamp, base pose (3), arm angles (6), arm
+        speeds (6), base twist (3), wrench (6); the same reading, without the object."""
+        d, w = self.data, self.world
+        out[0] = self.t
+        out[1:4] = self.odom_pose
+        out[4:10] = d.qpos[w.arm_qpos_adr]
+        out[10:16] = d.qvel[w.arm_qvel_adr]
+        out[16:19] = self.odom_velocity
+        out[19:25] = self.ft.read(-d.sensordata[w.ft_force_adr : w.ft_force_adr + 6])
+
     def write(self, command: Command) -> None:
         m, d, w = self.model, self.data, self.world
         self.base_command = np.asarray(command.base_velocity, dtype=float)

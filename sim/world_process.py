@@ -285,19 +285,15 @@ def _world_main(
         model = RobotModel(mjcf_path)
         box[_DT] = robot.control_dt
         staged = np.empty(_SLOT)
+        reading = staged[1:_TRUTH]
         truth = staged[_TRUTH:_KIN]
+        kinematics = staged[_KIN:_SLOT]
 
         def post(k: int) -> None:
             """Posts reading k (the world's state now) in slot k mod 2."""
-            fb = robot.read()
-            staged[1] = fb.stamp
-            staged[2:5] = fb.base_pose
-            staged[5:11] = fb.q_arm
-            staged[11:17] = fb.qd_arm
-            staged[17:20] = fb.base_velocity
-            staged[20:26] = fb.wrench_sensor
+            robot.read_into(reading)
             raw_truth_into(robot, truth)
-            staged[_KIN:_SLOT] = model.configuration(staged[2:11].copy()).as_vector()
+            model.kinematics_into(staged[2:11].copy(), kinematics)
             at = _SLOT_AT[k % 2]
             box[at + 1 : at + _SLOT] = staged[1:]
             box[at] = k + 1
