@@ -105,6 +105,7 @@ class SimRobot:
         self._pad_body = self.model.body(PAD_BODY).id
         self._spin_phase = 0.0
         self._force6 = np.zeros(6)
+        self._velocity6 = np.zeros(6)
         self._pad_geom = world.pad_geom_id
         self._surface_of_geom = {g: k for k, ids in enumerate(world.surface_geom_ids) for g in ids}
         self.pad_force_world = np.zeros(3)
@@ -142,10 +143,10 @@ class SimRobot:
         self.servo.command(command.qd_arm)
         qd_arm = self.servo.next_command()
         # The drive and the brush change slowly against the 2 ms period: one update per tick.
-        v = self.drive.step(self.base_command)
+        vx, vy, vw = self.drive.step(self.base_command).tolist()
         yaw = float(d.qpos[w.base_qpos_adr[2]])
         c, s = math.cos(yaw), math.sin(yaw)
-        d.ctrl[w.base_actuator_ids] = (c * v[0] - s * v[1], s * v[0] + c * v[1], v[2])
+        d.ctrl[w.base_actuator_ids] = (c * vx - s * vy, s * vx + c * vy, vw)
         self._apply_tool_disturbance()
         arm_act = w.arm_actuator_ids
         for _ in range(self.substeps):
@@ -154,13 +155,15 @@ class SimRobot:
         self._update_contact()
         self.base_velocity_true = self.chassis_velocity()  # after this period's physics
         self.odom_velocity = self.base_velocity_true + self.drive.slip_velocity
-        oy = float(self.odom_pose[2])
-        co, so = math.cos(oy), math.sin(oy)
-        ov = self.odom_velocity
+        ox, oy, oyaw = self.odom_pose.tolist()
+        co, so = math.cos(oyaw), math.sin(oyaw)
+        ov = self.odom_velocity.tolist()
         dt = self.control_dt
-        self.odom_pose[0] += (co * ov[0] - so * ov[1]) * dt
-        self.odom_pose[1] += (so * ov[0] + co * ov[1]) * dt
-        self.odom_pose[2] += ov[2] * dt
+        self.odom_pose[:] = (
+            ox + (co * ov[0] - so * ov[1]) * dt,
+            oy + (so * ov[0] + co * ov[1]) * dt,
+            oyaw + ov[2] * dt,
+        )
         self.t += self.control_dt
         if self.paced:
             if self._wall_start is None:
@@ -203,11 +206,11 @@ class SimRobot:
 
     def tip_velocity(self) -> np.ndarray:
         """Linear velocity of the pad tip (contact_point site) in the world [m/s], (3,)."""
-        vel = np.zeros(6)
+        vel = self._velocity6
         mujoco.mj_objectVelocity(
             self.model, self.data, mujoco.mjtObj.mjOBJ_SITE, self.world.contact_site_id, vel, 0
         )
-        return vel[3:]
+        return vel[3:].copy()
 
     def _update_contact(self) -> None:
         """The pad's contact with the working surfaces after this period's physics: total force
@@ -240,10 +243,10 @@ class SimRobot:
     def chassis_velocity(self) -> np.ndarray:
         """The base's true twist in base_link (v_x, v_y, ω), from the world's state."""
         d, w = self.data, self.world
-        qvel = d.qvel[w.base_qvel_adr]
+        qx, qy, qw = d.qvel[w.base_qvel_adr].tolist()
         yaw = float(d.qpos[w.base_qpos_adr[2]])
         c, s = math.cos(yaw), math.sin(yaw)
-        return np.array((c * qvel[0] + s * qvel[1], -s * qvel[0] + c * qvel[1], qvel[2]))
+        return np.array((c * qx + s * qy, -s * qx + c * qy, qw))
 
     def _nearest_surface(self, point: np.ndarray) -> int:
         best, best_d = -1, math.inf
