@@ -69,17 +69,30 @@ class RobotModel:
         return Configuration(self, q)
 
     def kinematics_into(self, q: np.ndarray, out: np.ndarray) -> None:
-        """``configuration(q).as_vector()`` written into ``out`` (86,), without the object."""
+        """The kinematics at q (9,) written flat into ``out`` (86,), without a ``Configuration``:
+        T_odom_flange (16), T_odom_contact (16), J_tool (54), row-major; ``Configuration
+        .from_vector`` reads them back."""
+        T_flange, T_contact, J = self._forward(q)
+        out[0:16] = T_flange.reshape(16)
+        out[16:32] = T_contact.reshape(16)
+        out[32:86] = J.reshape(54)
+
+    def _forward(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Forward kinematics and the contact-point Jacobian at q: T_odom_flange, T_odom_contact
+        (4, 4) and J_tool (6, 9)."""
         model, data = self.model, self.data
         pin.computeJointJacobians(model, data, q)
         pin.updateFramePlacements(model, data)
         oMf = data.oMf
-        out[0:16] = oMf[self.flange_frame].homogeneous.reshape(16)
-        out[16:32] = oMf[self.contact_frame].homogeneous.reshape(16)
-        J = pin.getFrameJacobian(model, data, self.contact_frame, _LOCAL)
+        T_flange = oMf[self.flange_frame].homogeneous
+        T_contact = oMf[self.contact_frame].homogeneous
+        # The contact twist in the contact frame's own axes (LOCAL): the tool-frame rows directly.
+        J = pin.getFrameJacobian(model, data, self.contact_frame, _LOCAL)  # (6, 9)
+        # Base velocity columns: pinocchio's base_x/base_y are odom-frame rates; ours are
+        # base_link rates, (x_dot, y_dot) = R_odom_base[:2, :2] (v_x, v_y).
         c, s = math.cos(q[2]), math.sin(q[2])
         J[:, :2] = J[:, :2] @ np.array(((c, -s), (s, c)))
-        out[32:86] = J.reshape(54)
+        return T_flange, T_contact, J
 
 
 class Configuration:
@@ -94,20 +107,8 @@ class Configuration:
     __slots__ = ("q", "T_odom_flange", "T_odom_contact", "J_tool")
 
     def __init__(self, robot: RobotModel, q: np.ndarray) -> None:
-        model, data = robot.model, robot.data
         self.q = q
-        pin.computeJointJacobians(model, data, q)
-        pin.updateFramePlacements(model, data)
-        oMf = data.oMf
-        self.T_odom_flange = oMf[robot.flange_frame].homogeneous
-        self.T_odom_contact = oMf[robot.contact_frame].homogeneous
-        # The contact twist in the contact frame's own axes (LOCAL): the tool-frame rows directly.
-        J = pin.getFrameJacobian(model, data, robot.contact_frame, _LOCAL)  # (6, 9)
-        # Base velocity columns: pinocchio's base_x/base_y are odom-frame rates; ours are
-        # base_link rates, (x_dot, y_dot) = R_odom_base[:2, :2] (v_x, v_y).
-        c, s = math.cos(q[2]), math.sin(q[2])
-        J[:, :2] = J[:, :2] @ np.array(((c, -s), (s, c)))
-        self.J_tool = J  # (6, 9) contact twist in tool axes per qd
+        self.T_odom_flange, self.T_odom_contact, self.J_tool = robot._forward(q)
 
     @classmethod
     def from_arrays(
@@ -128,19 +129,9 @@ class Configuration:
         )
         return cfg
 
-    def as_vector(self) -> np.ndarray:
-        """The two poses and ``J_tool``, flat (16 + 16 + 54): ``from_vector``'s input."""
-        return np.concatenate(
-            (
-                self.T_odom_flange.reshape(16),
-                self.T_odom_contact.reshape(16),
-                self.J_tool.reshape(54),
-            )
-        )
-
     @classmethod
     def from_vector(cls, q: np.ndarray, v: np.ndarray) -> Configuration:
-        """The configuration at q (9,) of ``as_vector``'s output (86,)."""
+        """The configuration at q (9,) of ``RobotModel.kinematics_into``'s output (86,)."""
         return cls.from_arrays(
             q, v[:16].reshape(4, 4), v[16:32].reshape(4, 4), v[32:86].reshape(6, 9)
         )

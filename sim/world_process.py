@@ -45,7 +45,7 @@ _DT = 33  # the world's control period [s], set by the child
 _ERROR = 34  # 1: the world process failed (its traceback on stderr)
 # A reading slot: [seq (reading k: k + 1), stamp, base_pose(3), q_arm(6) (together: q),
 # qd_arm(6), base_velocity(3), wrench(6), raw truth (25, sim.run_log.raw_truth_vector),
-# kinematics (86, Configuration.as_vector)]; two of them, 8-slot aligned.
+# kinematics (86, RobotModel.kinematics_into)]; two of them, 8-slot aligned.
 _READING = 25
 _TRUTH = 1 + _READING  # offsets within a slot
 _KIN = _TRUTH + 25
@@ -98,7 +98,9 @@ class DelayedCommands:
         if self._model is None:
             return fb
         q = fb.q()
-        cfg = Configuration.from_vector(q, self._model.configuration(q).as_vector())
+        v = np.empty(86)
+        self._model.kinematics_into(q, v)
+        cfg = Configuration.from_vector(q, v)
         return replace(fb, kinematics=cfg)
 
     def write(self, command: Command) -> None:
