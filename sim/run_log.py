@@ -43,6 +43,12 @@ _ZERO2 = (0.0, 0.0)
 _FAULT_INDEX = {f.value: i for i, f in enumerate(FAULTS)}
 _FLAG_BIT = {name: 1 << i for i, name in enumerate(FLAGS)}
 
+# Columns that are parts of others (views into them): name -> (column, first, end).
+PART_COLUMNS: dict[str, tuple[str, int, int]] = {
+    "tool_velocity_cmd": ("tool_twist", 0, 2),  # commanded tangential velocity x, y [m/s]
+    "tool_rate_cmd": ("tool_twist", 3, 5),  # commanded alignment rates φ̇x, φ̇y [rad/s]
+    "torque_contact": ("wrench_contact", 3, 5),  # contact torques τx, τy [N·m]
+}
 # column name -> trailing shape. Every column is a view into one float block, in this order:
 # first what ``record`` writes from the controller's side (in the order it writes them), then
 # the raw truth (``RAW_TRUTH``, one slice), then the truth ``finalize`` derives from it.
@@ -53,9 +59,6 @@ COLUMNS: dict[str, tuple[int, ...]] = {
     "setpoint": (),
     "press_measured": (),
     "tilt_estimate": (),
-    "tool_velocity_cmd": (2,),
-    "tool_rate_cmd": (2,),
-    "torque_contact": (2,),
     "trajectory_progress": (),
     "base_operator": (3,),
     "base_command": (3,),
@@ -246,6 +249,8 @@ class RunLog:
                 name: self._block[:, a] if not shape else self._block[:, a:b]
                 for name, (a, b, shape) in _LAYOUT.items()
             }
+            for name, (whole, a, b) in PART_COLUMNS.items():
+                self.columns[name] = self.columns[whole][:, a:b]
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.columns[name][: self.rows]
@@ -278,12 +283,6 @@ class RunLog:
             setpoint,
             d.press_force,
             d.tilt_estimate,
-            twist[0],
-            twist[1],
-            twist[3],
-            twist[4],
-            wrench[3],
-            wrench[4],
             d.trajectory_progress,
             *base_operator.tolist(),
             *result.command.base_velocity.tolist(),

@@ -194,9 +194,6 @@ def _log(
         c["press_measured"][i] = s.press_force
         c["tilt_estimate"][i] = s.tilt_estimate
         tw = s.tool_twist
-        c["tool_velocity_cmd"][i] = (tw.linear.x, tw.linear.y)
-        c["tool_rate_cmd"][i] = (tw.angular.x, tw.angular.y)
-        c["torque_contact"][i] = (s.wrench_contact.torque.x, s.wrench_contact.torque.y)
         c["trajectory_progress"][i] = s.trajectory_progress
         c["base_operator"][i] = _planar(s.operator_base_command)
         c["base_command"][i] = _planar(s.base_command)
