@@ -13,7 +13,7 @@ from transport import codec
 from transport import msgtypes as t
 from transport.recorder import TOPIC_OPERATOR, TOPIC_SIM_TRUTH, TOPIC_STATE
 from transport.sim_truth import sim_truth_msg
-from transport.tick_recorder import tick_messages
+from transport.tick_messages import tick_messages
 
 
 def _tick(rng: np.random.Generator, i: int, mode: Mode, flags: frozenset[str]):
