@@ -30,6 +30,7 @@ from typing import Any
 
 from transport import codec, keys, qos
 from transport import msgtypes as t
+from transport.commands import TRAJECTORY_FIELDS
 from transport.geometry import header
 from transport.msgtypes import msg_class
 from transport.session import open_session
@@ -379,15 +380,6 @@ class ControllerLink:
                 self.ping()
 
 
-TRAJECTORY_FIELDS: dict[str, Any] = {  # a TrajectoryRequest's kind-specific fields, unused: zero
-    "width": 0.0,
-    "step_over": 0.0,
-    "passes": 0,
-    "start_direction": "",
-    "pitch": 0.0,
-    "outer_radius": 0.0,
-    "direction": "",
-}
 
 
 def trajectory_request(

@@ -114,19 +114,22 @@ def mode_reply(seq: int, accepted: bool, reason: str = "", mode: str = "") -> An
     )
 
 
+TRAJECTORY_FIELDS: dict[str, Any] = {  # a TrajectoryRequest's kind-specific fields, unused: zero
+    "width": 0.0,
+    "step_over": 0.0,
+    "passes": 0,
+    "start_direction": "",
+    "pitch": 0.0,
+    "outer_radius": 0.0,
+    "direction": "",
+}
+
+
 def trajectory_request_to_msg(
     params: RasterParams | SpiralParams, *, stamp: float, seq: int, console_id: str = ""
 ) -> Any:
     """A ``TrajectoryRequest`` for raster or spiral parameters (unused fields zero/empty)."""
-    fields: dict[str, Any] = {
-        "width": 0.0,
-        "step_over": 0.0,
-        "passes": 0,
-        "start_direction": "",
-        "pitch": 0.0,
-        "outer_radius": 0.0,
-        "direction": "",
-    }
+    fields = dict(TRAJECTORY_FIELDS)
     if isinstance(params, RasterParams):
         kind = "raster"
         fields.update(
