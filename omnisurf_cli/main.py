@@ -2,7 +2,12 @@
 
 from __future__ import annotations
 
-from omnisurf_cli import console_commands, headless_commands, service_commands  # noqa: F401
+from omnisurf_cli import (  # noqa: F401
+    console_commands,
+    gateway_commands,
+    headless_commands,
+    service_commands,
+)
 from omnisurf_cli.app import app
 
 __all__ = ["app"]
