@@ -380,8 +380,6 @@ class ControllerLink:
                 self.ping()
 
 
-
-
 def trajectory_request(
     kind: str, speed: float, *, stamp: float, seq: int, console_id: str, **fields: Any
 ) -> Any:

@@ -97,7 +97,7 @@ COLUMNS: dict[str, tuple[int, ...]] = {
     "tangential_speed_true": (),
     "tangential_velocity_true": (2,),
 }
-# The simulator's raw truth of one tick (``raw_truth``): what a recording carries as SimTruth.
+# The simulator's raw truth of one tick (``raw_truth_into``): what a recording carries as SimTruth.
 RAW_TRUTH = (
     "contact_point",
     "R_tool",
@@ -140,25 +140,11 @@ def flag_bits(flags: Iterable[str]) -> int:
     return bits
 
 
-def raw_truth(robot: SimRobot) -> dict[str, Any]:
-    """The simulator's raw truth now (world frame), one entry per ``RAW_TRUTH`` column: pad tip
-    [m], R_world_tool row-major (9,), tip velocity [m/s], total pad force [N], touched surface
-    index (-1: none), true base pose (x, y [m], yaw [rad]) and twist in base_link."""
-    data, world = robot.data, robot.world
-    return {
-        "contact_point": data.site_xpos[world.contact_site_id].copy(),
-        "R_tool": data.site_xmat[world.contact_site_id].copy(),
-        "tip_velocity": robot.tip_velocity(),
-        "pad_force_world": robot.pad_force_world.copy(),
-        "pad_surface": int(robot.pad_surface),
-        "base_pose_true": data.qpos[world.base_qpos_adr].copy(),
-        "base_true": robot.base_velocity_true.copy(),
-    }
-
-
 def raw_truth_into(robot: SimRobot, out: np.ndarray) -> np.ndarray:
-    """``raw_truth(robot)`` written flat into ``out`` (25,), in ``RAW_TRUTH`` order (what
-    ``raw_truth_vector`` gives, without building the entries); returns ``out``."""
+    """The simulator's raw truth now (world frame), flat into ``out`` (25,) in ``RAW_TRUTH``
+    order: pad tip [m], R_world_tool row-major (9,), tip velocity [m/s], total pad force [N],
+    touched surface index (-1: none), true base pose (x, y [m], yaw [rad]) and twist in
+    base_link; returns ``out``."""
     data, world = robot.data, robot.world
     site = world.contact_site_id
     out[0:3] = data.site_xpos[site]
@@ -172,7 +158,8 @@ def raw_truth_into(robot: SimRobot, out: np.ndarray) -> np.ndarray:
 
 
 def raw_truth_vector(truth: Mapping[str, Any]) -> np.ndarray:
-    """``raw_truth``'s entries flat, in ``RAW_TRUTH`` order, (25,)."""
+    """The raw truth's named entries (``unpack_raw_truth``'s output) flat, in ``RAW_TRUTH``
+    order, (25,)."""
     return np.concatenate([np.ravel(np.asarray(truth[name], dtype=float)) for name in RAW_TRUTH])
 
 

@@ -44,7 +44,7 @@ _STOP = 32  # 1: the law's side closes the mailbox
 _DT = 33  # the world's control period [s], set by the child
 _ERROR = 34  # 1: the world process failed (its traceback on stderr)
 # A reading slot: [seq (reading k: k + 1), stamp, base_pose(3), q_arm(6) (together: q),
-# qd_arm(6), base_velocity(3), wrench(6), raw truth (25, sim.run_log.raw_truth_vector),
+# qd_arm(6), base_velocity(3), wrench(6), raw truth (25, sim.run_log.raw_truth_into),
 # kinematics (86, RobotModel.kinematics_into)]; two of them, 8-slot aligned.
 _READING = 25
 _TRUTH = 1 + _READING  # offsets within a slot
@@ -79,7 +79,7 @@ class DelayedCommands:
 
     Wraps a ``sim.robot.SimRobot`` built with ``delayed_ticks=1`` (that period is the UR's
     cycle of latency); ``truth`` is the raw truth after the last step, flat
-    (``sim.run_log.raw_truth_vector``'s order)."""
+    (``sim.run_log.raw_truth_into``)."""
 
     def __init__(self, robot: Any, kinematics: RobotModel | None = None) -> None:
         self.robot = robot
@@ -190,7 +190,7 @@ class WorldProcess:
         self._fresh = False
 
     def truth(self) -> np.ndarray:
-        """The raw truth after the last step, flat (``sim.run_log.raw_truth_vector``)."""
+        """The raw truth after the last step, flat (``sim.run_log.raw_truth_into``)."""
         self._next_reading()
         return self._truth
 

@@ -25,10 +25,11 @@ def sim_truth_msg(time: float, tick: int, truth: Mapping[str, Any]) -> Any:
     Args:
         time: the simulated time of the tick [s] (its feedback stamp).
         tick: the tick's number.
-        truth: ``sim.run_log.raw_truth(robot)``: ``contact_point`` (3,) [m], ``R_tool`` (9,)
-            row-major, ``tip_velocity`` (3,) [m/s], ``pad_force_world`` (3,) [N],
-            ``pad_surface`` (index, -1: none), ``base_pose_true`` (x, y [m], yaw [rad]),
-            ``base_true`` (v_x, v_y [m/s], ω [rad/s]) in base_link.
+        truth: one tick's raw truth (``sim.run_log.unpack_raw_truth``): ``contact_point``
+            (3,) [m], ``R_tool`` (9,) row-major, ``tip_velocity`` (3,) [m/s],
+            ``pad_force_world`` (3,) [N], ``pad_surface`` (index, -1: none),
+            ``base_pose_true`` (x, y [m], yaw [rad]), ``base_true`` (v_x, v_y [m/s], ω [rad/s])
+            in base_link.
     """
     point = truth["contact_point"]
     return msg_class(t.SIM_TRUTH)(
