@@ -115,15 +115,15 @@ class SimRobot:
     # --- Robot protocol -----------------------------------------------------------------------
 
     def read(self) -> Feedback:
-        d, w = self.data, self.world
-        wrench_true = -d.sensordata[w.ft_force_adr : w.ft_force_adr + 6]
+        v = np.empty(25)
+        self.read_into(v)
         return Feedback(
-            stamp=self.t,
-            q_arm=d.qpos[w.arm_qpos_adr].copy(),
-            qd_arm=d.qvel[w.arm_qvel_adr].copy(),
-            base_pose=self.odom_pose.copy(),
-            base_velocity=self.odom_velocity.copy(),
-            wrench_sensor=self.ft.read(wrench_true),
+            stamp=float(v[0]),
+            q_arm=v[4:10],
+            qd_arm=v[10:16],
+            base_pose=v[1:4],
+            base_velocity=v[16:19],
+            wrench_sensor=v[19:25],
         )
 
     def read_into(self, out: np.ndarray) -> None:
