@@ -21,6 +21,7 @@ import pytest
 
 from tests.console.scene_frames import SceneFrames
 from tests.console.test_console_browser import ARTIFACTS, CHROMIUM, CHROMIUM_ARGS
+from tests.transport.recorded_run import record_headless_run
 from transport import codec, keys
 from transport import msgtypes as t
 from transport.session import free_tcp_endpoint, open_session
@@ -36,15 +37,7 @@ sync_api = pytest.importorskip("playwright.sync_api", reason="playwright not ins
 
 @pytest.fixture(scope="module")
 def recording(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    from sim.headless import run_scenario, write_outputs
-    from sim.scenario import load_scenario
-    from transport.tick_recorder import headless_recorder
-
-    tmp = tmp_path_factory.mktemp("replay")
-    sc = load_scenario(ROOT / "scenarios" / "flat_panel.toml", ["scenario.duration=3"])
-    rec = headless_recorder(tmp / "spool.mcap", sc)
-    write_outputs(run_scenario(sc, recorder=rec), tmp / "out", recorder=rec)
-    return tmp / "out" / "session.mcap"
+    return record_headless_run(tmp_path_factory.mktemp("replay"), 3.0)[0]
 
 
 class Watch:

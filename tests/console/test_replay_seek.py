@@ -18,6 +18,7 @@ import viser
 from console.link import ABSENT, CONNECTED, LOST, ControllerLink
 from console.replay_panel import ENDED, PAUSED, ReplayPanel
 from console.replay_seek import JUMPED, LATE, MOVED, StatusPoint, classify
+from tests.transport.recorded_run import record_headless_run
 from transport import msgtypes as t
 from transport.geometry import header
 from transport.msgtypes import msg_class
@@ -134,15 +135,7 @@ def test_connection_reads_replay_paused_while_a_fresh_status_says_so(
 @pytest.fixture(scope="module")
 def in_contact(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """6 s of flat_panel at 50 Hz state: teleoperated brushing in contact from about 3.3 s."""
-    from sim.headless import run_scenario, write_outputs
-    from sim.scenario import load_scenario
-    from transport.tick_recorder import headless_recorder
-
-    tmp = tmp_path_factory.mktemp("seek")
-    sc = load_scenario(REPO / "scenarios" / "flat_panel.toml", ["scenario.duration=6"])
-    rec = headless_recorder(tmp / "spool.mcap", sc, state_every=10)
-    write_outputs(run_scenario(sc, recorder=rec), tmp / "out", recorder=rec)
-    return tmp / "out" / "session.mcap"
+    return record_headless_run(tmp_path_factory.mktemp("seek"), 6.0, state_every=10)[0]
 
 
 def _wait(what: str, pred: Callable[[], bool], timeout: float = 20.0) -> None:

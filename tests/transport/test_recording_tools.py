@@ -17,6 +17,7 @@ mcap_ros2_decoder = pytest.importorskip("mcap_ros2.decoder")
 
 from mcap.reader import make_reader  # noqa: E402
 
+from tests.transport.recorded_run import record_headless_run  # noqa: E402
 from transport import codec, keys  # noqa: E402
 from transport import msgtypes as t  # noqa: E402
 from transport.recording_reader import recording_info  # noqa: E402
@@ -29,15 +30,7 @@ ROBOT = "replaybot"
 
 @pytest.fixture(scope="module")
 def session_mcap(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    from sim.headless import run_scenario, write_outputs
-    from sim.scenario import load_scenario
-    from transport.tick_recorder import headless_recorder
-
-    tmp = tmp_path_factory.mktemp("rec")
-    sc = load_scenario(REPO / "scenarios" / "flat_panel.toml", ["scenario.duration=2"])
-    rec = headless_recorder(tmp / "spool.mcap", sc)
-    write_outputs(run_scenario(sc, recorder=rec), tmp / "out", recorder=rec)
-    return tmp / "out" / "session.mcap"
+    return record_headless_run(tmp_path_factory.mktemp("rec"), 2.0)[0]
 
 
 def _decoded(path: Path) -> dict[str, list]:

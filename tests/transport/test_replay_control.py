@@ -15,6 +15,7 @@ import pytest
 
 pytest.importorskip("mcap")
 
+from tests.transport.recorded_run import record_headless_run
 from transport import codec, keys  # noqa: E402
 from transport import msgtypes as t  # noqa: E402
 from transport.recording_reader import recording_info  # noqa: E402
@@ -54,15 +55,7 @@ def test_clock_pause_speed_and_seek_keep_the_position_continuous() -> None:
 
 @pytest.fixture(scope="module")
 def session_mcap(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    from sim.headless import run_scenario, write_outputs
-    from sim.scenario import load_scenario
-    from transport.tick_recorder import headless_recorder
-
-    tmp = tmp_path_factory.mktemp("ctl")
-    sc = load_scenario(REPO / "scenarios" / "flat_panel.toml", ["scenario.duration=3"])
-    rec = headless_recorder(tmp / "spool.mcap", sc)
-    write_outputs(run_scenario(sc, recorder=rec), tmp / "out", recorder=rec)
-    return tmp / "out" / "session.mcap"
+    return record_headless_run(tmp_path_factory.mktemp("ctl"), 3.0)[0]
 
 
 class Rig:

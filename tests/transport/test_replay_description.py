@@ -21,6 +21,7 @@ from console import mjcf, surfaces  # noqa: E402
 from console.link import ControllerLink  # noqa: E402
 from controller.description import MJCF_PATH  # noqa: E402
 from controller.params import ControllerParams, from_dict  # noqa: E402
+from tests.transport.recorded_run import record_headless_run
 from transport.recorder import TOPIC_STATE, SessionRecorder  # noqa: E402
 from transport.recording_reader import iter_messages, recording_info  # noqa: E402
 from transport.replay import Replayer  # noqa: E402
@@ -40,15 +41,7 @@ ROBOT = "replaydesc"
 @pytest.fixture(scope="module")
 def headless(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Any]:
     """A 1 s headless run's recording, and its scenario."""
-    from sim.headless import run_scenario, write_outputs
-    from sim.scenario import load_scenario
-    from transport.tick_recorder import headless_recorder
-
-    tmp = tmp_path_factory.mktemp("desc")
-    sc = load_scenario(REPO / "scenarios" / "flat_panel.toml", ["scenario.duration=1"])
-    rec = headless_recorder(tmp / "spool.mcap", sc)
-    write_outputs(run_scenario(sc, recorder=rec), tmp / "out", recorder=rec)
-    return tmp / "out" / "session.mcap", sc
+    return record_headless_run(tmp_path_factory.mktemp("desc"), 1.0)
 
 
 @pytest.fixture(scope="module")

@@ -13,6 +13,7 @@ import pytest
 
 pytest.importorskip("mcap")
 
+from tests.transport.recorded_run import record_headless_run
 from transport import keys  # noqa: E402
 from transport.session import free_tcp_endpoint, open_session  # noqa: E402
 
@@ -22,15 +23,7 @@ ROBOT = "stopbot"
 
 @pytest.fixture(scope="module")
 def session_mcap(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    from sim.headless import run_scenario, write_outputs
-    from sim.scenario import load_scenario
-    from transport.tick_recorder import headless_recorder
-
-    tmp = tmp_path_factory.mktemp("stop")
-    sc = load_scenario(REPO / "scenarios" / "flat_panel.toml", ["scenario.duration=0.4"])
-    rec = headless_recorder(tmp / "spool.mcap", sc)
-    write_outputs(run_scenario(sc, recorder=rec), tmp / "out", recorder=rec)
-    return tmp / "out" / "session.mcap"
+    return record_headless_run(tmp_path_factory.mktemp("stop"), 0.4)[0]
 
 
 @pytest.mark.parametrize("extra", [["--wait", "600"], ["--wait", "0", "--hold"]],
