@@ -95,12 +95,10 @@ class SurfaceTracker:
             Mode.HOLD,
             Mode.APPROACH,
         )
-        return tare(
-            feedback.wrench_sensor,
-            self.robot.configuration(feedback.q()).R_odom_flange,
-            self.robot.tool,
-            in_contact,
-        )
+        cfg = feedback.kinematics  # computed with the reading, or here:
+        if cfg is None:
+            cfg = self.robot.configuration(feedback.q())
+        return tare(feedback.wrench_sensor, cfg.R_odom_flange, self.robot.tool, in_contact)
 
     def check_tare_press(self, press: np.ndarray) -> None:
         """Refuses a tare whose readings pressed like a contact. ``press``: the filtered
