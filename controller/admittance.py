@@ -12,6 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from controller.errors import ParameterError
+from controller.scalar import clamp
 
 
 @dataclass(frozen=True, slots=True)
@@ -52,4 +53,4 @@ def admittance_step(
     """
     m, b = params.mass, params.damping
     z_dot = (m * z_dot + dt * (force_setpoint - force)) / (m + dt * b)
-    return max(-params.max_speed, min(params.max_speed, z_dot))
+    return clamp(z_dot, -params.max_speed, params.max_speed)

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from controller.errors import ParameterError
+from controller.scalar import clamp
 
 
 @dataclass(frozen=True, slots=True)
@@ -85,7 +86,7 @@ class AlignmentParams:
 def scheduled_gain(tangential_speed: float, params: AlignmentParams) -> float:
     """K proportional to the tangential speed [m/s], clamped to [gain_min, gain_max]."""
     k = params.gain_ref * tangential_speed / params.speed_ref
-    return min(params.gain_max, max(params.gain_min, k))
+    return clamp(k, params.gain_min, params.gain_max)
 
 
 def lowpass_coefficient(cutoff_hz: float, dt: float) -> float:
@@ -104,4 +105,4 @@ def alignment_rates_xy(
 ) -> tuple[float, float]:
     """Eq. (8) on plain floats, bounded by max_rate."""
     limit = params.max_rate
-    return min(limit, max(-limit, gain * tau_x)), min(limit, max(-limit, gain * tau_y))
+    return clamp(gain * tau_x, -limit, limit), clamp(gain * tau_y, -limit, limit)

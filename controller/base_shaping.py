@@ -16,6 +16,7 @@ from typing import NamedTuple
 import numpy as np
 
 from controller.errors import ParameterError
+from controller.scalar import clamp
 
 
 @dataclass(frozen=True, slots=True)
@@ -114,7 +115,7 @@ def shape_base_command(
     """
     v_max, a_lim = params.max_velocity, params.acceleration_limit
     c = command.tolist()
-    v = [min(v_max[i], max(-v_max[i], c[i])) for i in range(3)]
+    v = [clamp(c[i], -v_max[i], v_max[i]) for i in range(3)]
     saturated = v != c
     n = normal_row.tolist()
     z_dot = n[0] * v[0] + n[1] * v[1] + n[2] * v[2]
@@ -126,9 +127,7 @@ def shape_base_command(
     if params.limit_acceleration:
         prev = previous.tolist()
         target = v
-        v = [
-            max(min(target[i], prev[i] + a_lim[i] * dt), prev[i] - a_lim[i] * dt) for i in range(3)
-        ]
+        v = [clamp(target[i], prev[i] - a_lim[i] * dt, prev[i] + a_lim[i] * dt) for i in range(3)]
         limited = v != target
     return ShapedBase(
         velocity=np.array(v),

@@ -34,6 +34,7 @@ from typing import NamedTuple
 import numpy as np
 
 from controller.errors import ParameterError
+from controller.scalar import clamp
 
 
 @dataclass(frozen=True, slots=True)
@@ -168,10 +169,10 @@ def _solve(
         return s._replace(due=params.solve_every)
     lim = params.max_bias
     step = params.max_rate * params.solve_every * dt
-    b_x = min(lim, max(-lim, beta_x / scale))
-    b_y = min(lim, max(-lim, beta_y / scale))
-    b_x = min(s.b_x + step, max(s.b_x - step, b_x))
-    b_y = min(s.b_y + step, max(s.b_y - step, b_y))
+    b_x = clamp(beta_x / scale, -lim, lim)
+    b_y = clamp(beta_y / scale, -lim, lim)
+    b_x = clamp(b_x, s.b_x - step, s.b_x + step)
+    b_y = clamp(b_y, s.b_y - step, s.b_y + step)
     return s._replace(due=params.solve_every, b_x=b_x, b_y=b_y, mu=mu)
 
 

@@ -24,6 +24,8 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
+from controller.scalar import clamp
+
 # RLS covariance bound: a fresh direction is learned within ~0.1 s of sliding at 0.05 m/s, and
 # P cannot grow beyond it while a direction goes unexcited (a hundred times its steady value
 # dt / (memory v²) = 0.1 at 0.05 m/s, so one noisy sample cannot throw A far).
@@ -94,18 +96,18 @@ def curvature_update(
         pv2 = p12 * vx + p22 * vy
         den = forget + vx * pv1 + vy * pv2
         k1, k2 = pv1 / den, pv2 / den
-        e_x = min(_INNOVATION_CLIP, max(-_INNOVATION_CLIP, y_x - (a11 * vx + a12 * vy)))
-        e_y = min(_INNOVATION_CLIP, max(-_INNOVATION_CLIP, y_y - (a21 * vx + a22 * vy)))
+        e_x = clamp(y_x - (a11 * vx + a12 * vy), -_INNOVATION_CLIP, _INNOVATION_CLIP)
+        e_y = clamp(y_y - (a21 * vx + a22 * vy), -_INNOVATION_CLIP, _INNOVATION_CLIP)
         lim = max_curvature
-        a11 = min(lim, max(-lim, a11 + e_x * k1))
-        a12 = min(lim, max(-lim, a12 + e_x * k2))
-        a21 = min(lim, max(-lim, a21 + e_y * k1))
-        a22 = min(lim, max(-lim, a22 + e_y * k2))
+        a11 = clamp(a11 + e_x * k1, -lim, lim)
+        a12 = clamp(a12 + e_x * k2, -lim, lim)
+        a21 = clamp(a21 + e_y * k1, -lim, lim)
+        a22 = clamp(a22 + e_y * k2, -lim, lim)
         inv = 1.0 / forget
         p11 = min(_P_MAX, (p11 - k1 * pv1) * inv)
         p22 = min(_P_MAX, (p22 - k2 * pv2) * inv)
         bound = (p11 * p22) ** 0.5  # keep P positive semi-definite after the clamps
-        p12 = min(bound, max(-bound, (p12 - k1 * pv2) * inv))
+        p12 = clamp((p12 - k1 * pv2) * inv, -bound, bound)
     return CurvatureState(a11, a12, a21, a22, p11, p12, p22, v1x, v1y, vx, vy, w1x, w1y, wx, wy)
 
 

@@ -10,6 +10,7 @@ import math
 import numpy as np
 
 from controller.params import ControllerParams
+from controller.scalar import clamp
 
 _MAX_CORRECTION = 0.05  # [m/s] bound on the eq. (7) correction
 _MAX_ERROR = 0.05  # [m] a larger tangential error resets the reference (e.g. after slip)
@@ -71,8 +72,8 @@ def odometry_correction(
     correction = params.odometry_gain * error_tool[:2]
     if params.odometry_velocity_feedback:
         correction = correction - J_xy_base @ base_velocity_error
-    cx = min(_MAX_CORRECTION, max(-_MAX_CORRECTION, float(correction[0])))
-    cy = min(_MAX_CORRECTION, max(-_MAX_CORRECTION, float(correction[1])))
+    cx = clamp(float(correction[0]), -_MAX_CORRECTION, _MAX_CORRECTION)
+    cy = clamp(float(correction[1]), -_MAX_CORRECTION, _MAX_CORRECTION)
     # The reference moves with the command along the surface and follows the measurement along
     # the normal, which the force loop owns: in tool axes, next = ref + (v dt, −e_z).
     step_tool = np.array(

@@ -31,6 +31,7 @@ from controller.operator_input import accept_operator
 from controller.params import ControllerParams
 from controller.redundancy import build_problem, free_columns, solve
 from controller.robot import Command, Feedback, OperatorInput
+from controller.scalar import clamp
 from controller.tracker_state import Diagnostics, StepResult, TrackerState
 from controller.trajectory import Trajectory
 from controller.wrench import IDENTITY, contact_wrench, tare
@@ -228,7 +229,7 @@ class SurfaceTracker:
             v_z = z_dot
             if mode is Mode.AUTO and traj is not None:
                 target_rate = 0.0 if stale else 1.0
-                traj_rate += max(-dt / 0.3, min(dt / 0.3, target_rate - traj_rate))
+                traj_rate += clamp(target_rate - traj_rate, -dt / 0.3, dt / 0.3)
                 sample = traj.sample(min(traj_time, traj.duration))
                 xy_target = sample.velocity * traj_rate
                 progress = sample.progress
@@ -249,8 +250,8 @@ class SurfaceTracker:
             w_x, w_y = alignment_rates_xy(tau_x, tau_y, gain, al)
             if al.feedforward:
                 f_x, f_y = feedforward_rates(curvature, v_x, v_y)
-                w_x = min(al.max_rate, max(-al.max_rate, w_x + f_x))
-                w_y = min(al.max_rate, max(-al.max_rate, w_y + f_y))
+                w_x = clamp(w_x + f_x, -al.max_rate, al.max_rate)
+                w_y = clamp(w_y + f_y, -al.max_rate, al.max_rate)
                 pressing = press > p.contact.contact_force
                 # Learned from what the tool did, not what it was told (speed limits, damping,
                 # the odometry correction and the base's slip all sit in between).

@@ -16,6 +16,7 @@ import numpy as np
 
 from controller.description import ToolInertial
 from controller.errors import TareRefused
+from controller.scalar import clamp
 
 GRAVITY_ODOM = np.array([0.0, 0.0, -9.81])  # [m/s^2], REP-103 z up
 IDENTITY = np.eye(3)  # pass this very object for a coaxial tool: the rotation is skipped
@@ -77,7 +78,7 @@ def contact_wrench(
         # the moment is taken about where the pad really touches, so friction has no lever.
         axis = R_flange_contact[:, 2].tolist()  # contact z in tool0
         press = -(fx * axis[0] + fy * axis[1] + fz * axis[2])
-        depth = min(max(press / tool.pad_stiffness, 0.0), tool.pad_travel)
+        depth = clamp(press / tool.pad_stiffness, 0.0, tool.pad_travel)
         px, py, pz = px - depth * axis[0], py - depth * axis[1], pz - depth * axis[2]
     # The moment moved to the pad tip: τ_contact = τ − p × f.
     tx = w[3] - g[3] - (py * fz - pz * fy)
