@@ -10,6 +10,9 @@ import numpy as np
 
 
 class SpeedjServo:
+    """The reference and its speed live as plain floats (six joints: numpy's per-call cost
+    would dominate); ``reference`` and ``velocity`` give them as arrays."""
+
     def __init__(
         self,
         q0: np.ndarray,
@@ -17,30 +20,48 @@ class SpeedjServo:
         acceleration_limit: float,
         latency_ticks: int,
     ) -> None:
-        self.reference = q0.astype(float).copy()
-        self.velocity = np.zeros(6)
+        self._reference: list[float] = np.asarray(q0, dtype=float).tolist()
+        self._velocity = [0.0] * 6
         self.speed_limit = speed_limit
         self._limit = np.asarray(speed_limit, dtype=float).tolist()
         self.acceleration_limit = acceleration_limit
-        self._queue: deque[np.ndarray] = deque([np.zeros(6)] * latency_ticks)
+        self._queue: deque[list[float]] = deque([[0.0] * 6] * latency_ticks)
+
+    @property
+    def reference(self) -> np.ndarray:
+        """The position reference [rad] (6,)."""
+        return np.array(self._reference)
+
+    @property
+    def velocity(self) -> np.ndarray:
+        """The reference's speed [rad/s] (6,)."""
+        return np.array(self._velocity)
 
     def command(self, qd: np.ndarray) -> None:
         """Queues one control period's speed command [rad/s] (6,)."""
-        self._queue.append(np.asarray(qd, dtype=float).copy())
+        self._queue.append(np.asarray(qd, dtype=float).tolist())
 
-    def next_command(self) -> np.ndarray:
-        """The command that takes effect this control period."""
-        return self._queue.popleft() if self._queue else self.velocity
+    def next_command(self) -> list[float]:
+        """The command that takes effect this control period (6 floats)."""
+        return self._queue.popleft() if self._queue else list(self._velocity)
 
-    def step(self, qd_target: np.ndarray, dt: float) -> np.ndarray:
-        """Integrates the reference by dt toward ``qd_target``; returns the reference (6,)."""
+    def step(self, qd_target: list[float], dt: float) -> list[float]:
+        """Integrates the reference by dt toward ``qd_target`` (6 floats); returns the
+        reference (6 floats)."""
         step = self.acceleration_limit * dt
-        velocity = []  # six joints: plain floats beat numpy's per-call cost
-        for q, v, limit in zip(
-            qd_target.tolist(), self.velocity.tolist(), self._limit, strict=True
-        ):
-            x = min(max(q, v - step), v + step)
-            velocity.append(min(max(x, -limit), limit))
-        self.velocity = np.array(velocity)
-        self.reference = self.reference + self.velocity * dt
-        return self.reference
+        velocity = self._velocity
+        reference = self._reference
+        limits = self._limit
+        for i in range(6):
+            # min(max(x, lo), hi), written out (a builtin call per bound costs more than the
+            # comparison): the speed change, then the joint speed limit.
+            lo, hi = velocity[i] - step, velocity[i] + step
+            x = qd_target[i]
+            x = lo if lo > x else x
+            x = hi if hi < x else x
+            limit = limits[i]
+            x = -limit if -limit > x else x
+            v = limit if limit < x else x
+            velocity[i] = v
+            reference[i] += v * dt
+        return reference

@@ -11,24 +11,27 @@ import math
 
 import numpy as np
 
+from controller.scalar import clamp
 from sim.disturbances import BaseProfile
 from sim.noise import NormalStream
 
 
 class BaseDrive:
-    """Attributes after ``step`` (base frame, (3,) each): ``wheel_velocity`` (the wheels' motion
+    """Properties after ``step`` (base frame, (3,) each): ``wheel_velocity`` (the wheels' motion
     the drive produces), ``true_velocity`` (the chassis velocity target it gives the world) and
     ``slip_velocity`` (wheel motion lost to slip: the encoders count it, the chassis never moves
-    by it, so odometry = true chassis motion + slip_velocity drifts from the truth)."""
+    by it, so odometry = true chassis motion + slip_velocity drifts from the truth).
+
+    Three axes: the state lives as plain floats (numpy's per-call cost would dominate)."""
 
     def __init__(self, profile: BaseProfile | None, rng: np.random.Generator, dt: float):
         self.profile = profile
         self.rng = rng
         self.normal = NormalStream(rng)
         self.dt = dt
-        self.wheel_velocity = np.zeros(3)
-        self.true_velocity = np.zeros(3)
-        self.slip_velocity = np.zeros(3)
+        self._wheel = [0.0, 0.0, 0.0]
+        self._true = [0.0, 0.0, 0.0]
+        self._slip_velocity = [0.0, 0.0, 0.0]
         self._vib = [0.0, 0.0, 0.0]
         self._slip = profile.slip if profile else 0.0
         self._t = 0.0
@@ -39,33 +42,44 @@ class BaseDrive:
             self._a = min(1.0, 2.0 * math.pi * profile.vibration_hz * dt)
             self._vib_norm = math.sqrt(2.0 / self._a)
 
-    def step(self, command: np.ndarray) -> np.ndarray:
-        """Advances by dt toward ``command`` (v_x, v_y, ω in base_link); returns true velocity."""
+    @property
+    def wheel_velocity(self) -> np.ndarray:
+        return np.array(self._wheel)
+
+    @property
+    def true_velocity(self) -> np.ndarray:
+        return np.array(self._true)
+
+    @property
+    def slip_velocity(self) -> np.ndarray:
+        return np.array(self._slip_velocity)
+
+    def step(self, command: list[float]) -> tuple[list[float], list[float]]:
+        """Advances by dt toward ``command`` (v_x, v_y, ω in base_link); returns the true
+        velocity and the slip velocity (3 floats each)."""
         p, dt = self.profile, self.dt
         self._t += dt
         if p is None:
-            self.wheel_velocity = command.copy()
-            self.true_velocity = command.copy()
-            return self.true_velocity
-        # Drive: first-order lag, then the drive's acceleration limit (plain floats: 3 DOF).
+            self._wheel = list(command)
+            self._true = list(command)
+            return list(command), self._slip_velocity
+        # Drive: first-order lag, then the drive's acceleration limit.
         k, step = self._k, self._step
-        wheel = self.wheel_velocity.tolist()
-        cmd = command.tolist()
+        wheel = self._wheel
         for i in range(3):
-            desired = wheel[i] + (cmd[i] - wheel[i]) * k
-            wheel[i] = min(max(desired, wheel[i] - step), wheel[i] + step)
+            w = wheel[i]
+            wheel[i] = clamp(w + (command[i] - w) * k, w - step, w + step)
         # Slip: a slowly varying fraction of the wheel motion is lost.
         z = self.normal.take(4).tolist()
         self._slip += (p.slip - self._slip) * dt + self._slip_sigma * z[3]
-        self._slip = min(max(self._slip, 0.0), 0.3)
+        self._slip = clamp(self._slip, 0.0, 0.3)
         # Roller vibration: band-limited noise around vibration_hz, σ proportional to speed.
         speed = math.hypot(wheel[0], wheel[1])
         a = self._a
         vib = self._vib = [v + a * (z[i] - v) for i, v in enumerate(self._vib)]
         gain = p.vibration * speed * self._vib_norm
         slip = self._slip
-        self.wheel_velocity = np.array(wheel)
-        self.slip_velocity = np.array([w * slip for w in wheel])
+        self._slip_velocity = [w * slip for w in wheel]
         true = [
             wheel[0] * (1.0 - slip) + vib[0] * gain,
             wheel[1] * (1.0 - slip) + vib[1] * gain,
@@ -75,5 +89,5 @@ class BaseDrive:
             # Sway from an uneven floor: tilting about the wheels moves the deck sideways.
             phase = 2.0 * math.pi * self._t
             true[1] += p.floor_unevenness * speed * 2.0 * math.pi * math.cos(phase * 1.3)
-        self.true_velocity = np.array(true)
-        return self.true_velocity
+        self._true = true
+        return true, self._slip_velocity

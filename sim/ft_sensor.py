@@ -22,38 +22,45 @@ class FtSensor:
         self.profile = profile
         self.rng = rng
         self.dt = dt
-        self.state: np.ndarray | None = None
+        self._state: list[float] | None = None
         if profile is None:
-            self.bias = np.zeros(6)
+            self._bias = [0.0] * 6
             self.alpha = 1.0
         else:
             bound = np.array([profile.bias_force] * 3 + [profile.bias_torque] * 3)
-            self.bias = rng.uniform(-bound, bound)
+            self._bias = rng.uniform(-bound, bound).tolist()
+            self._drift_step = profile.drift_force * math.sqrt(dt)
             self._noise_scale = np.array([profile.noise_force] * 3 + [profile.noise_torque] * 3)
             self._noise_scale_list = self._noise_scale.tolist()
             self.normal = NormalStream(rng)
             tau = 1.0 / (2.0 * math.pi * profile.bandwidth_hz)
             self.alpha = dt / (dt + tau)
 
-    def read(self, wrench_true: np.ndarray) -> np.ndarray:
-        """A reading (6,) from the true external wrench on the tool (6,), in tool0."""
-        if self.state is None:
-            self.state = wrench_true.copy()
+    def read(self, wrench_true: np.ndarray) -> list[float]:
+        """A reading (6 floats) from the true external wrench on the tool (6,), in tool0."""
         # Six axes: plain floats beat numpy's per-call cost (the same operations, in order).
+        true = wrench_true.tolist()
+        if self._state is None:
+            self._state = true
         alpha = self.alpha
-        state = [
-            s + alpha * (w - s)
-            for s, w in zip(self.state.tolist(), wrench_true.tolist(), strict=True)
-        ]
-        self.state = np.array(state)
+        state = self._state = [s + alpha * (w - s) for s, w in zip(self._state, true, strict=True)]
         p = self.profile
         if p is None:
-            return self.state.copy()
+            return list(state)
         z = self.normal.take(9).tolist()
-        drift = p.drift_force * math.sqrt(self.dt)
-        bias = self.bias.tolist()
+        drift = self._drift_step
+        bias = self._bias
         for i in range(3):
             bias[i] += z[6 + i] * drift
-        self.bias = np.array(bias)
         scale = self._noise_scale_list
-        return np.array([state[i] + bias[i] + z[i] * scale[i] for i in range(6)])
+        return [state[i] + bias[i] + z[i] * scale[i] for i in range(6)]
+
+    @property
+    def state(self) -> np.ndarray | None:
+        """The band-limited true wrench (6,), None before the first reading."""
+        return None if self._state is None else np.array(self._state)
+
+    @property
+    def bias(self) -> np.ndarray:
+        """The sensor's bias now (6,): fixed for torque, drifting for force."""
+        return np.array(self._bias)

@@ -111,6 +111,13 @@ class SimRobot:
         self.pad_force_world = np.zeros(3)
         self.pad_normal_force = 0.0
         self.pad_surface = -1
+        # The arm's actuators, a slice when consecutive (as build_world makes them): cheaper.
+        arm_ids = np.asarray(world.arm_actuator_ids)
+        first = int(arm_ids[0])
+        consecutive = np.array_equal(arm_ids, np.arange(first, first + arm_ids.size))
+        self._arm_ctrl: slice | np.ndarray = (
+            slice(first, first + arm_ids.size) if consecutive else arm_ids
+        )
 
     # --- Robot protocol -----------------------------------------------------------------------
 
@@ -143,21 +150,25 @@ class SimRobot:
         self.servo.command(command.qd_arm)
         qd_arm = self.servo.next_command()
         # The drive and the brush change slowly against the 2 ms period: one update per tick.
-        vx, vy, vw = self.drive.step(self.base_command).tolist()
+        (vx, vy, vw), slip = self.drive.step(self.base_command.tolist())
         yaw = float(d.qpos[w.base_qpos_adr[2]])
         c, s = math.cos(yaw), math.sin(yaw)
         d.ctrl[w.base_actuator_ids] = (c * vx - s * vy, s * vx + c * vy, vw)
         self._apply_tool_disturbance()
-        arm_act = w.arm_actuator_ids
+        ctrl, arm = d.ctrl, self._arm_ctrl
+        servo_step, physics_dt = self.servo.step, self.physics_dt
         for _ in range(self.substeps):
-            d.ctrl[arm_act] = self.servo.step(qd_arm, self.physics_dt)
+            ctrl[arm] = servo_step(qd_arm, physics_dt)
             mujoco.mj_step(m, d)
         self._update_contact()
-        self.base_velocity_true = self.chassis_velocity()  # after this period's physics
-        self.odom_velocity = self.base_velocity_true + self.drive.slip_velocity
+        # After this period's physics, on floats (three axes): the true chassis twist, the
+        # odometry's (true motion plus the wheel motion lost to slip) and its pose.
+        true = self._chassis_velocity()
+        ov = [true[0] + slip[0], true[1] + slip[1], true[2] + slip[2]]
+        self.base_velocity_true = np.array(true)
+        self.odom_velocity = np.array(ov)
         ox, oy, oyaw = self.odom_pose.tolist()
         co, so = math.cos(oyaw), math.sin(oyaw)
-        ov = self.odom_velocity.tolist()
         dt = self.control_dt
         self.odom_pose[:] = (
             ox + (co * ov[0] - so * ov[1]) * dt,
@@ -216,7 +227,7 @@ class SimRobot:
         """The pad's contact with the working surfaces after this period's physics: total force
         on the pad (world), its normal part, and which surface (−1 when none)."""
         m, d = self.model, self.data
-        f_pad = np.zeros(3)
+        fx = fy = fz = 0.0
         normal_sum = 0.0
         surface = -1
         n = d.ncon
@@ -232,21 +243,29 @@ class SimRobot:
                     continue
                 force6 = self._force6
                 mujoco.mj_contactForce(m, d, i, force6)
-                f_world = contact.frame[i].reshape(3, 3).T @ force6[:3]
-                f_pad = f_pad - f_world if g0 == pad else f_pad + f_world
-                normal_sum += float(force6[0])
+                # The contact frame's rows are its axes in the world: f_world = frameᵀ f.
+                a = contact.frame[i].tolist()
+                f0, f1, f2 = force6[:3].tolist()
+                sign = -1.0 if g0 == pad else 1.0  # the force acts on geom 1, by geom 0
+                fx += sign * (a[0] * f0 + a[3] * f1 + a[6] * f2)
+                fy += sign * (a[1] * f0 + a[4] * f1 + a[7] * f2)
+                fz += sign * (a[2] * f0 + a[5] * f1 + a[8] * f2)
+                normal_sum += f0
                 surface = k
-        self.pad_force_world = f_pad
+        self.pad_force_world = np.array((fx, fy, fz))
         self.pad_normal_force = normal_sum
         self.pad_surface = surface
 
     def chassis_velocity(self) -> np.ndarray:
         """The base's true twist in base_link (v_x, v_y, ω), from the world's state."""
+        return np.array(self._chassis_velocity())
+
+    def _chassis_velocity(self) -> tuple[float, float, float]:
         d, w = self.data, self.world
         qx, qy, qw = d.qvel[w.base_qvel_adr].tolist()
         yaw = float(d.qpos[w.base_qpos_adr[2]])
         c, s = math.cos(yaw), math.sin(yaw)
-        return np.array((c * qx + s * qy, -s * qx + c * qy, qw))
+        return (c * qx + s * qy, -s * qx + c * qy, qw)
 
     def _nearest_surface(self, point: np.ndarray) -> int:
         best, best_d = -1, math.inf
@@ -267,8 +286,16 @@ class SimRobot:
             return
         f_normal = self.pad_normal_force
         self._spin_phase += 2.0 * math.pi * p.spin_rpm / 60.0 * self.control_dt
-        R = self.data.xmat[self._pad_body].reshape(3, 3)
+        r = self.data.xmat[self._pad_body].tolist()  # R row-major; three axes: plain floats
         vib = p.vibration * f_normal * math.sin(self._spin_phase)
-        lateral = p.vibration * f_normal * 0.5 * self.tool_noise.take(2)
-        xfrc[:3] = R @ np.array((lateral[0], lateral[1], vib))
-        xfrc[3:] = R @ np.array((0.0, 0.0, -p.spin_friction * f_normal))
+        half = p.vibration * f_normal * 0.5
+        lx, ly = (half * z for z in self.tool_noise.take(2).tolist())
+        torque = -p.spin_friction * f_normal  # about the tool axis
+        xfrc[:] = (
+            r[0] * lx + r[1] * ly + r[2] * vib,
+            r[3] * lx + r[4] * ly + r[5] * vib,
+            r[6] * lx + r[7] * ly + r[8] * vib,
+            r[2] * torque,
+            r[5] * torque,
+            r[8] * torque,
+        )
