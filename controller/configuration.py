@@ -17,9 +17,19 @@ import pinocchio as pin
 
 from controller import description, wrench
 from controller.dexterity import ArmReach
+from controller.linalg import eigh as _eigh
 from controller.spatial import rot_z
 
 _LOCAL = pin.ReferenceFrame.LOCAL
+KINEMATICS_SIZE = 128  # RobotModel.kinematics_into's output
+
+
+def arm_gram(J_tool: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The eigendecomposition of J_arm J_armᵀ, J_arm = J_tool[:, 3:] (the arm's columns):
+    eigenvalues ascending (6,) and eigenvectors (6, 6). With the base blocked and unit arm weights
+    it is the one ``controller.redundancy.build_problem`` needs, the same numbers to the bit."""
+    J_arm = J_tool[:, 3:]
+    return _eigh(J_arm @ J_arm.T)
 
 
 class RobotModel:
@@ -69,13 +79,16 @@ class RobotModel:
         return Configuration(self, q)
 
     def kinematics_into(self, q: np.ndarray, out: np.ndarray) -> None:
-        """The kinematics at q (9,) written flat into ``out`` (86,), without a ``Configuration``:
-        T_odom_flange (16), T_odom_contact (16), J_tool (54), row-major; ``Configuration
-        .from_vector`` reads them back."""
+        """The kinematics at q (9,) written flat into ``out`` (``KINEMATICS_SIZE``,), without a
+        ``Configuration``: T_odom_flange (16), T_odom_contact (16), J_tool (54), row-major, and
+        ``Configuration.arm_gram`` (6 + 36); ``Configuration.from_vector`` reads them back."""
         T_flange, T_contact, J = self._forward(q)
         out[0:16] = T_flange.reshape(16)
         out[16:32] = T_contact.reshape(16)
         out[32:86] = J.reshape(54)
+        eigvals, eigvecs = arm_gram(J)
+        out[86:92] = eigvals
+        out[92:128] = eigvecs.reshape(36)
 
     def _forward(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Forward kinematics and the contact-point Jacobian at q: T_odom_flange, T_odom_contact
@@ -106,11 +119,14 @@ class Configuration:
     law works in the tool frame, where the hybrid task is defined.
     """
 
-    __slots__ = ("q", "T_odom_flange", "T_odom_contact", "J_tool")
+    __slots__ = ("q", "T_odom_flange", "T_odom_contact", "J_tool", "arm_gram")
 
     def __init__(self, robot: RobotModel, q: np.ndarray) -> None:
         self.q = q
         self.T_odom_flange, self.T_odom_contact, self.J_tool = robot._forward(q)
+        # (eigenvalues, eigenvectors) of J_arm J_armᵀ when computed with the kinematics
+        # (``RobotModel.kinematics_into``, by the process that reads the world); else None.
+        self.arm_gram: tuple[np.ndarray, np.ndarray] | None = None
 
     @classmethod
     def from_arrays(
@@ -119,23 +135,31 @@ class Configuration:
         T_odom_flange: np.ndarray,
         T_odom_contact: np.ndarray,
         J_tool: np.ndarray,
+        arm_gram: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> Configuration:
         """A configuration whose kinematics were computed elsewhere (same robot model):
-        q (9,), the two poses (4, 4) and ``J_tool`` (6, 9), taken as they are."""
+        q (9,), the two poses (4, 4) and ``J_tool`` (6, 9), taken as they are; ``arm_gram``
+        optional (see ``arm_gram``)."""
         cfg = cls.__new__(cls)
-        cfg.q, cfg.T_odom_flange, cfg.T_odom_contact, cfg.J_tool = (
+        cfg.q, cfg.T_odom_flange, cfg.T_odom_contact, cfg.J_tool, cfg.arm_gram = (
             q,
             T_odom_flange,
             T_odom_contact,
             J_tool,
+            arm_gram,
         )
         return cfg
 
     @classmethod
     def from_vector(cls, q: np.ndarray, v: np.ndarray) -> Configuration:
-        """The configuration at q (9,) of ``RobotModel.kinematics_into``'s output (86,)."""
+        """The configuration at q (9,) of ``RobotModel.kinematics_into``'s output
+        (``KINEMATICS_SIZE``,)."""
         return cls.from_arrays(
-            q, v[:16].reshape(4, 4), v[16:32].reshape(4, 4), v[32:86].reshape(6, 9)
+            q,
+            v[:16].reshape(4, 4),
+            v[16:32].reshape(4, 4),
+            v[32:86].reshape(6, 9),
+            (v[86:92], v[92:128].reshape(6, 6)),
         )
 
     @property

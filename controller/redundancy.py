@@ -20,6 +20,7 @@ from typing import NamedTuple
 import numpy as np
 
 from controller.errors import ParameterError
+from controller.linalg import eigh as _eigh
 
 # (11): the base only follows the operator; (12): the base helps the primary task when it must.
 W_OPERATOR_BASE = (1e8, 1e8, 1e8, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0)
@@ -94,17 +95,6 @@ class RedundancyProblem(NamedTuple):
 
 _BASE_BLOCKED = [False, False, False] + [True] * 6
 
-try:  # numpy.linalg.eigh's own LAPACK kernel, without its ~8 µs of argument checking per call
-    from numpy.linalg import _umath_linalg
-
-    def _eigh(M: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return _umath_linalg.eigh_lo(M, signature="d->dd")
-
-except (ImportError, AttributeError):  # pragma: no cover - other numpy builds
-
-    def _eigh(M: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return np.linalg.eigh(M)
-
 
 def free_columns(w: np.ndarray) -> slice | np.ndarray:
     """Columns taking part in the primary solve: a slice in the usual case (base blocked)."""
@@ -123,17 +113,23 @@ def build_problem(
     alpha: float = 1.0,
     free: slice | np.ndarray | None = None,
     unit_free: bool = False,
+    gram: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> RedundancyProblem:
     """Computes σ_min of the weighted Jacobian and the damping; does not solve.
 
     ``free`` may pass the columns below BLOCKED_WEIGHT when the caller already knows them, and
-    ``unit_free`` that each of them weighs 1.
+    ``unit_free`` that each of them weighs 1. ``gram``: the eigendecomposition of
+    J_free J_freeᵀ when already computed (``controller.configuration.arm_gram``, for
+    ``free = slice(3, None)`` and ``unit_free``).
     """
     if free is None:
         free = free_columns(w)
-    J_free = J[:, free]
-    J_w = J_free if unit_free else J_free / w[free]
-    eigvals, eigvecs = _eigh(J_w @ J_free.T)  # σ² of J W^(-1/2)
+    if gram is not None and unit_free and isinstance(free, slice):
+        eigvals, eigvecs = gram
+    else:
+        J_free = J[:, free]
+        J_w = J_free if unit_free else J_free / w[free]
+        eigvals, eigvecs = _eigh(J_w @ J_free.T)  # σ² of J W^(-1/2)
     eigvals = np.maximum(eigvals, 0.0)
     sigma_min = float(np.sqrt(eigvals[0]))
     return RedundancyProblem(

@@ -362,7 +362,13 @@ class SurfaceTracker:
             sd = np.concatenate((shaped.velocity, _ZERO6))
             J_task, rd_task = J_tool, rd
         unit = free is self._free and self._unit_free
-        problem = build_problem(J_task, w, rd_task, sd, p.damping, p.null_space_gain, free, unit)
+        # The arm's Gram eigendecomposition may have come with the reading's kinematics: the
+        # one the solve needs when the base is blocked (free = the arm) at unit weights.
+        arm_only = isinstance(free, slice) and unit and J_task is J_tool
+        gram = cfg.arm_gram if arm_only else None
+        problem = build_problem(
+            J_task, w, rd_task, sd, p.damping, p.null_space_gain, free, unit, gram
+        )
         qd = solve(problem)
         if problem.damped:
             flags.extend(("damping_active", "near_singularity"))

@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from controller.configuration import Configuration, RobotModel
+from controller.configuration import KINEMATICS_SIZE, Configuration, RobotModel
 from controller.robot import Command, Feedback
 from sim.errors import SimError
 
@@ -45,11 +45,11 @@ _DT = 33  # the world's control period [s], set by the child
 _ERROR = 34  # 1: the world process failed (its traceback on stderr)
 # A reading slot: [seq (reading k: k + 1), stamp, base_pose(3), q_arm(6) (together: q),
 # qd_arm(6), base_velocity(3), wrench(6), raw truth (25, sim.run_log.raw_truth_into),
-# kinematics (86, RobotModel.kinematics_into)]; two of them, 8-slot aligned.
+# kinematics (KINEMATICS_SIZE, RobotModel.kinematics_into)]; two of them, 8-slot aligned.
 _READING = 25
 _TRUTH = 1 + _READING  # offsets within a slot
 _KIN = _TRUTH + 25
-_SLOT = _KIN + 86
+_SLOT = _KIN + KINEMATICS_SIZE
 _SLOT_AT = (40, 40 + (_SLOT + 7) // 8 * 8)
 _SLOTS = _SLOT_AT[1] + _SLOT
 WAITS = ("spin", "block")
@@ -98,7 +98,7 @@ class DelayedCommands:
         if self._model is None:
             return fb
         q = fb.q()
-        v = np.empty(86)
+        v = np.empty(KINEMATICS_SIZE)
         self._model.kinematics_into(q, v)
         cfg = Configuration.from_vector(q, v)
         return replace(fb, kinematics=cfg)
