@@ -136,8 +136,11 @@ def test_a_killed_parent_leaves_neither_the_world_process_nor_its_mailbox(wait: 
             os.kill(child, 0)
         except ProcessLookupError:
             return True
-        # a zombie until its parent is reaped: its state says so
-        return Path(f"/proc/{child}/stat").read_text().split()[2] == "Z"
+        # a zombie until its parent is reaped: its state says so (or it is reaped meanwhile)
+        try:
+            return Path(f"/proc/{child}/stat").read_text().split()[2] == "Z"
+        except FileNotFoundError:
+            return True
 
     deadline = time.monotonic() + 10.0
     while time.monotonic() < deadline and not (
