@@ -64,20 +64,34 @@ def odometry_correction(
     Returns:
         (correction to add to rd[0:2] [m/s] (2,), next reference (3,)).
     """
-    if p_ref is None:
-        p_ref = p_odom_contact
-    error_tool = (p_ref - p_odom_contact) @ R_odom_contact  # Rᵀ e, (3,)
-    if math.hypot(error_tool[0], error_tool[1]) > _MAX_ERROR:
-        p_ref, error_tool = p_odom_contact, np.zeros(3)
-    correction = params.odometry_gain * error_tool[:2]
+    # Three axes: plain floats (numpy's per-call cost would dominate).
+    p = p_odom_contact.tolist()
+    ref = p if p_ref is None else p_ref.tolist()
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R_odom_contact.tolist()
+    e0, e1, e2 = ref[0] - p[0], ref[1] - p[1], ref[2] - p[2]
+    # Rᵀ e: the error in tool axes.
+    ex = e0 * r00 + e1 * r10 + e2 * r20
+    ey = e0 * r01 + e1 * r11 + e2 * r21
+    ez = e0 * r02 + e1 * r12 + e2 * r22
+    if math.hypot(ex, ey) > _MAX_ERROR:
+        ref, ex, ey, ez = p, 0.0, 0.0, 0.0
+    cx, cy = params.odometry_gain * ex, params.odometry_gain * ey
     if params.odometry_velocity_feedback:
-        correction = correction - J_xy_base @ base_velocity_error
-    cx = clamp(float(correction[0]), -_MAX_CORRECTION, _MAX_CORRECTION)
-    cy = clamp(float(correction[1]), -_MAX_CORRECTION, _MAX_CORRECTION)
+        (j00, j01, j02), (j10, j11, j12) = J_xy_base.tolist()
+        b0, b1, b2 = base_velocity_error.tolist()
+        cx -= j00 * b0 + j01 * b1 + j02 * b2
+        cy -= j10 * b0 + j11 * b1 + j12 * b2
+    cx = clamp(cx, -_MAX_CORRECTION, _MAX_CORRECTION)
+    cy = clamp(cy, -_MAX_CORRECTION, _MAX_CORRECTION)
     # The reference moves with the command along the surface and follows the measurement along
-    # the normal, which the force loop owns: in tool axes, next = ref + (v dt, −e_z).
-    step_tool = np.array(
-        (float(tool_xy[0]) * params.dt, float(tool_xy[1]) * params.dt, -float(error_tool[2]))
+    # the normal, which the force loop owns: in tool axes, next = ref + R (v dt, −e_z).
+    tx, ty = tool_xy.tolist()
+    sx, sy, sz = tx * params.dt, ty * params.dt, -ez
+    p_next = np.array(
+        (
+            ref[0] + (r00 * sx + r01 * sy + r02 * sz),
+            ref[1] + (r10 * sx + r11 * sy + r12 * sz),
+            ref[2] + (r20 * sx + r21 * sy + r22 * sz),
+        )
     )
-    p_next = p_ref + R_odom_contact @ step_tool
     return np.array((cx, cy)), p_next
