@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -38,6 +39,7 @@ def limit_weights(
     lower: np.ndarray,
     upper: np.ndarray,
     params: JointLimitParams,
+    inner: Sequence[tuple[float, float]] | None = None,
 ) -> tuple[np.ndarray | None, np.ndarray]:
     """Weight factors for the arm joints, raised near a limit the joint is moving toward.
 
@@ -47,14 +49,19 @@ def limit_weights(
             its limit keeps weight 1 so it can leave.
         lower, upper: position limits [rad], shape (6,).
         params: margin and gain.
+        inner: ``inner_bounds(lower, upper, params)`` when the caller keeps it (the check of
+            the common case then costs no conversion).
 
     Returns:
         (factors (6,) ≥ 1 to multiply W's arm entries with, or None when no joint is inside its
         margin; near (6,) bool: inside the margin).
     """
-    m = params.margin
-    rows = zip(q.tolist(), lower.tolist(), upper.tolist(), strict=True)
-    if all(lo + m <= x <= hi - m for x, lo, hi in rows):
+    if inner is None:
+        inner = inner_bounds(lower, upper, params)
+    for x, (lo, hi) in zip(q.tolist(), inner, strict=True):
+        if not lo <= x <= hi:
+            break
+    else:
         return None, _FALSE  # the common case, cheaply
     d_upper = np.maximum(upper - q, 1e-9)
     d_lower = np.maximum(q - lower, 1e-9)
@@ -63,6 +70,14 @@ def limit_weights(
     near = np.minimum(d_upper, d_lower) < params.margin
     excess = np.maximum(params.margin / d - 1.0, 0.0)
     return 1.0 + params.gain * excess * excess, near
+
+
+def inner_bounds(
+    lower: np.ndarray, upper: np.ndarray, params: JointLimitParams
+) -> list[tuple[float, float]]:
+    """Per arm joint, the range (lower + margin, upper − margin) in which no weight is raised."""
+    m = params.margin
+    return [(lo + m, hi - m) for lo, hi in zip(lower.tolist(), upper.tolist(), strict=True)]
 
 
 def speed_scale(qd_arm: np.ndarray, velocity_limit: np.ndarray) -> float:

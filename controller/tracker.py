@@ -24,7 +24,7 @@ from controller.curvature import CurvatureState, curvature_update, feedforward_r
 from controller.dexterity import Dexterity, assist_base_command, dexterity
 from controller.errors import TareRefused
 from controller.hybrid_task import odometry_correction, ramp_vector
-from controller.joint_limits import limit_weights, speed_scale
+from controller.joint_limits import inner_bounds, limit_weights, speed_scale
 from controller.manipulability import manipulability_gradient
 from controller.modes import IN_CONTACT, Fault, Mode, Request, advance
 from controller.operator_input import accept_operator
@@ -59,6 +59,8 @@ class SurfaceTracker:
         self._force_lowpass = lowpass_coefficient(self.params.force_cutoff_hz, self.params.dt)
         self._forget = 1.0 - self.params.dt / self.params.alignment.curvature_memory_s
         self._drift_forget = 1.0 - self.params.dt / self.params.bias_observer.memory_s
+        limits = self.robot.limits
+        self._inner_bounds = inner_bounds(limits.lower, limits.upper, self.params.joint_limits)
         # The drift observer's geometry holds for a dome pad coaxial with the flange.
         self._observe_drift = (
             self.params.bias_observer.enabled and self.robot.R_flange_contact is IDENTITY
@@ -342,6 +344,7 @@ class SurfaceTracker:
             self.robot.limits.lower,
             self.robot.limits.upper,
             p.joint_limits,
+            self._inner_bounds,
         )
         w = self._w
         free: slice | np.ndarray | None = self._free
