@@ -83,12 +83,9 @@ class RobotModel:
         ``Configuration``: T_odom_flange (16), T_odom_contact (16), J_tool (54), row-major, and
         ``Configuration.arm_gram`` (6 + 36); ``Configuration.from_vector`` reads them back."""
         T_flange, T_contact, J = self._forward(q)
-        out[0:16] = T_flange.reshape(16)
-        out[16:32] = T_contact.reshape(16)
-        out[32:86] = J.reshape(54)
         eigvals, eigvecs = arm_gram(J)
-        out[86:92] = eigvals
-        out[92:128] = eigvecs.reshape(36)
+        parts = (T_flange.ravel(), T_contact.ravel(), J.ravel(), eigvals, eigvecs.ravel())
+        np.concatenate(parts, out=out)  # one copy (slice by slice costs ~5 µs more)
 
     def _forward(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Forward kinematics and the contact-point Jacobian at q: T_odom_flange, T_odom_contact

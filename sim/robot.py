@@ -61,6 +61,16 @@ class Truth:
     base_pose: np.ndarray
 
 
+def _as_slice(ids: np.ndarray) -> slice | np.ndarray:
+    """``ids`` as a slice when they are consecutive and ascending, else as they are."""
+    first = int(ids[0])
+    return (
+        slice(first, first + len(ids))
+        if np.array_equal(ids, np.arange(first, first + len(ids)))
+        else ids
+    )
+
+
 class SimRobot:
     """A simulated rbKairos + UR5e in a World, with the disturbance profile applied.
 
@@ -111,13 +121,15 @@ class SimRobot:
         self.pad_force_world = np.zeros(3)
         self.pad_normal_force = 0.0
         self.pad_surface = -1
-        # The arm's actuators, a slice when consecutive (as build_world makes them): cheaper.
-        arm_ids = np.asarray(world.arm_actuator_ids)
-        first = int(arm_ids[0])
-        consecutive = np.array_equal(arm_ids, np.arange(first, first + arm_ids.size))
-        self._arm_ctrl: slice | np.ndarray = (
-            slice(first, first + arm_ids.size) if consecutive else arm_ids
-        )
+        # Indices into MuJoCo's arrays as slices where consecutive (as build_world makes them):
+        # a slice reads a view, an index array copies through numpy's fancy indexing.
+        self._arm_ctrl = _as_slice(world.arm_actuator_ids)
+        self._base_ctrl = _as_slice(world.base_actuator_ids)
+        self._arm_qpos = _as_slice(world.arm_qpos_adr)
+        self._arm_qvel = _as_slice(world.arm_qvel_adr)
+        self.base_qpos_index = _as_slice(world.base_qpos_adr)  # also for the raw truth
+        self._base_qvel = _as_slice(world.base_qvel_adr)
+        self._yaw_qpos = int(world.base_qpos_adr[2])
 
     # --- Robot protocol -----------------------------------------------------------------------
 
@@ -139,21 +151,21 @@ class SimRobot:
         d, w = self.data, self.world
         out[0] = self.t
         out[1:4] = self.odom_pose
-        out[4:10] = d.qpos[w.arm_qpos_adr]
-        out[10:16] = d.qvel[w.arm_qvel_adr]
+        out[4:10] = d.qpos[self._arm_qpos]
+        out[10:16] = d.qvel[self._arm_qvel]
         out[16:19] = self.odom_velocity
         out[19:25] = self.ft.read(-d.sensordata[w.ft_force_adr : w.ft_force_adr + 6])
 
     def write(self, command: Command) -> None:
-        m, d, w = self.model, self.data, self.world
+        m, d = self.model, self.data
         self.base_command = np.asarray(command.base_velocity, dtype=float)
         self.servo.command(command.qd_arm)
         qd_arm = self.servo.next_command()
         # The drive and the brush change slowly against the 2 ms period: one update per tick.
         (vx, vy, vw), slip = self.drive.step(self.base_command.tolist())
-        yaw = float(d.qpos[w.base_qpos_adr[2]])
+        yaw = float(d.qpos[self._yaw_qpos])
         c, s = math.cos(yaw), math.sin(yaw)
-        d.ctrl[w.base_actuator_ids] = (c * vx - s * vy, s * vx + c * vy, vw)
+        d.ctrl[self._base_ctrl] = (c * vx - s * vy, s * vx + c * vy, vw)
         self._apply_tool_disturbance()
         ctrl, arm = d.ctrl, self._arm_ctrl
         servo_step, physics_dt = self.servo.step, self.physics_dt
@@ -261,9 +273,9 @@ class SimRobot:
         return np.array(self._chassis_velocity())
 
     def _chassis_velocity(self) -> tuple[float, float, float]:
-        d, w = self.data, self.world
-        qx, qy, qw = d.qvel[w.base_qvel_adr].tolist()
-        yaw = float(d.qpos[w.base_qpos_adr[2]])
+        d = self.data
+        qx, qy, qw = d.qvel[self._base_qvel].tolist()
+        yaw = float(d.qpos[self._yaw_qpos])
         c, s = math.cos(yaw), math.sin(yaw)
         return (c * qx + s * qy, -s * qx + c * qy, qw)
 

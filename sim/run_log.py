@@ -152,7 +152,7 @@ def raw_truth_into(robot: SimRobot, out: np.ndarray) -> np.ndarray:
     out[12:15] = robot.tip_velocity()
     out[15:18] = robot.pad_force_world
     out[18] = robot.pad_surface
-    out[19:22] = data.qpos[world.base_qpos_adr]
+    out[19:22] = data.qpos[robot.base_qpos_index]
     out[22:25] = robot.base_velocity_true
     return out
 
