@@ -148,7 +148,7 @@ class WorldProcess:
         # A child of its own (not multiprocessing's spawn, which re-imports the caller's main).
         argv = [sys.executable, "-m", "sim.world_process", self._shm.name, wait, str(cmd_r)]
         self._proc = subprocess.Popen(
-            [*argv, str(fb_w)],
+            [*argv, str(fb_w), str(os.getpid())],
             stdin=subprocess.PIPE,
             stderr=subprocess.PIPE,
             cwd=str(Path(__file__).resolve().parents[1]),
@@ -265,6 +265,7 @@ def _world_main(
     wait: str,
     cmd_r: int,
     fb_w: int,
+    parent: int,
     scenario: Any,
     mjcf_path: str | Path | None,
 ) -> None:
@@ -272,7 +273,8 @@ def _world_main(
 
     Ctrl-C and SIGTERM reach the whole process group: the child leaves them to its parent,
     which may still need the world (a service retracts the tool on SIGINT), and stops when the
-    parent closes the mailbox or goes away."""
+    parent closes the mailbox or goes away: ``parent`` is the pid that started it, so a parent
+    gone before the child first looks (re-parented: another pid) is seen too."""
     block = wait == "block"
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
@@ -307,7 +309,6 @@ def _world_main(
         robot.write(Command.zero())  # period 0 runs before any command answers a reading
         post(1)
         k = 0  # the command awaited answers reading k
-        parent = os.getppid()
         while True:
             at = _CMD_AT[k % 2]
             # One byte per command, posted after it: then the command is there.
@@ -337,5 +338,6 @@ def _world_main(
 
 
 if __name__ == "__main__":
-    name, wait, cmd_r, fb_w = sys.argv[1], sys.argv[2], int(sys.argv[3]), int(sys.argv[4])
-    _world_main(name, wait, cmd_r, fb_w, *pickle.loads(sys.stdin.buffer.read()))
+    name, wait = sys.argv[1], sys.argv[2]
+    cmd_r, fb_w, parent = (int(a) for a in sys.argv[3:6])
+    _world_main(name, wait, cmd_r, fb_w, parent, *pickle.loads(sys.stdin.buffer.read()))

@@ -101,18 +101,37 @@ def test_the_headless_bench_times_both_modes_in_one_run():
 
 
 _HOLDER = """
-import sys, time
+import sys, threading, time
 from pathlib import Path
 from sim.scenario import load_scenario
 from sim.world_process import WorldProcess
-world = WorldProcess(load_scenario(Path("scenarios/flat_panel.toml")), wait=sys.argv[1])
-print(world._proc.pid, world._shm.name, flush=True)
+scenario = load_scenario(Path("scenarios/flat_panel.toml"))
+if sys.argv[2] == "while-building":  # killed while the child still builds its world
+    threading.Thread(target=WorldProcess, args=(scenario,), kwargs={"wait": sys.argv[1]}).start()
+    print("started", flush=True)
+else:
+    world = WorldProcess(scenario, wait=sys.argv[1])
+    print(world._proc.pid, world._shm.name, flush=True)
 time.sleep(60)
 """
 
 
+def _world_child(pid: int) -> tuple[int, list[str]] | None:
+    """The world process among pid's children: its pid and command line (None: not yet)."""
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            ppid = int(stat.read_text().rsplit(")", 1)[1].split()[1])
+            cmdline = (stat.parent / "cmdline").read_text().split("\0")
+        except (FileNotFoundError, ProcessLookupError):
+            continue
+        if ppid == pid and "sim.world_process" in cmdline:
+            return int(stat.parent.name), cmdline
+    return None
+
+
+@pytest.mark.parametrize("when", ["running", "while-building"])
 @pytest.mark.parametrize("wait", ["spin", "block"])
-def test_a_killed_parent_leaves_neither_the_world_process_nor_its_mailbox(wait: str):
+def test_a_killed_parent_leaves_neither_the_world_process_nor_its_mailbox(wait: str, when: str):
     import os
     import signal
     import subprocess
@@ -121,12 +140,25 @@ def test_a_killed_parent_leaves_neither_the_world_process_nor_its_mailbox(wait: 
 
     repo = Path(__file__).resolve().parents[2]
     holder = subprocess.Popen(
-        [sys.executable, "-c", _HOLDER, wait], cwd=repo, stdout=subprocess.PIPE, text=True
+        [sys.executable, "-c", _HOLDER, wait, when], cwd=repo, stdout=subprocess.PIPE, text=True
     )
     try:
         assert holder.stdout is not None
-        pid_text, name = holder.stdout.readline().split()
-        child = int(pid_text)
+        line = holder.stdout.readline().split()
+        if when == "running":
+            child, name = int(line[0]), line[1]
+        else:
+            deadline = time.monotonic() + 10.0
+            while (found := _world_child(holder.pid)) is None and time.monotonic() < deadline:
+                time.sleep(0.005)
+            assert found is not None, "the world process did not start"
+            child, cmdline = found
+            name = cmdline[cmdline.index("sim.world_process") + 1]
+            # Killed once the child has its scenario and its mailbox, before it has its world.
+            maps = Path(f"/proc/{child}/maps")
+            while name not in maps.read_text() and time.monotonic() < deadline:
+                time.sleep(0.005)
+            assert name in maps.read_text(), "the world process did not open its mailbox"
     finally:
         holder.send_signal(signal.SIGKILL)
         holder.wait(timeout=10)
@@ -142,10 +174,13 @@ def test_a_killed_parent_leaves_neither_the_world_process_nor_its_mailbox(wait: 
         except FileNotFoundError:
             return True
 
-    deadline = time.monotonic() + 10.0
+    deadline = time.monotonic() + 20.0
     while time.monotonic() < deadline and not (
         gone() and not Path("/dev/shm", name.lstrip("/")).exists()
     ):
         time.sleep(0.05)
-    assert gone(), "the world process outlived its parent"
+    outlived = not gone()
+    if outlived:
+        os.kill(child, signal.SIGKILL)  # leave nothing spinning behind a failed test
+    assert not outlived, "the world process outlived its parent"
     assert not Path("/dev/shm", name.lstrip("/")).exists(), "the mailbox was left behind"
