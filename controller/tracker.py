@@ -73,7 +73,7 @@ class SurfaceTracker:
 
     def set_trajectory(self, state: TrackerState, trajectory: Trajectory | None) -> TrackerState:
         """Chooses the automatic-mode trajectory; it starts from where the tool is on entry."""
-        return replace(state, trajectory=trajectory, traj_time=0.0)
+        return state._replace(trajectory=trajectory, traj_time=0.0)
 
     def tare(self, state: TrackerState, feedbacks: Sequence[Feedback]) -> TrackerState:
         """Captures the F/T bias as the mean over readings (the sensor's noise would otherwise
@@ -136,8 +136,7 @@ class SurfaceTracker:
         """The state with a new F/T bias (6,), the force and torque filters restarted from zero
         (they hold readings with the old bias) and the drift observer restarted (the drift is
         counted from a tare)."""
-        return replace(
-            state,
+        return state._replace(
             bias=np.asarray(bias, dtype=float),
             press_filtered=0.0,
             torque_xy=(0.0, 0.0, 0.0, 0.0),
@@ -442,8 +441,7 @@ class SurfaceTracker:
 
     def _stopped(self, state, modes, op, refused, cw, press, torque_xy, events, flags):  # noqa: ANN001
         """Stopped (E-stop or after a fault): zero command at once, no ramp."""
-        new_state = replace(
-            state,
+        new_state = state._replace(
             modes=modes,
             z_dot=0.0,
             press_filtered=press,

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
@@ -14,31 +13,40 @@ from controller.modes import Mode, ModeState
 from controller.robot import Command, OperatorInput
 from controller.trajectory import Trajectory
 
-_NO_DIRECTION = np.zeros(2)
-_NO_DIRECTION.flags.writeable = False
+
+def _frozen_zeros(n: int) -> np.ndarray:
+    a = np.zeros(n)
+    a.flags.writeable = False
+    return a
 
 
-@dataclass(frozen=True, slots=True)
-class TrackerState:
-    """Everything the law carries from one tick to the next."""
+_NO_DIRECTION = _frozen_zeros(2)
 
-    modes: ModeState = field(default_factory=ModeState)
+
+class TrackerState(NamedTuple):
+    """Everything the law carries from one tick to the next.
+
+    Immutable (a tuple: a tick builds the next state, ``_replace`` changes fields); the default
+    arrays are shared and read-only. A named tuple builds in a third of the time a frozen
+    dataclass of 19 fields takes, once per tick."""
+
+    modes: ModeState = ModeState()
     z_dot: float = 0.0  # admittance velocity along tool z [m/s]
     press_filtered: float = 0.0  # low-passed pressing force [N]
     axial_speed: float = 0.0  # last commanded tool-z speed [m/s]
     # Contact torques τ_x, τ_y [N·m] after the first and the second low-pass stage.
     torque_xy: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
-    tool_xy: np.ndarray = field(default_factory=lambda: np.zeros(2))  # last tangential cmd [m/s]
-    base_cmd: np.ndarray = field(default_factory=lambda: np.zeros(3))  # last shaped base cmd
-    qd_arm: np.ndarray = field(default_factory=lambda: np.zeros(6))  # last arm command
-    bias: np.ndarray = field(default_factory=lambda: np.zeros(6))  # F/T bias from tare
-    operator: OperatorInput = field(default_factory=OperatorInput.neutral)
+    tool_xy: np.ndarray = _frozen_zeros(2)  # last tangential cmd [m/s]
+    base_cmd: np.ndarray = _frozen_zeros(3)  # last shaped base cmd
+    qd_arm: np.ndarray = _frozen_zeros(6)  # last arm command
+    bias: np.ndarray = _frozen_zeros(6)  # F/T bias from tare
+    operator: OperatorInput = OperatorInput(_frozen_zeros(2), _frozen_zeros(3), -1e9, -1)
     operator_refused: int = 0
     trajectory: Trajectory | None = None
     traj_time: float = 0.0  # trajectory time [s]
     traj_rate: float = 0.0  # 0..1, trajectory time per real time (ramps for pauses)
     p_ref: np.ndarray | None = None  # odometry-feedback reference of the contact point, odom
-    dexterity: Dexterity = field(default_factory=Dexterity.unknown)  # held between updates
+    dexterity: Dexterity = Dexterity.unknown()  # held between updates
     dexterity_due: int = 0  # ticks until the dexterity assistant is computed again
     curvature: CurvatureState = CurvatureState()  # the alignment's curvature feed-forward
     drift: BiasObserverState = BiasObserverState()  # the F/T lateral force drift observer
