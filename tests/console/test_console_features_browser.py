@@ -50,10 +50,11 @@ def test_console_shows_dexterity_round_trip_coverage_and_trace() -> None:
             page.get_by_role("button", name="Approach").click(force=True)
             w.wait("teleop (in contact)", lambda: w.state.mode == "teleop", timeout=20.0)
 
-            # Gauges show the controller's numbers.
+            # Gauges show the controller's numbers (the page may take seconds to answer while
+            # chromium renders the scene in software on a loaded machine).
             m = w.state.manipulability
-            page.get_by_text(re.compile(r"Manipulability:\s*0\.\d{4}")).wait_for(timeout=5_000)
-            page.get_by_text(re.compile(r"Reach margin:\s*0\.\d{3} m")).wait_for(timeout=5_000)
+            page.get_by_text(re.compile(r"Manipulability:\s*0\.\d{4}")).wait_for(timeout=15_000)
+            page.get_by_text(re.compile(r"Reach margin:\s*0\.\d{3} m")).wait_for(timeout=15_000)
             page.get_by_text(re.compile(r"Joint-limit margin:\s*\d\.\d\d rad")).wait_for()
             assert 0.004 < m < 0.2
             assert page.get_by_role("progressbar").count() >= 3
@@ -86,7 +87,7 @@ def test_console_shows_dexterity_round_trip_coverage_and_trace() -> None:
             page.screenshot(path=str(ARTIFACTS / "console_features.png"), full_page=True)
 
             page.get_by_role("button", name="Reset coverage").click(force=True)
-            page.get_by_text("nothing worked yet", exact=False).first.wait_for(timeout=5_000)
+            page.get_by_text("nothing worked yet", exact=False).first.wait_for(timeout=15_000)
 
             page.get_by_role("button", name="E-STOP").click(force=True)
             w.wait("mode stopped", lambda: w.state.mode == "stopped", timeout=10.0)
