@@ -101,9 +101,7 @@ class RobotModel:
         # Base velocity columns: pinocchio's base_x/base_y are odom-frame rates; ours are
         # base_link rates, (x_dot, y_dot) = R_odom_base[:2, :2] (v_x, v_y).
         c, s = math.cos(q[2]), math.sin(q[2])
-        jx, jy = J[:, 0].copy(), J[:, 1]
-        J[:, 0] = jx * c + jy * s
-        J[:, 1] = jy * c - jx * s
+        J[:, :2] = J[:, :2] @ np.array(((c, -s), (s, c)))
         return T_flange, T_contact, J
 
 
