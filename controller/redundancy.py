@@ -149,15 +149,20 @@ def build_problem(
 
 def solve(problem: RedundancyProblem) -> np.ndarray:
     """Joint velocities qd, shape (n,), from equation (5)."""
-    J, w, sd, V, free = problem.J, problem.w, problem.sd, problem.eigvecs, problem.free
+    J, sd, V, free = problem.J, problem.sd, problem.eigvecs, problem.free
     # σ² + λ² > 0 always: σ_min < ε damps with λ² > 0, and σ_min ≥ ε > 0 otherwise.
-    inv = 1.0 / (problem.eigvals + problem.lambda_sq)
+    lam = problem.lambda_sq
+    inv = 1.0 / problem.eigvals if lam == 0.0 else 1.0 / (problem.eigvals + lam)
     alpha = problem.alpha
-    residual = problem.rd - (J @ sd if alpha == 1.0 else alpha * (J @ sd))
+    if alpha == 1.0:
+        residual = problem.rd - J @ sd
+        qd = sd.copy()
+    else:
+        residual = problem.rd - alpha * (J @ sd)
+        qd = alpha * sd
     y = V @ (inv * (residual @ V))
-    qd = sd.copy() if alpha == 1.0 else alpha * sd
     step = y @ J[:, free]
-    qd[free] += step if problem.unit_free else step / w[free]
+    qd[free] += step if problem.unit_free else step / problem.w[free]
     return qd
 
 
