@@ -44,7 +44,7 @@ def odometry_correction(
     J_xy_base: np.ndarray,
     base_velocity_error: np.ndarray,
     params: ControllerParams,
-) -> tuple[np.ndarray, np.ndarray]:
+) -> tuple[tuple[float, float], np.ndarray]:
     """Eq. (7): closed-loop compensation of the tangential rows from odometry.
 
     Two parts: K_p e_p, where e_p is the tangential error of the contact point (measured through
@@ -62,7 +62,7 @@ def odometry_correction(
         params: odometry_gain and odometry_velocity_feedback.
 
     Returns:
-        (correction to add to rd[0:2] [m/s] (2,), next reference (3,)).
+        (correction to add to rd[0:2] [m/s] (two floats), next reference (3,)).
     """
     # Three axes: plain floats (numpy's per-call cost would dominate).
     p = p_odom_contact.tolist()
@@ -94,4 +94,4 @@ def odometry_correction(
             ref[2] + (r20 * sx + r21 * sy + r22 * sz),
         )
     )
-    return np.array((cx, cy)), p_next
+    return (cx, cy), p_next

@@ -242,9 +242,11 @@ class SurfaceTracker:
         tool_xy = ramp_vector(state.tool_xy, xy_target, p.tool_acceleration * dt, p.tool_max_speed)
         v_x, v_y = float(tool_xy[0]), float(tool_xy[1])
         curvature = state.curvature
-        measured = None  # the contact point's measured twist, tool frame (the surface is still)
+        # The contact point's measured twist, tool frame (the surface is still), 6 floats.
+        measured: list[float] | None = None
         if in_contact and (p.alignment.feedforward or self._observe_drift):
-            measured = cfg.J_tool @ np.concatenate((feedback.base_velocity, feedback.qd_arm))
+            qd_measured = np.concatenate((feedback.base_velocity, feedback.qd_arm))
+            measured = (cfg.J_tool @ qd_measured).tolist()
         if in_contact:
             al = p.alignment
             gain = scheduled_gain(math.hypot(v_x, v_y), al)
@@ -259,10 +261,10 @@ class SurfaceTracker:
                 assert measured is not None
                 curvature = curvature_update(
                     curvature,
-                    float(measured[0]),
-                    float(measured[1]),
-                    float(measured[3]),
-                    float(measured[4]),
+                    measured[0],
+                    measured[1],
+                    measured[3],
+                    measured[4],
                     (tau_x - state.torque_xy[2]) / dt,
                     (tau_y - state.torque_xy[3]) / dt,
                     self.robot.tool.pad_radius * press if pressing else 0.0,
@@ -280,8 +282,8 @@ class SurfaceTracker:
             drift = observe(
                 drift,
                 cw.wrench_contact,
-                float(measured[0]),
-                float(measured[1]),
+                measured[0],
+                measured[1],
                 press,
                 lever,
                 self.robot.tool.pad_radius,
@@ -333,7 +335,8 @@ class SurfaceTracker:
                 feedback.base_velocity - shaped.velocity,
                 p,
             )
-            rd = np.array((v_x + correction[0], v_y + correction[1], v_z, w_x, w_y, 0.0))
+            c_x, c_y = correction
+            rd = np.array((v_x + c_x, v_y + c_y, v_z, w_x, w_y, 0.0))
         else:
             rd = np.array((v_x, v_y, v_z, w_x, w_y, 0.0))
 
