@@ -44,3 +44,21 @@ def test_speed_scale_brings_every_joint_within_its_limit_keeping_direction(qd):
     assert np.all(np.abs(qd * scale) <= limit + 1e-12)
     if np.abs(qd).max() > np.pi:
         assert np.abs(qd * scale).max() == pytest.approx(np.pi)
+
+
+@given(
+    st.lists(st.floats(-7.0, 7.0), min_size=6, max_size=6),
+    st.lists(st.floats(-3.0, 3.0), min_size=6, max_size=6),
+)
+def test_kept_inner_bounds_give_the_same_weights(q, qd):
+    from controller.joint_limits import inner_bounds
+
+    params = JointLimitParams()
+    q_arr, qd_arr = np.array(q), np.array(qd)
+    kept = inner_bounds(LOWER, UPPER, params)
+    a_factors, a_near = limit_weights(q_arr, qd_arr, LOWER, UPPER, params)
+    b_factors, b_near = limit_weights(q_arr, qd_arr, LOWER, UPPER, params, kept)
+    assert (a_factors is None) == (b_factors is None)
+    if a_factors is not None:
+        np.testing.assert_array_equal(a_factors, b_factors)
+    np.testing.assert_array_equal(a_near, b_near)

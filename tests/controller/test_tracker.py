@@ -291,3 +291,39 @@ def test_near_singularity_is_flagged_and_the_base_stays_the_operators(robot):
     assert settled
     for r in settled:
         np.testing.assert_allclose(r.command.base_velocity, [0.0, 0.25, 0.0], atol=1e-6)
+
+
+@pytest.mark.parametrize(
+    "weights",
+    [
+        (1e8, 1e8, 1e8, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0),  # (11): the base blocked, the gram serves
+        (1.0,) * 9,  # the base free at unit weight: the arm's gram is not the solve's
+        (100.0, 100.0, 100.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0),  # (12)
+    ],
+)
+def test_kinematics_that_came_with_the_reading_give_the_same_step_bit_for_bit(robot, weights):
+    """``RobotModel.kinematics_into`` (what the world process attaches to a reading, with the
+    arm's Gram eigendecomposition) against the law running its own kinematics."""
+    from dataclasses import replace
+
+    from controller.configuration import KINEMATICS_SIZE, Configuration
+
+    params = with_overrides(ControllerParams(), {"weights": weights})
+    tracker = SurfaceTracker(params, robot)
+    world = make_world(robot, tilt=np.deg2rad(5.0))
+    state = approach(tracker, world, TrackerState())
+    for i in range(200):  # in contact, the base driven along the surface
+        fb = world.read()
+        v = np.empty(KINEMATICS_SIZE)
+        robot.kinematics_into(fb.q(), v)
+        attached = replace(fb, kinematics=Configuration.from_vector(fb.q(), v))
+        op = OperatorInput(np.array([0.02, 0.0]), np.array([0.0, 0.05, 0.0]), world.t, i + 10**6)
+        state_a, a = tracker.step(state, fb, op)
+        state_b, b = tracker.step(state, attached, op)
+        np.testing.assert_array_equal(a.command.qd_arm, b.command.qd_arm)
+        np.testing.assert_array_equal(a.command.base_velocity, b.command.base_velocity)
+        assert a.diagnostics.sigma_min == b.diagnostics.sigma_min
+        assert a.diagnostics.manipulability == b.diagnostics.manipulability
+        state = state_a
+        world.write(a.command)
+    assert a.mode is Mode.TELEOP
