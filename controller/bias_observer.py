@@ -126,16 +126,23 @@ def observe(
         q_y = w[1] - w[3] / pad_radius
         m_x, m_y = -press * v_x / speed, -press * v_y / speed
         g = 1.0 - forget
-        s = s._replace(
-            s_mm=forget * s.s_mm + g * (m_x * m_x + m_y * m_y),
-            s_mx=forget * s.s_mx + g * m_x,
-            s_my=forget * s.s_my + g * m_y,
-            s_w=forget * s.s_w + g,
-            r_m=forget * s.r_m + g * (m_x * q_x + m_y * q_y),
-            r_x=forget * s.r_x + g * q_x,
-            r_y=forget * s.r_y + g * q_y,
+        # One construction (a named tuple's _replace costs about twice as much, per call).
+        s = BiasObserverState(
+            forget * s.s_mm + g * (m_x * m_x + m_y * m_y),
+            forget * s.s_mx + g * m_x,
+            forget * s.s_my + g * m_y,
+            forget * s.s_w + g,
+            forget * s.r_m + g * (m_x * q_x + m_y * q_y),
+            forget * s.r_x + g * q_x,
+            forget * s.r_y + g * q_y,
+            due,
+            s.b_x,
+            s.b_y,
+            s.mu,
         )
-    if due > 0:
+        if due > 0:
+            return s
+    elif due > 0:
         return s._replace(due=due)
     return _solve(s, lever, pad_radius, forget, dt, params)
 
