@@ -21,6 +21,8 @@ from controller.scalar import clamp
 GRAVITY_ODOM = np.array([0.0, 0.0, -9.81])  # [m/s^2], REP-103 z up
 IDENTITY = np.eye(3)  # pass this very object for a coaxial tool: the rotation is skipped
 IDENTITY.flags.writeable = False
+_G_Z = float(GRAVITY_ODOM[2])
+_Z_AXIS = [0.0, 0.0, 1.0]  # the contact z axis in tool0 for a coaxial tool (IDENTITY)
 
 
 class ContactWrench(NamedTuple):
@@ -45,10 +47,10 @@ def tool_gravity_wrench(R_odom_flange: np.ndarray, tool: ToolInertial) -> np.nda
 
 def _gravity(R_odom_flange: np.ndarray, tool: ToolInertial) -> tuple[float, ...]:
     # Rᵀ g with g = (0, 0, −9.81): −9.81 times the third row of R; τ = c × f.
-    mg = tool.mass * float(GRAVITY_ODOM[2])
+    mg = tool.mass * _G_Z
     r = R_odom_flange[2].tolist()
     fx, fy, fz = mg * r[0], mg * r[1], mg * r[2]
-    cx, cy, cz = tool.com_tool0.tolist()
+    cx, cy, cz = tool.com_xyz
     return (fx, fy, fz, cy * fz - cz * fy, cz * fx - cx * fz, cx * fy - cy * fx)
 
 
@@ -72,11 +74,11 @@ def contact_wrench(
     g = _gravity(R_odom_flange, tool)
     w = (wrench_sensor - bias).tolist()
     fx, fy, fz = w[0] - g[0], w[1] - g[1], w[2] - g[2]
-    px, py, pz = tool.contact_tool0.tolist()
+    px, py, pz = tool.contact_xyz
     if tool.pad_stiffness > 0.0:
         # A compliant pad touches the surface closer to the flange by its compression F/k:
         # the moment is taken about where the pad really touches, so friction has no lever.
-        axis = R_flange_contact[:, 2].tolist()  # contact z in tool0
+        axis = _Z_AXIS if R_flange_contact is IDENTITY else R_flange_contact[:, 2].tolist()
         press = -(fx * axis[0] + fy * axis[1] + fz * axis[2])
         depth = clamp(press / tool.pad_stiffness, 0.0, tool.pad_travel)
         px, py, pz = px - depth * axis[0], py - depth * axis[1], pz - depth * axis[2]

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import functools
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -56,6 +56,14 @@ class ToolInertial:
     pad_radius: float
     pad_stiffness: float = 0.0
     pad_travel: float = 0.0
+    # com_tool0 and contact_tool0 as plain floats, for the per-tick wrench chain.
+    com_xyz: tuple[float, float, float] = field(init=False, repr=False, compare=False)
+    contact_xyz: tuple[float, float, float] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "com_xyz", tuple(np.asarray(self.com_tool0, float).tolist()))
+        contact = tuple(np.asarray(self.contact_tool0, float).tolist())
+        object.__setattr__(self, "contact_xyz", contact)
 
 
 @dataclass(frozen=True, slots=True)
