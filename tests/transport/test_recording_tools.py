@@ -164,6 +164,16 @@ def _timing_error_ms(arrivals: list[tuple[float, int]], speed: float) -> np.ndar
     return np.abs(offset - np.median(offset)) * 1e3
 
 
+def _wall_per_recorded_second(arrivals: list[tuple[float, int]], speed: float) -> float:
+    """The slope of arrival time against recorded time, fitted over the samples on time (within
+    10 ms of the median offset: a sample held while a route is set up arrives late)."""
+    arr = np.array([a for a, _ in arrivals])
+    log = np.array([s for _, s in arrivals], dtype=float) / 1e9
+    on_time = _timing_error_ms(arrivals, speed) < 10.0
+    assert on_time.mean() > 0.9, f"only {on_time.mean():.0%} of the samples on time"
+    return float(np.polyfit(log[on_time], arr[on_time], 1)[0])
+
+
 def test_replay_timing_count_and_speed(session_mcap: Path) -> None:
     recorded = [log for log, _ in _decoded(session_mcap)["/omnisurf/state"]]
 
@@ -182,7 +192,8 @@ def test_replay_timing_count_and_speed(session_mcap: Path) -> None:
     )
     assert np.median(err) < 3.0
     recorded_span = (recorded[-1] - recorded[0]) / 1e9
-    assert span_1 == pytest.approx(recorded_span, abs=0.05)
+    assert span_1 == pytest.approx(recorded_span, abs=0.15)  # the first sample may come late
+    assert _wall_per_recorded_second(arrivals, 1.0) == pytest.approx(1.0, abs=0.01)
 
     arrivals, _seen, _ = _replay_and_listen(session_mcap, 2.0)
     assert len(arrivals) == len(recorded)
@@ -190,5 +201,5 @@ def test_replay_timing_count_and_speed(session_mcap: Path) -> None:
     err = _timing_error_ms(arrivals, 2.0)
     print(f"replay speed 2.0: span {span_2:.3f} s (speed 1.0: {span_1:.3f} s), timing |error| "
           f"median {np.median(err):.3f} ms, p99 {np.percentile(err, 99):.3f} ms")  # fmt: skip
-    assert span_2 == pytest.approx(span_1 / 2, rel=0.05)
+    assert _wall_per_recorded_second(arrivals, 2.0) == pytest.approx(0.5, abs=0.01)
     assert np.median(err) < 3.0
