@@ -37,6 +37,20 @@ def bench_headless(
     typer.echo(json.dumps(run(seconds=seconds, repeats=repeats)))
 
 
+@bench_app.command("world")
+def bench_world(
+    seconds: float = typer.Option(12.0, min=3.0, help="Simulated seconds of the pipe replayed."),
+    repeats: int = typer.Option(3, min=1, help="Replays (the fastest counts)."),
+) -> None:
+    """The world process's work per control period, part by part: a recorded run's commands
+    replayed into a fresh world (the same states, checked)."""
+    import json
+
+    from bench.world_step import run
+
+    typer.echo(json.dumps(run(seconds=seconds, repeats=repeats)))
+
+
 @bench_app.command("transport")
 def bench_transport(
     seconds: float = typer.Option(60.0, min=5.0, help="Measured streaming time [s]."),

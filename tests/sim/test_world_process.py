@@ -184,3 +184,13 @@ def test_a_killed_parent_leaves_neither_the_world_process_nor_its_mailbox(wait: 
         os.kill(child, signal.SIGKILL)  # leave nothing spinning behind a failed test
     assert not outlived, "the world process outlived its parent"
     assert not Path("/dev/shm", name.lstrip("/")).exists(), "the mailbox was left behind"
+
+
+def test_the_world_bench_replays_a_run_into_the_same_states_and_times_each_part():
+    from bench.world_step import PARTS, run
+
+    figures = run(seconds=1.0, repeats=1, skip_s=0.2)
+    assert figures["periods"] == 500
+    parts = [figures[f"{part}_p50_us"] for part in PARTS]
+    assert all(p > 0 for p in parts)
+    assert figures["total_p50_us"] == pytest.approx(sum(parts), abs=0.05)
