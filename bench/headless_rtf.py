@@ -13,12 +13,12 @@ from __future__ import annotations
 
 import json
 import os
-import sys
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from bench import seconds_and_repeats
 from sim.headless import run_scenario
 from sim.scenario import load_scenario
 
@@ -53,10 +53,7 @@ def run(seconds: float = 12.0, repeats: int = 3, scenario: Path = PIPE) -> dict[
 
 
 def main() -> None:
-    args = sys.argv[1:]
-    seconds = float(args[args.index("--seconds") + 1]) if "--seconds" in args else 12.0
-    repeats = int(args[args.index("--repeats") + 1]) if "--repeats" in args else 3
-    print(json.dumps(run(seconds, repeats)))
+    print(json.dumps(run(*seconds_and_repeats())))
 
 
 if __name__ == "__main__":

@@ -18,13 +18,13 @@ from __future__ import annotations
 import gc
 import json
 import os
-import sys
 import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from bench import seconds_and_repeats
 from controller.configuration import KINEMATICS_SIZE, RobotModel
 from controller.robot import Command
 from sim.headless import run_scenario
@@ -90,10 +90,7 @@ def run(
 
 
 def main() -> None:
-    args = sys.argv[1:]
-    seconds = float(args[args.index("--seconds") + 1]) if "--seconds" in args else 12.0
-    repeats = int(args[args.index("--repeats") + 1]) if "--repeats" in args else 3
-    print(json.dumps(run(seconds, repeats)))
+    print(json.dumps(run(*seconds_and_repeats())))
 
 
 if __name__ == "__main__":
