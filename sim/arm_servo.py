@@ -8,6 +8,8 @@ from collections import deque
 
 import numpy as np
 
+from controller.scalar import clamp
+
 
 class SpeedjServo:
     """The reference and its speed live as plain floats (six joints: numpy's per-call cost
@@ -53,15 +55,8 @@ class SpeedjServo:
         reference = self._reference
         limits = self._limit
         for i in range(6):
-            # min(max(x, lo), hi), written out (a builtin call per bound costs more than the
-            # comparison): the speed change, then the joint speed limit.
-            lo, hi = velocity[i] - step, velocity[i] + step
-            x = qd_target[i]
-            x = lo if lo > x else x
-            x = hi if hi < x else x
-            limit = limits[i]
-            x = -limit if -limit > x else x
-            v = limit if limit < x else x
-            velocity[i] = v
+            # The speed change, then the joint speed limit.
+            x = clamp(qd_target[i], velocity[i] - step, velocity[i] + step)
+            v = velocity[i] = clamp(x, -limits[i], limits[i])
             reference[i] += v * dt
         return reference

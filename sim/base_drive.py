@@ -17,20 +17,17 @@ from sim.noise import NormalStream
 
 
 class BaseDrive:
-    """Properties after ``step`` (base frame, (3,) each): ``wheel_velocity`` (the wheels' motion
-    the drive produces), ``true_velocity`` (the chassis velocity target it gives the world) and
-    ``slip_velocity`` (wheel motion lost to slip: the encoders count it, the chassis never moves
-    by it, so odometry = true chassis motion + slip_velocity drifts from the truth).
-
-    Three axes: the state lives as plain floats (numpy's per-call cost would dominate)."""
+    """``step`` gives, in the base frame, the true velocity (the chassis velocity target the
+    drive gives the world) and the slip velocity (wheel motion lost to slip: the encoders count
+    it, the chassis never moves by it, so odometry = true chassis motion + slip drifts from the
+    truth). Three axes: the state lives as plain floats (numpy's per-call cost would dominate)."""
 
     def __init__(self, profile: BaseProfile | None, rng: np.random.Generator, dt: float):
         self.profile = profile
         self.rng = rng
         self.normal = NormalStream(rng)
         self.dt = dt
-        self._wheel = [0.0, 0.0, 0.0]
-        self._true = [0.0, 0.0, 0.0]
+        self._wheel = [0.0, 0.0, 0.0]  # the wheels' motion the drive produces
         self._slip_velocity = [0.0, 0.0, 0.0]
         self._vib = [0.0, 0.0, 0.0]
         self._slip = profile.slip if profile else 0.0
@@ -42,18 +39,6 @@ class BaseDrive:
             self._a = min(1.0, 2.0 * math.pi * profile.vibration_hz * dt)
             self._vib_norm = math.sqrt(2.0 / self._a)
 
-    @property
-    def wheel_velocity(self) -> np.ndarray:
-        return np.array(self._wheel)
-
-    @property
-    def true_velocity(self) -> np.ndarray:
-        return np.array(self._true)
-
-    @property
-    def slip_velocity(self) -> np.ndarray:
-        return np.array(self._slip_velocity)
-
     def step(self, command: list[float]) -> tuple[list[float], list[float]]:
         """Advances by dt toward ``command`` (v_x, v_y, ω in base_link); returns the true
         velocity and the slip velocity (3 floats each)."""
@@ -61,7 +46,6 @@ class BaseDrive:
         self._t += dt
         if p is None:
             self._wheel = list(command)
-            self._true = list(command)
             return list(command), self._slip_velocity
         # Drive: first-order lag, then the drive's acceleration limit.
         k, step = self._k, self._step
@@ -89,5 +73,4 @@ class BaseDrive:
             # Sway from an uneven floor: tilting about the wheels moves the deck sideways.
             phase = 2.0 * math.pi * self._t
             true[1] += p.floor_unevenness * speed * 2.0 * math.pi * math.cos(phase * 1.3)
-        self._true = true
         return true, self._slip_velocity

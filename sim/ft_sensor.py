@@ -30,8 +30,7 @@ class FtSensor:
             bound = np.array([profile.bias_force] * 3 + [profile.bias_torque] * 3)
             self._bias = rng.uniform(-bound, bound).tolist()
             self._drift_step = profile.drift_force * math.sqrt(dt)
-            self._noise_scale = np.array([profile.noise_force] * 3 + [profile.noise_torque] * 3)
-            self._noise_scale_list = self._noise_scale.tolist()
+            self._noise_scale = [profile.noise_force] * 3 + [profile.noise_torque] * 3
             self.normal = NormalStream(rng)
             tau = 1.0 / (2.0 * math.pi * profile.bandwidth_hz)
             self.alpha = dt / (dt + tau)
@@ -52,15 +51,5 @@ class FtSensor:
         bias = self._bias
         for i in range(3):
             bias[i] += z[6 + i] * drift
-        scale = self._noise_scale_list
+        scale = self._noise_scale
         return [state[i] + bias[i] + z[i] * scale[i] for i in range(6)]
-
-    @property
-    def state(self) -> np.ndarray | None:
-        """The band-limited true wrench (6,), None before the first reading."""
-        return None if self._state is None else np.array(self._state)
-
-    @property
-    def bias(self) -> np.ndarray:
-        """The sensor's bias now (6,): fixed for torque, drifting for force."""
-        return np.array(self._bias)
