@@ -15,6 +15,16 @@ bench_app = typer.Typer(help="Benchmarks: print figures as JSON, never pass/fail
 app.add_typer(bench_app, name="bench")
 
 
+# ``--scenario``: the simulated world's scenario file, for the commands that run one.
+SCENARIO_OPTION = typer.Option(
+    None,
+    "--scenario",
+    exists=True,
+    dir_okay=False,
+    help="Scenario TOML of the simulated world (default: scenarios/pipe_brushing.toml).",
+)
+
+
 def load_or_exit(path: Path, overrides: list[str], seed: int | None):  # noqa: ANN202
     from sim.errors import SimError
     from sim.scenario import load_scenario

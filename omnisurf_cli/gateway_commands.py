@@ -7,18 +7,12 @@ from pathlib import Path
 
 import typer
 
-from omnisurf_cli.app import app
+from omnisurf_cli.app import SCENARIO_OPTION, app
 
 
 @app.command("sim-gateway")
 def sim_gateway(
-    scenario: Path | None = typer.Option(
-        None,
-        "--scenario",
-        exists=True,
-        dir_okay=False,
-        help="Scenario TOML of the simulated world (default: scenarios/pipe_brushing.toml).",
-    ),
+    scenario: Path | None = SCENARIO_OPTION,
     listen: list[str] = typer.Option(
         [], "--listen", help="Zenoh endpoint to listen on (default tcp/127.0.0.1:7448)."
     ),

@@ -8,7 +8,7 @@ from typing import Any
 
 import typer
 
-from omnisurf_cli.app import app
+from omnisurf_cli.app import SCENARIO_OPTION, app
 
 
 @app.command("controller")
@@ -16,13 +16,7 @@ def controller(
     target: str = typer.Option(
         "sim", "--target", help="Robot to drive: sim (MuJoCo world) or ros (zenoh-bridge-ros2dds)."
     ),
-    scenario: Path | None = typer.Option(
-        None,
-        "--scenario",
-        exists=True,
-        dir_okay=False,
-        help="Scenario TOML of the simulated world (default: scenarios/pipe_brushing.toml).",
-    ),
+    scenario: Path | None = SCENARIO_OPTION,
     robot: str = typer.Option("sim", "--robot", help="Robot name of the keys omnisurf/<NAME>/."),
     listen: list[str] = typer.Option(
         [],
