@@ -35,7 +35,8 @@ import msgspec
 import zstandard
 
 from bench.browser import CHROMIUM, CHROMIUM_ARGS
-from transport.session import free_tcp_endpoint
+from console.link import ControllerLink
+from transport.wire.session import free_tcp_endpoint
 
 ROOT = Path(__file__).resolve().parents[1]
 TARGETS = {"scene_hz": 30.0, "plot_hz": 10.0, "console_cpu_cores": 0.5}
@@ -113,7 +114,6 @@ class Driver:
     """Holds the lease, approaches, starts the raster and streams deadman-held commands."""
 
     def __init__(self, endpoint: str) -> None:
-        from console.link import ControllerLink
 
         self.states = 0  # ControllerStates received
         self.link = ControllerLink(

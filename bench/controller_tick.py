@@ -20,7 +20,7 @@ import pinocchio as pin
 from controller.configuration import RobotModel
 from controller.modes import Mode, Request
 from controller.params import ControllerParams
-from controller.robot import Feedback, OperatorInput
+from controller.robot_io import Feedback, OperatorInput
 from controller.tracker import SurfaceTracker, TrackerState
 from sim.ideal_plane import SpringPlane
 

@@ -26,9 +26,9 @@ import numpy as np
 from controller.configuration import RobotModel
 from controller.params import ControllerParams
 from controller.tracker import SurfaceTracker
-from transport.ros_loop import RosControlLoop
-from transport.ros_robot import RosRobot, RosRobotConfig
-from transport.session import free_tcp_endpoint, open_session
+from transport.ros_gateway.loop import RosControlLoop
+from transport.ros_gateway.robot import RosRobot, RosRobotConfig
+from transport.wire.session import free_tcp_endpoint, open_session
 
 CANDIDATES = [(0.010, 5), (0.020, 5), (0.030, 10), (0.050, 10), (0.100, 25)]
 ODOM_CANDIDATES = [(0.100, 0), (0.100, 25), (0.200, 50)]  # odometry comes at 100 Hz

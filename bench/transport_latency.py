@@ -44,9 +44,9 @@ from typing import Any
 
 import numpy as np
 
-from transport import codec, keys, qos
-from transport import msgtypes as t
-from transport.session import free_tcp_endpoint, open_session
+from transport.wire import codec, keys, operator_messages, qos
+from transport.wire import msgtypes as t
+from transport.wire.session import free_tcp_endpoint, open_session
 
 ROBOT = "sim"
 
@@ -129,7 +129,7 @@ def _run(
                 raise RuntimeError("the controller did not come up within 20 s")
             time.sleep(0.01)
         console = "bench"
-        lease = codec.lease_request_to_msg(
+        lease = operator_messages.lease_request_to_msg(
             "acquire", stamp=time.monotonic(), seq=0, console_id=console
         )
         replies = list(
@@ -158,7 +158,7 @@ def _run(
                 next_toggle += toggle_period
                 changes.append((now, values[k % 2]))
             seq += 1
-            msg = codec.operator_command_to_msg(
+            msg = operator_messages.operator_command_to_msg(
                 (0.0, 0.0), (0.0, values[k % 2], 0.0), stamp=now, seq=seq, console_id=console
             )
             pub.put(codec.encode(msg))

@@ -24,11 +24,12 @@ from typing import Any
 
 import numpy as np
 
+from analysis.run_log import RAW_TRUTH_SIZE
 from bench import seconds_and_repeats
 from controller.configuration import KINEMATICS_SIZE, RobotModel
-from controller.robot import Command
+from controller.robot_io import Command
 from sim.headless import run_scenario
-from sim.run_log import RAW_TRUTH_SIZE, raw_truth_into
+from sim.robot import raw_truth_into
 from sim.scenario import load_scenario
 from sim.world_process import scenario_robot
 

@@ -27,7 +27,7 @@ from console.link import ControllerLink
 from console.plot import ConsolePlots
 from console.replay_panel import ReplayPanel
 from console.security import secure_viser_server
-from console.trace_plot import TracePlot
+from console.trace_view import TracePlot
 from console.trajectory_panel import TrajectoryPanel
 from console.tuning import TuningPanel
 from console.view import SceneView

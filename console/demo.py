@@ -13,7 +13,8 @@ import sys
 import threading
 import webbrowser
 
-from transport.session import free_tcp_endpoint
+from console.app import ConsoleApp
+from transport.wire.session import free_tcp_endpoint
 
 CHILD_STOP_TIMEOUT = 10.0  # [s] for the controller to retract and exit before it is killed
 
@@ -53,7 +54,6 @@ def run_demo(port: int = 8080, host: str = "127.0.0.1", open_browser: bool = Tru
         host: the console's web address.
         open_browser: open the console in the default browser.
     """
-    from console.app import ConsoleApp
 
     endpoint = free_tcp_endpoint()
     child = subprocess.Popen(controller_command(endpoint))

@@ -28,12 +28,12 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from transport import codec, keys, qos
-from transport import msgtypes as t
-from transport.commands import TRAJECTORY_FIELDS
-from transport.geometry import header
-from transport.msgtypes import msg_class
-from transport.session import open_session
+from transport.wire import codec, keys, operator_messages, qos
+from transport.wire import msgtypes as t
+from transport.wire.geometry import header
+from transport.wire.msgtypes import msg_class
+from transport.wire.operator_messages import TRAJECTORY_FIELDS
+from transport.wire.session import open_session
 
 log = logging.getLogger(__name__)
 
@@ -207,7 +207,7 @@ class ControllerLink:
 
     def lease(self, action: str, timeout: float = QUERY_TIMEOUT) -> Reply:
         """Asks for (``acquire``), renews or gives back (``release``) the operator lease."""
-        msg = codec.lease_request_to_msg(
+        msg = operator_messages.lease_request_to_msg(
             action, stamp=time.monotonic(), seq=self._next_seq(), console_id=self.console_id
         )
         reply = self._query(
@@ -224,7 +224,7 @@ class ControllerLink:
 
     def mode(self, request: str, timeout: float = QUERY_TIMEOUT) -> Reply:
         """Sends a ModeRequest (approach, retract, stop, teleop, auto, estop, reset, tare)."""
-        msg = codec.mode_request_to_msg(
+        msg = operator_messages.mode_request_to_msg(
             request, stamp=time.monotonic(), seq=self._next_seq(), console_id=self.console_id
         )
         reply = self._query(
@@ -245,7 +245,7 @@ class ControllerLink:
         """Puts one OperatorCommand (tool x, y [m/s]; base v_x, v_y [m/s], ω [rad/s])."""
         if self._operator_pub is None or self.commands_off:
             return
-        msg = codec.operator_command_to_msg(
+        msg = operator_messages.operator_command_to_msg(
             tool_xy,
             base,
             stamp=time.monotonic(),

@@ -28,9 +28,9 @@ import viser
 from console.link import ControllerLink
 from console.plot import state_stamp
 from console.replay_seek import JUMPED, LATE, StatusPoint, classify
-from transport import codec, keys
-from transport import msgtypes as t
-from transport.replay_control import ReplayControlClient
+from transport.replay.client import ReplayControlClient
+from transport.wire import codec, keys
+from transport.wire import msgtypes as t
 
 log = logging.getLogger(__name__)
 

@@ -26,8 +26,8 @@ from typing import Any
 import viser
 
 from console.link import QUERY_TIMEOUT, ControllerLink, Reply
-from transport import codec, keys, qos
-from transport import msgtypes as t
+from transport.wire import codec, keys, operator_messages, qos
+from transport.wire import msgtypes as t
 
 log = logging.getLogger(__name__)
 
@@ -89,7 +89,7 @@ def send_parameters(
     link: ControllerLink, overrides: dict[str, Any], timeout: float = QUERY_TIMEOUT
 ) -> Reply:
     """One ParameterChange query on ``cmd/params``; the Reply of its ParameterReply."""
-    msg = codec.parameter_change_to_msg(
+    msg = operator_messages.parameter_change_to_msg(
         overrides,
         stamp=time.monotonic(),
         seq=link._next_seq(),  # the link's own sequence: the controller's gate checks it

@@ -23,7 +23,7 @@ import numpy as np
 from controller.errors import ControllerError, TareRefused
 from controller.modes import Request
 from controller.params import ControllerParams
-from controller.robot import Feedback, OperatorInput, Robot
+from controller.robot_io import Feedback, OperatorInput, Robot
 from controller.tracker import StepResult, SurfaceTracker, TrackerState
 from controller.trajectory import Trajectory
 

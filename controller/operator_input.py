@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from controller.robot import OperatorInput
+from controller.robot_io import OperatorInput
 
 
 def accept_operator(

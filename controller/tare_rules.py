@@ -12,7 +12,7 @@ from controller.configuration import RobotModel
 from controller.errors import TareRefused
 from controller.modes import IN_CONTACT, Mode
 from controller.params import ControllerParams
-from controller.robot import Feedback
+from controller.robot_io import Feedback
 from controller.tracker_state import TrackerState
 from controller.wrench import tare
 

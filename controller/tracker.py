@@ -28,7 +28,7 @@ from controller.modes import IN_CONTACT, Fault, Mode, Request, advance
 from controller.operator_input import accept_operator
 from controller.params import ControllerParams
 from controller.redundancy import build_problem, free_columns, solve
-from controller.robot import Command, Feedback, OperatorInput
+from controller.robot_io import Command, Feedback, OperatorInput
 from controller.scalar import clamp
 from controller.tare_rules import TareRules
 from controller.tracker_state import Diagnostics, StepResult, TrackerState

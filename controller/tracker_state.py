@@ -10,7 +10,7 @@ from controller.bias_observer import BiasObserverState
 from controller.curvature import CurvatureState
 from controller.dexterity import Dexterity
 from controller.modes import Mode, ModeState
-from controller.robot import Command, OperatorInput
+from controller.robot_io import Command, OperatorInput
 from controller.trajectory import Trajectory
 
 

@@ -39,7 +39,7 @@ def console(
     import threading
 
     from console.app import ConsoleApp
-    from transport.errors import TransportError
+    from transport.wire.errors import TransportError
 
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     stop = threading.Event()

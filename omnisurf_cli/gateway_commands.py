@@ -30,12 +30,12 @@ def sim_gateway(
     import threading
 
     from sim.errors import SimError
+    from sim.gateway import GatewayConfig, SimGateway
     from sim.scenario import load_scenario
-    from transport.errors import TransportError
-    from transport.keys import RosTopics
-    from transport.session import open_session
-    from transport.sim_gateway import GatewayConfig, SimGateway
-    from transport.sim_target import DEFAULT_SCENARIO
+    from sim.service_target import DEFAULT_SCENARIO
+    from transport.wire.errors import TransportError
+    from transport.wire.keys import RosTopics
+    from transport.wire.session import open_session
 
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     if not (listen or connect or zenoh_config):

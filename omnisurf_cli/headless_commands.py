@@ -107,7 +107,7 @@ def run(
     _check_world(world)
     recorder = None
     if record:
-        from transport.tick_recorder import headless_recorder
+        from analysis.to_recording import headless_recorder
 
         out.mkdir(parents=True, exist_ok=True)
         recorder = headless_recorder(out / "session.mcap.part", sc)
@@ -148,7 +148,7 @@ def _check_world(world: str) -> None:
 
 def _close_partial(recorder: Any) -> None:
     """Closes the recording of a run that stopped early: the ticks so far, with the footer."""
-    from transport.recorder import RecorderError
+    from transport.recording.writer import RecorderError
 
     try:
         recorder.close()
@@ -168,11 +168,12 @@ def plot(
     measured data otherwise (the figures that need the truth are null)."""
     import json
 
-    from transport.recording_reader import has_footer, killed_note
-    from transport.recording_run import load_recorded_run, write_recorded_outputs
+    from analysis.from_recording import load_recorded_run, write_recorded_outputs
+    from sim.scenario import parse_recorded
+    from transport.recording.reader import has_footer, killed_note
 
     try:
-        run_ = load_recorded_run(file)
+        run_ = load_recorded_run(file, parse_recorded)
     except (OSError, ValueError) as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(2) from None
@@ -238,7 +239,7 @@ def recording_info_command(
     """Prints a recording's duration, channels (counts, rates) and metadata."""
     import json
 
-    from transport.recording_reader import RecordingError, format_info, recording_info
+    from transport.recording.reader import RecordingError, format_info, recording_info
 
     try:
         info = recording_info(file)
@@ -256,8 +257,8 @@ def recording_export_command(
 ) -> None:
     """Writes one CSV per channel into DIR: log_time_s, then the flattened fields (nested with
     '.', arrays as name[i])."""
-    from transport.recording_export import export_csv, stderr_progress
-    from transport.recording_reader import RecordingError, has_footer, killed_note
+    from transport.recording.export import export_csv, stderr_progress
+    from transport.recording.reader import RecordingError, has_footer, killed_note
 
     try:
         exports = export_csv(file, csv_dir, topics=topic or None, progress=stderr_progress())
@@ -307,12 +308,14 @@ def replay_command(
     and parameters, so the console draws the robot and the surfaces."""
     import signal
 
-    from transport.errors import TransportError
-    from transport.recording_reader import killed_note
-    from transport.replay import Replayer, format_stats
-    from transport.replay_control import ReplayControlServer
-    from transport.replay_description import DescriptionServer, recorded_description
-    from transport.session import open_session
+    from controller.description import MJCF_PATH
+    from controller.params import from_dict
+    from transport.recording.reader import killed_note
+    from transport.replay.control import ReplayControlServer
+    from transport.replay.description import DescriptionServer, recorded_description
+    from transport.replay.player import Replayer, format_stats
+    from transport.wire.errors import TransportError
+    from transport.wire.session import open_session
 
     if not listen and not connect:
         listen = ["tcp/127.0.0.1:7447"]
@@ -339,7 +342,9 @@ def replay_command(
         server = ReplayControlServer(session, robot, replayer)
         if not replayer.info["complete"]:
             typer.echo(f"replay: {killed_note(file)}", err=True)
-        recorded = recorded_description(replayer.info)
+        recorded = recorded_description(
+            replayer.info, fallback_mjcf=MJCF_PATH, read_params=from_dict
+        )
         for note in recorded.notes:
             typer.echo(f"replay: {note}", err=True)
         description = DescriptionServer(session, robot, recorded)
@@ -368,7 +373,7 @@ def recording_repair_command(
     """Recovers every complete record of a recording whose writer was killed into a valid file."""
     import json
 
-    from transport.recording_repair import repair_recording
+    from transport.recording.repair import repair_recording
 
     target = out or file.with_suffix(".repaired.mcap")
     try:

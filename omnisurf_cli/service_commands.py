@@ -88,9 +88,9 @@ def controller(
 
     from controller.errors import ParameterError
     from sim.errors import SimError
-    from transport.errors import TransportError
-    from transport.keys import check_name
-    from transport.sim_target import DEFAULT_SCENARIO, build_sim_target
+    from sim.service_target import DEFAULT_SCENARIO, build_sim_target
+    from transport.wire.errors import TransportError
+    from transport.wire.keys import check_name
 
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     options = {
@@ -151,9 +151,9 @@ def _serve_sim(
     import sys
     import threading
 
-    from transport.errors import TransportError
-    from transport.service import ControllerService
-    from transport.session import open_session
+    from transport.service.controller_service import ControllerService
+    from transport.wire.errors import TransportError
+    from transport.wire.session import open_session
 
     # Before the session: a Zenoh session left open would keep the process alive on an error.
     recording = _open_recording(
@@ -247,13 +247,13 @@ def _controller_ros(
     from controller.errors import ParameterError
     from controller.params import ControllerParams
     from controller.tracker import SurfaceTracker
-    from transport.errors import TransportError
-    from transport.keys import RosTopics, check_name
-    from transport.ros_loop import RosControlLoop
-    from transport.ros_robot import RosRobot, RosRobotConfig
-    from transport.service import ControllerService
-    from transport.session import open_session
-    from transport.sim_target import load_params_file
+    from sim.service_target import load_params_file
+    from transport.ros_gateway.loop import RosControlLoop
+    from transport.ros_gateway.robot import RosRobot, RosRobotConfig
+    from transport.service.controller_service import ControllerService
+    from transport.wire.errors import TransportError
+    from transport.wire.keys import RosTopics, check_name
+    from transport.wire.session import open_session
 
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     if not (listen or connect or zenoh_config):
@@ -358,7 +358,7 @@ def _open_recording(
     """The session's ``ServiceRecording`` in a new file of ``directory`` (None: none)."""
     if directory is None:
         return None
-    from transport.service_recording import ServiceRecording, recording_path
+    from transport.service.recording import ServiceRecording, recording_path
 
     try:
         path = recording_path(directory, robot, target)
@@ -383,7 +383,7 @@ def _close_recording(recording: Any) -> None:
     """Finalizes the file (footer, counts) and says where it is."""
     if recording is None:
         return
-    from transport.recorder import RecorderError
+    from transport.recording.writer import RecorderError
 
     try:
         recording.close()

@@ -3,30 +3,28 @@
 from __future__ import annotations
 
 import gc
+import json
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
 
-import numpy as np
-
+from analysis.metrics import compute_metrics
+from analysis.plots import write_plots
+from analysis.run_log import RunLog, auto_segments
+from analysis.to_recording import TickRecorder
 from controller.configuration import RobotModel
 from controller.loop import ControlLoop
 from controller.modes import Request
 from controller.params import with_overrides
 from controller.raster import Raster, RasterParams
-from controller.robot import OperatorInput
+from controller.robot_io import OperatorInput
 from controller.spiral import Spiral, SpiralParams
 from controller.tracker import SurfaceTracker
 from controller.trajectory import Trajectory
 from sim.operator_script import OperatorScript
-from sim.run_log import RunLog, auto_segments
 from sim.scenario import Scenario, TrajectorySpec
 from sim.world_process import DelayedCommands, WorldProcess, scenario_robot
-
-if TYPE_CHECKING:
-    from transport.tick_recorder import TickRecorder
 
 ProgressCallback = Callable[[float, float], None]  # (simulated seconds done, total)
 
@@ -58,7 +56,7 @@ def run_scenario(
     world: str = "process",
 ) -> RunResult:
     """Runs a scenario to its end in lockstep and returns the log; ``recorder`` (e.g.
-    ``transport.recorder.headless_recorder``) records every tick, closed by ``write_outputs``.
+    ``transport.recording.writer.headless_recorder``) records every tick, closed by ``write_outputs``.
 
     Each command takes effect one control period after the reading it answers
     (``sim.world_process``). ``world``: ``process`` steps the world in a child process while
@@ -137,10 +135,6 @@ def write_outputs(
 ) -> dict[str, float | int | list[str] | None]:
     """Writes metrics.json, the log and the plots into ``out`` (and closes ``recorder`` into
     ``out/session.mcap``); returns the metrics."""
-    import json
-
-    from sim.metrics import compute_metrics
-    from sim.plots import write_plots
 
     out.mkdir(parents=True, exist_ok=True)
     try:
@@ -159,16 +153,3 @@ def write_outputs(
             recorder.run_summary(result.wall_seconds, result.tick_percentiles_us)
             recorder.close_into(out / "session.mcap")
     return metrics
-
-
-def trace_positions(log: RunLog, start: float, end: float) -> np.ndarray:
-    """The pad tip's path in the trajectory's own coordinates between two times, (K, 2).
-
-    Integrates the true tangential velocity in tool-frame x, y: the coordinates in which the
-    trajectory commands the tool, so that the path compares with the trajectory's patch.
-    """
-    t = log["t"]
-    sel = (t >= start) & (t <= end)
-    v = log["tangential_velocity_true"][sel]
-    dt = np.diff(t[sel], prepend=t[sel][0])
-    return np.cumsum(v * dt[:, None], axis=0)

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from controller.configuration import RobotModel
-from controller.robot import Command, Feedback
+from controller.robot_io import Command, Feedback
 from controller.spatial import cross, rot_z
 from controller.wrench import tool_gravity_wrench
 
@@ -19,7 +19,7 @@ HOME_ARM = np.array([-0.4291, -1.6712, 2.2232, -0.552, 1.1417, -1.5708])
 
 
 class SpringPlane:
-    """A ``controller.robot.Robot`` on an infinite spring plane (lockstep: write advances dt)."""
+    """A ``controller.robot_io.Robot`` on an infinite spring plane (lockstep: write advances dt)."""
 
     def __init__(
         self,

@@ -1,4 +1,4 @@
-"""``SimRobot``: the ``controller.robot.Robot`` protocol on the MuJoCo world.
+"""``SimRobot``: the ``controller.robot_io.Robot`` protocol on the MuJoCo world.
 
 Lockstep by default: ``write`` advances the world by one control period (several physics
 steps), so a run is deterministic for a seed and as fast as the machine allows. ``paced=True``
@@ -20,7 +20,7 @@ import mujoco
 import numpy as np
 
 from controller.description import joint_limits
-from controller.robot import Command, Feedback
+from controller.robot_io import Command, Feedback
 from sim.arm_servo import SpeedjServo
 from sim.base_drive import BaseDrive
 from sim.disturbances import Disturbances
@@ -311,3 +311,20 @@ class SimRobot:
             r[5] * torque,
             r[8] * torque,
         )
+
+
+def raw_truth_into(robot: SimRobot, out: np.ndarray) -> np.ndarray:
+    """The simulator's raw truth now (world frame), flat into ``out`` (25,) in ``RAW_TRUTH``
+    order: pad tip [m], R_world_tool row-major (9,), tip velocity [m/s], total pad force [N],
+    touched surface index (-1: none), true base pose (x, y [m], yaw [rad]) and twist in
+    base_link; returns ``out``."""
+    data, world = robot.data, robot.world
+    site = world.contact_site_id
+    out[0:3] = data.site_xpos[site]
+    out[3:12] = data.site_xmat[site]
+    out[12:15] = robot.tip_velocity()
+    out[15:18] = robot.pad_force_world
+    out[18] = robot.pad_surface
+    out[19:22] = data.qpos[robot.base_qpos_index]
+    out[22:25] = robot.base_velocity_true
+    return out

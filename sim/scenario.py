@@ -364,3 +364,17 @@ def _dump_source(
         lines.append(f"# --seed {seed}")
     lines.append("# (applied below)")
     return "\n".join(lines) + "\n" + tomli_w.dumps(doc)
+
+
+def parse_recorded(text: str) -> Scenario:
+    """The scenario a recording ran, from its recorded TOML: the scenario as run (overrides
+    applied, mesh paths absolute), so no base directory applies.
+
+    Raises:
+        ScenarioError: the text is not a scenario of this version.
+    """
+    try:
+        table = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"recorded scenario: not TOML ({exc})") from exc
+    return parse_scenario(table, base_dir=Path("."), source=text)

@@ -32,9 +32,12 @@ from typing import Any
 
 import numpy as np
 
+from analysis.run_log import RAW_TRUTH_SIZE
 from controller.configuration import KINEMATICS_SIZE, Configuration, RobotModel
-from controller.robot import Command, Feedback
+from controller.robot_io import Command, Feedback
 from sim.errors import SimError
+from sim.robot import SimRobot, raw_truth_into
+from sim.world import build_world
 
 # Mailbox layout (float64 slots), each part on cache lines of its own. Two command slots:
 # [seq (command k, answering reading k: k + 1), qd_arm(6), base(3)], command k in slot k mod 2
@@ -44,7 +47,7 @@ _STOP = 32  # 1: the law's side closes the mailbox
 _DT = 33  # the world's control period [s], set by the child
 _ERROR = 34  # 1: the world process failed (its traceback on stderr)
 # A reading slot: [seq (reading k: k + 1), stamp, base_pose(3), q_arm(6) (together: q),
-# qd_arm(6), base_velocity(3), wrench(6), raw truth (25, sim.run_log.raw_truth_into),
+# qd_arm(6), base_velocity(3), wrench(6), raw truth (25, analysis.run_log.raw_truth_into),
 # kinematics (KINEMATICS_SIZE, RobotModel.kinematics_into)]; two of them, 8-slot aligned.
 _READING = 25
 _TRUTH = 1 + _READING  # offsets within a slot
@@ -59,9 +62,6 @@ _CHECK_EVERY = 4096  # spins between checks that the other process still runs
 def scenario_robot(scenario: Any) -> Any:
     """The ``sim.robot.SimRobot`` of a scenario (world, start, disturbances, control period),
     for a world whose commands come one period late (``delayed_ticks=1``)."""
-    from sim.robot import SimRobot
-    from sim.world import build_world
-
     world = build_world(
         scenario.surfaces,
         timestep=scenario.timestep,
@@ -79,7 +79,7 @@ class DelayedCommands:
 
     Wraps a ``sim.robot.SimRobot`` built with ``delayed_ticks=1`` (that period is the UR's
     cycle of latency); ``truth`` is the raw truth after the last step, flat
-    (``sim.run_log.raw_truth_into``)."""
+    (``analysis.run_log.raw_truth_into``)."""
 
     def __init__(self, robot: Any, kinematics: RobotModel | None = None) -> None:
         self.robot = robot
@@ -108,8 +108,6 @@ class DelayedCommands:
         self._pending = command
 
     def truth(self) -> np.ndarray:
-        from sim.run_log import RAW_TRUTH_SIZE, raw_truth_into
-
         return raw_truth_into(self.robot, np.empty(RAW_TRUTH_SIZE))
 
     def close(self) -> None:
@@ -190,7 +188,7 @@ class WorldProcess:
         self._fresh = False
 
     def truth(self) -> np.ndarray:
-        """The raw truth after the last step, flat (``sim.run_log.raw_truth_into``)."""
+        """The raw truth after the last step, flat (``analysis.run_log.raw_truth_into``)."""
         self._next_reading()
         return self._truth
 
@@ -283,8 +281,6 @@ def _world_main(
     resource_tracker.unregister(shm._name, "shared_memory")  # type: ignore[attr-defined]
     box = np.ndarray((_SLOTS,), dtype=np.float64, buffer=shm.buf)
     try:
-        from sim.run_log import raw_truth_into
-
         robot = scenario_robot(scenario)
         model = RobotModel(mjcf_path)
         box[_DT] = robot.control_dt

@@ -17,9 +17,9 @@ from typing import Any
 import pytest
 
 from bench.browser import CHROMIUM, CHROMIUM_ARGS
-from transport import codec, keys
-from transport import msgtypes as t
-from transport.session import free_tcp_endpoint, open_session
+from transport.wire import codec, keys
+from transport.wire import msgtypes as t
+from transport.wire.session import free_tcp_endpoint, open_session
 
 ROOT = Path(__file__).resolve().parents[2]
 ARTIFACTS = ROOT / "test-artifacts"

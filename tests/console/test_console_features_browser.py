@@ -16,7 +16,7 @@ from tests.console.test_console_browser import (
     pytestmark,  # noqa: F401  (skips without chromium)
     sync_api,
 )
-from transport.session import free_tcp_endpoint
+from transport.wire.session import free_tcp_endpoint
 
 
 def _status_text(page) -> str:  # noqa: ANN001

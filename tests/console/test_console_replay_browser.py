@@ -22,9 +22,9 @@ import pytest
 from tests.console.scene_frames import SceneFrames
 from tests.console.test_console_browser import ARTIFACTS, CHROMIUM, CHROMIUM_ARGS
 from tests.transport.recorded_run import record_headless_run
-from transport import codec, keys
-from transport import msgtypes as t
-from transport.session import free_tcp_endpoint, open_session
+from transport.wire import codec, keys
+from transport.wire import msgtypes as t
+from transport.wire.session import free_tcp_endpoint, open_session
 
 ROOT = Path(__file__).resolve().parents[2]
 ROBOT = "sim"

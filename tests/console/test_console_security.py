@@ -22,7 +22,7 @@ from websockets.sync.client import connect as ws_connect
 
 from bench.browser import CHROMIUM, CHROMIUM_ARGS
 from console.security import TOKEN_COOKIE, secure_viser_server
-from transport.session import free_tcp_endpoint
+from transport.wire.session import free_tcp_endpoint
 
 ROOT = Path(__file__).resolve().parents[2]
 SUBPROTOCOL = f"viser-v{viser.__version__}"

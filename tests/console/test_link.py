@@ -5,7 +5,7 @@ from __future__ import annotations
 import time
 
 from console.link import ABSENT, CONNECTED, LOST, STALE_AFTER, ControllerLink
-from transport.session import free_tcp_endpoint
+from transport.wire.session import free_tcp_endpoint
 
 
 def test_connection_state_follows_state_freshness() -> None:

@@ -19,10 +19,10 @@ from console.link import ABSENT, CONNECTED, LOST, ControllerLink
 from console.replay_panel import ENDED, PAUSED, ReplayPanel
 from console.replay_seek import JUMPED, LATE, MOVED, StatusPoint, classify
 from tests.transport.recorded_run import record_headless_run
-from transport import msgtypes as t
-from transport.geometry import header
-from transport.msgtypes import msg_class
-from transport.session import free_tcp_endpoint
+from transport.wire import msgtypes as t
+from transport.wire.geometry import header
+from transport.wire.msgtypes import msg_class
+from transport.wire.session import free_tcp_endpoint
 
 REPO = Path(__file__).resolve().parents[2]
 ROBOT = "replayseek"
@@ -149,16 +149,23 @@ def _wait(what: str, pred: Callable[[], bool], timeout: float = 20.0) -> None:
 
 def test_console_forgets_plots_trace_and_coverage_after_a_seek_back(in_contact: Path) -> None:
     from console.app import ConsoleApp
-    from transport.replay import Replayer
-    from transport.replay_control import ReplayControlClient, ReplayControlServer
-    from transport.replay_description import DescriptionServer, recorded_description
-    from transport.session import open_session
+    from controller.description import MJCF_PATH
+    from controller.params import from_dict
+    from transport.replay.client import ReplayControlClient
+    from transport.replay.control import ReplayControlServer
+    from transport.replay.description import DescriptionServer, recorded_description
+    from transport.replay.player import Replayer
+    from transport.wire.session import open_session
 
     endpoint = free_tcp_endpoint()
     session = open_session(listen=[endpoint])
     replayer = Replayer(in_contact, session, robot=ROBOT, start_s=3.5, paused=True, hold=True)
     control = ReplayControlServer(session, ROBOT, replayer)
-    description = DescriptionServer(session, ROBOT, recorded_description(replayer.info))
+    description = DescriptionServer(
+        session,
+        ROBOT,
+        recorded_description(replayer.info, fallback_mjcf=MJCF_PATH, read_params=from_dict),
+    )
     player = threading.Thread(target=replayer.run, kwargs={"wait_subscriber_s": 10.0})
     port = int(free_tcp_endpoint().rsplit(":", 1)[1])
     app = ConsoleApp([endpoint], ROBOT, port=port, gamepad=None)

@@ -10,7 +10,7 @@ import viser
 
 from console.link import ControllerLink
 from console.replay_panel import ReplayPanel
-from transport.session import free_tcp_endpoint
+from transport.wire.session import free_tcp_endpoint
 
 ROBOT = "replaystart"
 

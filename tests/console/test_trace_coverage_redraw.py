@@ -15,8 +15,8 @@ import viser
 from console import surface_coords
 from console.coverage_view import CoverageView
 from console.surfaces import parse_scenario
-from console.trace_plot import TracePlot
-from transport.session import free_tcp_endpoint
+from console.trace_view import TracePlot
+from transport.wire.session import free_tcp_endpoint
 
 ROOT = Path(__file__).resolve().parents[2]
 

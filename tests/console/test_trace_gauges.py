@@ -14,7 +14,7 @@ from console.dexterity_view import (
     margin_gauge,
     suggestion_arrow,
 )
-from console.trace_plot import TraceHistory
+from console.trace_view import TraceHistory
 
 
 def test_trace_is_split_by_force_band_sorted_along_u_and_downsampled():

@@ -27,10 +27,11 @@ from console.trajectory_panel import (
 )
 from controller.raster import Raster
 from controller.spiral import Spiral
-from transport import codec
-from transport import msgtypes as t
-from transport.errors import CodecError
-from transport.session import free_tcp_endpoint
+from transport.service import operator_requests
+from transport.wire import codec
+from transport.wire import msgtypes as t
+from transport.wire.errors import CodecError
+from transport.wire.session import free_tcp_endpoint
 
 RASTER = TrajectoryChoice(
     "raster",
@@ -46,7 +47,7 @@ def _trajectory(choice: TrajectoryChoice) -> Raster | Spiral:
         choice.kind, choice.speed, stamp=1.0, seq=1, console_id="c1", **choice.fields
     )
     decoded = codec.decode(codec.encode(msg), t.TRAJECTORY_REQUEST)
-    return codec.msg_to_trajectory(decoded)
+    return operator_requests.msg_to_trajectory(decoded)
 
 
 def _with(choice: TrajectoryChoice, field: str, value: float) -> TrajectoryChoice:

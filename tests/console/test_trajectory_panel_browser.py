@@ -11,7 +11,7 @@ import pytest
 
 from console.app import ConsoleApp
 from tests.console.test_console_browser import CHROMIUM, CHROMIUM_ARGS
-from transport.session import free_tcp_endpoint
+from transport.wire.session import free_tcp_endpoint
 
 sync_api = pytest.importorskip("playwright.sync_api", reason="playwright not installed")
 pytestmark = pytest.mark.skipif(not os.path.exists(CHROMIUM), reason=f"{CHROMIUM} missing")

@@ -15,7 +15,7 @@ import pytest
 from console.app import ConsoleApp
 from console.demo import controller_command, stop_child
 from console.tuning import PRESETS, weights_option
-from transport.session import free_tcp_endpoint
+from transport.wire.session import free_tcp_endpoint
 
 
 @dataclass

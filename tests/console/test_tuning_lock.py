@@ -14,11 +14,11 @@ from console.link import ControllerLink
 from console.replay_panel import ReplayPanel
 from console.tuning import TuningPanel
 from controller.params import ControllerParams
-from transport import msgtypes as t
-from transport.geometry import header
-from transport.msgtypes import msg_class
-from transport.params_toml import params_to_toml
-from transport.session import free_tcp_endpoint
+from transport.wire import msgtypes as t
+from transport.wire.geometry import header
+from transport.wire.msgtypes import msg_class
+from transport.wire.params_toml import params_to_toml
+from transport.wire.session import free_tcp_endpoint
 
 ROBOT = "tuninglock"
 PARAMS = params_to_toml(ControllerParams())

@@ -18,7 +18,7 @@ from controller.dexterity import (
 from controller.errors import ParameterError
 from controller.modes import Mode
 from controller.params import ControllerParams, with_overrides
-from controller.robot import OperatorInput
+from controller.robot_io import OperatorInput
 from controller.tracker import SurfaceTracker, TrackerState
 from tests.controller.test_tracker import approach, make_world, run
 

@@ -13,7 +13,7 @@ from controller.configuration import RobotModel
 from controller.loop import ControlLoop
 from controller.modes import Mode, Request
 from controller.params import ControllerParams
-from controller.robot import OperatorInput
+from controller.robot_io import OperatorInput
 from controller.tracker import SurfaceTracker
 from sim.ideal_plane import SpringPlane
 

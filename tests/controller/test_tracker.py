@@ -11,7 +11,7 @@ from controller.configuration import RobotModel
 from controller.modes import Mode, Request
 from controller.params import ControllerParams, with_overrides
 from controller.raster import Raster, RasterParams
-from controller.robot import OperatorInput
+from controller.robot_io import OperatorInput
 from controller.tracker import SurfaceTracker, TrackerState
 from sim.ideal_plane import SpringPlane
 

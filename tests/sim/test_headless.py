@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from analysis.metrics import compute_metrics, in_contact_phase
 from sim.headless import run_scenario, write_outputs
-from sim.metrics import compute_metrics, in_contact_phase
 from sim.scenario import load_scenario
 
 SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"

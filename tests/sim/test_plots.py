@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 from matplotlib.image import imread
 
+from analysis.plot_style import minmax_index, peak_index
+from analysis.plots import write_plots
+from analysis.run_log import MODES, AutoSegment, RunLog
 from controller.modes import Mode
-from sim.plot_style import minmax_index, peak_index
-from sim.plots import write_plots
-from sim.run_log import MODES, AutoSegment, RunLog
 
 NAMES = ("force.png", "base_velocity.png", "trace.png", "tilt.png", "tangential_speed.png")
 DT = 0.002  # 500 Hz

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from controller.robot import Command
+from controller.robot_io import Command
 from sim.errors import SimError
 from sim.headless import run_scenario
 from sim.robot import SimRobot

@@ -15,9 +15,9 @@ def record_headless_run(
     """Runs ``scenarios/<scenario>.toml`` for ``duration`` simulated seconds into ``folder/out``
     with its recording (``recorder``: ``headless_recorder`` options); returns the recording's
     path and the scenario."""
+    from analysis.to_recording import headless_recorder
     from sim.headless import run_scenario, write_outputs
     from sim.scenario import load_scenario
-    from transport.tick_recorder import headless_recorder
 
     sc = load_scenario(REPO / "scenarios" / f"{scenario}.toml", [f"scenario.duration={duration}"])
     rec = headless_recorder(folder / "spool.mcap", sc, **recorder)

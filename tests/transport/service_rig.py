@@ -15,11 +15,12 @@ import numpy as np
 import zenoh
 
 from controller.raster import RasterParams
-from transport import codec, keys, qos
-from transport import msgtypes as t
-from transport.service import ControllerService
-from transport.session import free_tcp_endpoint, open_session
-from transport.sim_target import DEFAULT_SCENARIO, SimTarget, build_sim_target
+from sim.service_target import DEFAULT_SCENARIO, SimTarget, build_sim_target
+from transport.service import operator_requests
+from transport.service.controller_service import ControllerService
+from transport.wire import codec, keys, operator_messages, qos
+from transport.wire import msgtypes as t
+from transport.wire.session import free_tcp_endpoint, open_session
 
 ROBOT = "svc"
 REPO = Path(__file__).resolve().parents[2]
@@ -94,18 +95,20 @@ class Console:
         raise AssertionError(f"no reply on {key}")
 
     def lease(self, action: str) -> Any:
-        msg = codec.lease_request_to_msg(action, stamp=time.monotonic(), seq=0, console_id=self.id)
+        msg = operator_messages.lease_request_to_msg(
+            action, stamp=time.monotonic(), seq=0, console_id=self.id
+        )
         return self.query(keys.lease(ROBOT), msg, t.LEASE_REPLY)
 
     def mode(self, request: str) -> Any:
         self.seq += 1
-        msg = codec.mode_request_to_msg(
+        msg = operator_messages.mode_request_to_msg(
             request, stamp=time.monotonic(), seq=self.seq, console_id=self.id
         )
         return self.query(keys.mode(ROBOT), msg, t.MODE_REPLY)
 
     def params(self, overrides: dict[str, Any]) -> Any:
-        msg = codec.parameter_change_to_msg(
+        msg = operator_messages.parameter_change_to_msg(
             overrides, stamp=time.monotonic(), seq=0, console_id=self.id
         )
         return self.query(keys.params(ROBOT), msg, t.PARAMETER_REPLY)
@@ -120,7 +123,7 @@ class Console:
 
     def trajectory(self) -> None:
         params = RasterParams(width=0.2, step_over=0.03, passes=4, speed=0.05)
-        msg = codec.trajectory_request_to_msg(
+        msg = operator_requests.trajectory_request_to_msg(
             params, stamp=time.monotonic(), seq=0, console_id=self.id
         )
         self.session.put(
@@ -133,7 +136,7 @@ class Console:
     def send(self, base: tuple[float, float, float]) -> None:
         self.seq += 1
         self.last_put = time.monotonic()
-        msg = codec.operator_command_to_msg(
+        msg = operator_messages.operator_command_to_msg(
             (0.0, 0.0), base, stamp=self.last_put, seq=self.seq, console_id=self.id
         )
         self.pub.put(codec.encode(msg))

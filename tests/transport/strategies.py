@@ -10,7 +10,7 @@ import numpy as np
 from hypothesis import strategies as st
 from rosbags.typesys.base import Nodetype, normalize_fieldname
 
-from transport.msgtypes import msg_class, typestore
+from transport.wire.msgtypes import msg_class, typestore
 
 _INT_RANGES = {
     "int8": (-(2**7), 2**7 - 1),

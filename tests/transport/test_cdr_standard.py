@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from rosbags.typesys import Stores, get_typestore
 
-from transport import codec
-from transport import msgtypes as t
-from transport.geometry import planar_twist, twist
+from transport.wire import codec, ros_messages
+from transport.wire import msgtypes as t
+from transport.wire.geometry import planar_twist, twist
 
 JAZZY = get_typestore(Stores.ROS2_JAZZY)  # an independent store, untouched by the project
 
@@ -31,7 +31,7 @@ def test_twist_is_52_bytes_and_laid_out_as_cdr() -> None:
 
 def test_wrench_stamped_is_76_bytes_with_a_short_frame_id() -> None:
     w = np.array((1.0, -2.0, 3.5, 0.1, 0.2, -0.3))
-    raw = codec.encode(codec.wrench_stamped_msg(w, stamp=12.5, frame_id="tool0"))
+    raw = codec.encode(ros_messages.wrench_stamped_msg(w, stamp=12.5, frame_id="tool0"))
     assert len(raw) == 76
     # header 4 | sec, nanosec 8 | frame_id: length + "tool0\0" 10 | pad to 24 | six float64
     expected = (
@@ -51,19 +51,19 @@ def test_wrench_stamped_is_76_bytes_with_a_short_frame_id() -> None:
     )
     assert raw == _jazzy_bytes(ref, t.WRENCH_STAMPED)
     # The UR driver's own frame name is longer: 84 B.
-    assert len(codec.encode(codec.wrench_stamped_msg(w, stamp=0.0))) == 84
+    assert len(codec.encode(ros_messages.wrench_stamped_msg(w, stamp=0.0))) == 84
 
 
 @pytest.mark.parametrize(
     ("msg", "type_name"),
     [
-        (codec.twist_stamped_msg((0.3, -0.1, 0.2), stamp=1.25), t.TWIST_STAMPED),
+        (ros_messages.twist_stamped_msg((0.3, -0.1, 0.2), stamp=1.25), t.TWIST_STAMPED),
         (
-            codec.joint_state_msg(["a", "b"], [0.1, 0.2], [1.0, 2.0], stamp=3.0),
+            ros_messages.joint_state_msg(["a", "b"], [0.1, 0.2], [1.0, 2.0], stamp=3.0),
             t.JOINT_STATE,
         ),
-        (codec.odometry_msg((1.0, 2.0, 0.5), (0.1, 0.0, 0.3), stamp=7.0), t.ODOMETRY),
-        (codec.float64_multi_array_msg(np.arange(6.0)), t.FLOAT64_MULTI_ARRAY),
+        (ros_messages.odometry_msg((1.0, 2.0, 0.5), (0.1, 0.0, 0.3), stamp=7.0), t.ODOMETRY),
+        (ros_messages.float64_multi_array_msg(np.arange(6.0)), t.FLOAT64_MULTI_ARRAY),
     ],
 )
 def test_standard_types_match_rosbags_directly(msg: object, type_name: str) -> None:
@@ -75,11 +75,11 @@ def test_standard_types_match_rosbags_directly(msg: object, type_name: str) -> N
 
 def test_float64_multi_array_of_six_speeds_size() -> None:
     # header 4 | dim count 4 | data_offset 4 | data count 4 | pad 4 | 6 float64
-    assert len(codec.encode(codec.float64_multi_array_msg(np.zeros(6)))) == 4 + 16 + 48
+    assert len(codec.encode(ros_messages.float64_multi_array_msg(np.zeros(6)))) == 4 + 16 + 48
 
 
 def test_trigger_request_is_one_byte() -> None:
-    assert codec.encode(codec.trigger_request()) == b"\x00\x01\x00\x00\x00"
+    assert codec.encode(ros_messages.trigger_request()) == b"\x00\x01\x00\x00\x00"
 
 
 @pytest.mark.parametrize("type_name", t.own_type_names())

@@ -20,9 +20,9 @@ from tests.transport.service_rig import REPO, ROBOT, Rig, assert_alive, base_com
 CONSOLE_SCRIPT = textwrap.dedent(
     """
     import sys, time
-    from transport import codec, keys, qos
-    from transport import msgtypes as t
-    from transport.session import open_session
+    from transport.wire import codec, keys, operator_messages, qos
+    from transport.wire import msgtypes as t
+    from transport.wire.session import open_session
 
     endpoint, robot, cid = sys.argv[1:4]
     s = open_session(connect=[endpoint])
@@ -46,20 +46,20 @@ CONSOLE_SCRIPT = textwrap.dedent(
     def send(base):
         global seq
         seq += 1
-        msg = codec.operator_command_to_msg((0.0, 0.0), base, stamp=time.monotonic(), seq=seq,
+        msg = operator_messages.operator_command_to_msg((0.0, 0.0), base, stamp=time.monotonic(), seq=seq,
                                             console_id=cid)
         pub.put(codec.encode(msg))
 
-    query(keys.lease(robot), codec.lease_request_to_msg(
+    query(keys.lease(robot), operator_messages.lease_request_to_msg(
         "acquire", stamp=time.monotonic(), seq=0, console_id=cid), t.LEASE_REPLY)
-    query(keys.mode(robot), codec.mode_request_to_msg(
+    query(keys.mode(robot), operator_messages.mode_request_to_msg(
         "tare", stamp=time.monotonic(), seq=1, console_id=cid), t.MODE_REPLY)
     next_t = time.monotonic()
     for _ in range(20):  # 0.4 s of zeros while the tare averages
         send((0.0, 0.0, 0.0))
         next_t += 0.02
         time.sleep(max(0.0, next_t - time.monotonic()))
-    query(keys.mode(robot), codec.mode_request_to_msg(
+    query(keys.mode(robot), operator_messages.mode_request_to_msg(
         "approach", stamp=time.monotonic(), seq=2, console_id=cid), t.MODE_REPLY)
     print("streaming", flush=True)
     while True:  # 50 Hz until killed

@@ -10,15 +10,17 @@ import pytest
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
+from controller.description import ARM_JOINTS
 from controller.modes import Request
 from controller.params import ControllerParams, with_overrides
 from controller.raster import Raster, RasterParams
 from controller.spiral import Spiral, SpiralParams
-from transport import codec, ros
-from transport import msgtypes as t
-from transport.commands import toml_value
-from transport.errors import CodecError
-from transport.geometry import (
+from transport.service import operator_requests, state_messages
+from transport.wire import codec, controller_messages, operator_messages, ros_messages
+from transport.wire import msgtypes as t
+from transport.wire import ros_messages as ros
+from transport.wire.errors import CodecError
+from transport.wire.geometry import (
     matrix_from_quaternion,
     pose,
     pose_matrix,
@@ -26,6 +28,7 @@ from transport.geometry import (
     seconds,
     to_time,
 )
+from transport.wire.operator_messages import toml_value
 
 
 def _through_wire(msg: object) -> object:
@@ -35,58 +38,64 @@ def _through_wire(msg: object) -> object:
 
 
 def test_operator_command_to_operator_input() -> None:
-    msg = codec.operator_command_to_msg(
+    msg = operator_messages.operator_command_to_msg(
         (0.05, -0.02), (0.2, 0.1, 0.3), stamp=100.25, seq=42, console_id="c1"
     )
-    op = codec.msg_to_operator_input(_through_wire(msg), clock_offset=-99.0)
+    op = operator_requests.msg_to_operator_input(_through_wire(msg), clock_offset=-99.0)
     np.testing.assert_allclose(op.tool_velocity, (0.05, -0.02))
     np.testing.assert_allclose(op.base_velocity, (0.2, 0.1, 0.3))
     assert op.stamp == pytest.approx(1.25)
     assert op.seq == 42
-    released = codec.operator_command_to_msg((0.05, 0), (0.2, 0, 0), stamp=1, seq=43, enable=False)
-    op = codec.msg_to_operator_input(_through_wire(released))
+    released = operator_messages.operator_command_to_msg(
+        (0.05, 0), (0.2, 0, 0), stamp=1, seq=43, enable=False
+    )
+    op = operator_requests.msg_to_operator_input(_through_wire(released))
     assert not op.tool_velocity.any() and not op.base_velocity.any()
     assert op.seq == 43
 
 
 @pytest.mark.parametrize("request_", [*Request, "tare"])
 def test_mode_requests(request_: Request | str) -> None:
-    msg = _through_wire(codec.mode_request_to_msg(request_, stamp=1.0, seq=3, console_id="c"))
-    assert codec.msg_to_request(msg) == request_
-    reply = _through_wire(codec.mode_reply(3, True, "", "teleop"))
+    msg = _through_wire(
+        operator_messages.mode_request_to_msg(request_, stamp=1.0, seq=3, console_id="c")
+    )
+    assert operator_requests.msg_to_request(msg) == request_
+    reply = _through_wire(operator_messages.mode_reply(3, True, "", "teleop"))
     assert (reply.seq, reply.accepted, reply.mode) == (3, True, "teleop")
 
 
 def test_unknown_mode_request_raises() -> None:
     with pytest.raises(CodecError, match="allowed approach"):
-        codec.mode_request_to_msg("jump", stamp=1.0, seq=1)
+        operator_messages.mode_request_to_msg("jump", stamp=1.0, seq=1)
 
 
 def test_trajectories() -> None:
     raster = RasterParams(width=0.6, step_over=0.05, passes=5, speed=0.05, start_direction="-y")
-    traj = codec.msg_to_trajectory(
-        _through_wire(codec.trajectory_request_to_msg(raster, stamp=1, seq=1))
+    traj = operator_requests.msg_to_trajectory(
+        _through_wire(operator_requests.trajectory_request_to_msg(raster, stamp=1, seq=1))
     )
     assert isinstance(traj, Raster) and traj.params == raster
     spiral = SpiralParams(pitch=0.04, outer_radius=0.2, speed=0.05, direction="cw")
-    traj = codec.msg_to_trajectory(
-        _through_wire(codec.trajectory_request_to_msg(spiral, stamp=1, seq=2))
+    traj = operator_requests.msg_to_trajectory(
+        _through_wire(operator_requests.trajectory_request_to_msg(spiral, stamp=1, seq=2))
     )
     assert isinstance(traj, Spiral) and traj.params == spiral
-    msg = codec.trajectory_request_to_msg(raster, stamp=1, seq=3)
+    msg = operator_requests.trajectory_request_to_msg(raster, stamp=1, seq=3)
     msg.width = 9.0
     with pytest.raises(CodecError, match="width"):
-        codec.msg_to_trajectory(msg)
+        operator_requests.msg_to_trajectory(msg)
 
 
 def test_parameter_change_feeds_with_overrides() -> None:
     overrides = {"admittance.damping": 70.0, "weights": "shared_base", "task_dims": 5}
-    msg = _through_wire(codec.parameter_change_to_msg(overrides, stamp=1.0, seq=1))
-    back = codec.msg_to_overrides(msg)
+    msg = _through_wire(operator_messages.parameter_change_to_msg(overrides, stamp=1.0, seq=1))
+    back = operator_messages.msg_to_overrides(msg)
     assert back == overrides
     params = with_overrides(ControllerParams(), back)
     assert params.admittance.damping == 70.0 and params.task_dims == 5
-    reply = _through_wire(codec.parameter_reply(False, "admittance.damping = -1: allowed ..."))
+    reply = _through_wire(
+        operator_messages.parameter_reply(False, "admittance.damping = -1: allowed ...")
+    )
     assert not reply.accepted and "allowed" in reply.reason
 
 
@@ -102,17 +111,19 @@ def test_parameter_change_feeds_with_overrides() -> None:
 )
 @example("\x7f")  # DEL: valid JSON unescaped, not valid TOML
 def test_toml_values_round_trip(value: object) -> None:
-    msg = codec.parameter_change_to_msg({"k": value}, stamp=0.0, seq=0)
-    assert codec.msg_to_overrides(msg) == {"k": value}
+    msg = operator_messages.parameter_change_to_msg({"k": value}, stamp=0.0, seq=0)
+    assert operator_messages.msg_to_overrides(msg) == {"k": value}
     assert isinstance(toml_value(value), str)
 
 
 def test_lease_messages() -> None:
-    msg = _through_wire(codec.lease_request_to_msg("acquire", stamp=1, seq=1, console_id="c1"))
+    msg = _through_wire(
+        operator_messages.lease_request_to_msg("acquire", stamp=1, seq=1, console_id="c1")
+    )
     assert (msg.action, msg.console_id) == ("acquire", "c1")
-    assert _through_wire(codec.lease_reply(True, holder="c1")).holder == "c1"
+    assert _through_wire(operator_messages.lease_reply(True, holder="c1")).holder == "c1"
     with pytest.raises(CodecError, match="acquire, renew, release"):
-        codec.lease_request_to_msg("steal", stamp=1, seq=1, console_id="c1")
+        operator_messages.lease_request_to_msg("steal", stamp=1, seq=1, console_id="c1")
 
 
 def test_step_result_to_state_msg_from_a_real_tick() -> None:
@@ -126,7 +137,7 @@ def test_step_result_to_state_msg_from_a_real_tick() -> None:
     fb = world.read()
     _state, result = tracker.step(TrackerState(), fb, None, (Request.APPROACH,))
     T = robot.configuration(fb.q()).T_odom_contact
-    msg = codec.step_result_to_state_msg(
+    msg = state_messages.step_result_to_state_msg(
         fb,
         result,
         T_odom_contact=T,
@@ -148,58 +159,68 @@ def test_step_result_to_state_msg_from_a_real_tick() -> None:
 
 def test_status_event_description() -> None:
     status = _through_wire(
-        codec.status_msg(stamp=1.0, controller_id="ctl-1", robot="rb1", target="sim", ticks=5)
+        controller_messages.status_msg(
+            stamp=1.0, controller_id="ctl-1", robot="rb1", target="sim", ticks=5
+        )
     )
     assert status.ticks == 5 and status.target == "sim"
     with pytest.raises(CodecError, match="sim, ros"):
-        codec.status_msg(stamp=1.0, controller_id="x", robot="rb1", target="mars")
+        controller_messages.status_msg(stamp=1.0, controller_id="x", robot="rb1", target="mars")
     for text, level in (
         ("E-STOP: all motion stopped; reset to continue", "fault"),
         ("fault force_limit: pressing 61.0 N > limit 60.0 N; protective retract", "fault"),
         ("request approach refused: stopped after estop; reset first", "warn"),
         ("contact established at 5.2 N; mode teleop", "info"),
     ):
-        assert _through_wire(codec.event_msg(text, stamp=2.0)).level == level
-    d = _through_wire(codec.description_msg(stamp=0.0, robot="rb1", mjcf="<mujoco/>"))
+        assert _through_wire(controller_messages.event_msg(text, stamp=2.0)).level == level
+    d = _through_wire(controller_messages.description_msg(stamp=0.0, robot="rb1", mjcf="<mujoco/>"))
     assert d.mjcf == "<mujoco/>"
 
 
 def test_joint_state_reader_orders_by_name_with_prefix() -> None:
     arm = [f"arm_{n}" for n in reversed(ros.ARM_JOINTS)]
     js = _through_wire(
-        codec.joint_state_msg(["gripper", *arm], np.arange(7.0), -np.arange(7.0), stamp=1.0)
+        ros_messages.joint_state_msg(["gripper", *arm], np.arange(7.0), -np.arange(7.0), stamp=1.0)
     )
-    q, qd = codec.read_joint_state(js, prefix="arm_")
+    q, qd = ros_messages.read_joint_state(js, ARM_JOINTS, prefix="arm_")
     np.testing.assert_allclose(q, [6, 5, 4, 3, 2, 1])
     np.testing.assert_allclose(qd, [-6, -5, -4, -3, -2, -1])
     with pytest.raises(CodecError, match="no joint 'shoulder_pan_joint'"):
-        codec.read_joint_state(js)
+        ros_messages.read_joint_state(js, ARM_JOINTS)
 
 
 def test_ros_readers() -> None:
     w = np.array((1.0, 2.0, 3.0, 0.1, 0.2, 0.3))
     np.testing.assert_allclose(
-        codec.read_wrench_stamped(_through_wire(codec.wrench_stamped_msg(w, stamp=1))), w
+        ros_messages.read_wrench_stamped(
+            _through_wire(ros_messages.wrench_stamped_msg(w, stamp=1))
+        ),
+        w,
     )
     v = (0.3, -0.2, 0.5)
-    assert _through_wire(codec.twist_stamped_msg(v, stamp=1)).header.frame_id == "base_link"
+    assert _through_wire(ros_messages.twist_stamped_msg(v, stamp=1)).header.frame_id == "base_link"
     np.testing.assert_allclose(
-        codec.read_twist_stamped(_through_wire(codec.twist_stamped_msg(v, stamp=1))), v
+        ros_messages.read_twist_stamped(_through_wire(ros_messages.twist_stamped_msg(v, stamp=1))),
+        v,
     )
-    p, vel = codec.read_odometry(_through_wire(codec.odometry_msg((1, 2, 3.0), v, stamp=1)))
+    p, vel = ros_messages.read_odometry(
+        _through_wire(ros_messages.odometry_msg((1, 2, 3.0), v, stamp=1))
+    )
     np.testing.assert_allclose(p, (1, 2, 3.0))
     np.testing.assert_allclose(vel, v)
-    a = _through_wire(codec.float64_multi_array_msg(np.arange(6.0)))
-    np.testing.assert_allclose(codec.read_float64_multi_array(a, 6), np.arange(6.0))
+    a = _through_wire(ros_messages.float64_multi_array_msg(np.arange(6.0)))
+    np.testing.assert_allclose(ros_messages.read_float64_multi_array(a, 6), np.arange(6.0))
     with pytest.raises(CodecError, match="allowed 9"):
-        codec.read_float64_multi_array(a, 9)
-    assert codec.read_robot_mode(_through_wire(ros.robot_mode_msg(7))) == (7, "RUNNING")
-    assert codec.read_robot_mode(_through_wire(ros.robot_mode_msg(-1)))[1] == "NO_CONTROLLER"
-    assert codec.read_safety_mode(_through_wire(ros.safety_mode_msg(3)))[1] == ("PROTECTIVE_STOP")
-    assert codec.read_speed_scaling(_through_wire(ros.speed_scaling_msg(0.5))) == 0.5
+        ros_messages.read_float64_multi_array(a, 9)
+    assert ros_messages.read_robot_mode(_through_wire(ros.robot_mode_msg(7))) == (7, "RUNNING")
+    assert ros_messages.read_robot_mode(_through_wire(ros.robot_mode_msg(-1)))[1] == "NO_CONTROLLER"
+    assert ros_messages.read_safety_mode(_through_wire(ros.safety_mode_msg(3)))[1] == (
+        "PROTECTIVE_STOP"
+    )
+    assert ros_messages.read_speed_scaling(_through_wire(ros.speed_scaling_msg(0.5))) == 0.5
     assert _through_wire(ros.speed_scaling_msg(0.5)).data == 50.0
     resp = codec.decode(codec.encode(ros.trigger_response(True, "ok")), t.TRIGGER_RESPONSE)
-    assert codec.read_trigger_response(resp) == (True, "ok")
+    assert ros_messages.read_trigger_response(resp) == (True, "ok")
 
 
 @settings(max_examples=50, deadline=None)

@@ -11,15 +11,16 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from tests.transport.test_roundtrip import ALL_TYPES
-from transport import codec
-from transport import msgtypes as t
-from transport.errors import CodecError
-from transport.geometry import header, planar_twist, pose, twist6, vector3, wrench
-from transport.validate import check, max_size
+from transport.service import operator_requests
+from transport.wire import codec, operator_messages, ros_messages
+from transport.wire import msgtypes as t
+from transport.wire.errors import CodecError
+from transport.wire.geometry import header, planar_twist, pose, twist6, vector3, wrench
+from transport.wire.validate import check, max_size
 
 
 def _operator(**changes: float) -> object:
-    msg = codec.operator_command_to_msg(
+    msg = operator_messages.operator_command_to_msg(
         (0.05, -0.02), (0.2, 0.1, 0.3), stamp=100.0, seq=7, console_id="console-1"
     )
     for path, value in changes.items():
@@ -118,7 +119,9 @@ def test_oversized_payloads_are_refused() -> None:
     msg, reason = codec.decode_safe(b"\x00\x01\x00\x00" + bytes(limit), t.OPERATOR_COMMAND)
     assert msg is None
     assert f"at most {limit} bytes" in reason
-    big = codec.operator_command_to_msg((0, 0), (0, 0, 0), stamp=1.0, seq=1, console_id="x" * 600)
+    big = operator_messages.operator_command_to_msg(
+        (0, 0), (0, 0, 0), stamp=1.0, seq=1, console_id="x" * 600
+    )
     msg, reason = codec.decode_safe(codec.encode(big), t.OPERATOR_COMMAND)
     assert msg is None
     assert "at most" in reason
@@ -129,7 +132,10 @@ def test_wrong_type_is_refused() -> None:
     msg, reason = codec.decode_safe(raw, t.OPERATOR_COMMAND, codec.encoding_of(t.MODE_REQUEST))
     assert msg is None
     assert "wrong type" in reason
-    for other_raw in (_state_bytes(), codec.encode(codec.twist_stamped_msg((0, 0, 0), stamp=1))):
+    for other_raw in (
+        _state_bytes(),
+        codec.encode(ros_messages.twist_stamped_msg((0, 0, 0), stamp=1)),
+    ):
         msg, reason = codec.decode_safe(other_raw, t.OPERATOR_COMMAND)
         assert msg is None
         assert reason
@@ -185,19 +191,23 @@ def test_bad_stamps_are_refused() -> None:
 
 
 def test_bad_command_contents_are_refused() -> None:
-    mode = codec.mode_request_to_msg("stop", stamp=1.0, seq=1)
+    mode = operator_messages.mode_request_to_msg("stop", stamp=1.0, seq=1)
     mode.request = "jump"
     assert "request = 'jump'" in codec.decode_safe(codec.encode(mode), t.MODE_REQUEST)[1]
 
     from controller.raster import RasterParams
 
-    traj = codec.trajectory_request_to_msg(RasterParams(0.5, 0.05, 4, 0.05), stamp=1.0, seq=1)
+    traj = operator_requests.trajectory_request_to_msg(
+        RasterParams(0.5, 0.05, 4, 0.05), stamp=1.0, seq=1
+    )
     traj.kind = "zigzag"
     assert "kind" in codec.decode_safe(codec.encode(traj), t.TRAJECTORY_REQUEST)[1]
     traj.kind, traj.speed = "raster", math.nan
     assert "speed" in codec.decode_safe(codec.encode(traj), t.TRAJECTORY_REQUEST)[1]
 
-    change = codec.parameter_change_to_msg({"admittance.damping": 90.0}, stamp=1.0, seq=1)
+    change = operator_messages.parameter_change_to_msg(
+        {"admittance.damping": 90.0}, stamp=1.0, seq=1
+    )
     for keys, values, words in (
         (["a"], [], "one value per key"),
         (["Bad Key"], ["1"], "parameter key"),
@@ -211,11 +221,11 @@ def test_bad_command_contents_are_refused() -> None:
 
 
 def test_feedback_with_nan_is_refused() -> None:
-    js = codec.joint_state_msg(["a", "b"], [0.0, math.nan], [0.0, 0.0], stamp=1.0)
+    js = ros_messages.joint_state_msg(["a", "b"], [0.0, math.nan], [0.0, 0.0], stamp=1.0)
     assert "position" in codec.decode_safe(codec.encode(js), t.JOINT_STATE)[1]
-    js = codec.joint_state_msg(["a", "b"], [0.0, 0.0], [0.0], stamp=1.0)
+    js = ros_messages.joint_state_msg(["a", "b"], [0.0, 0.0], [0.0], stamp=1.0)
     assert "velocity" in codec.decode_safe(codec.encode(js), t.JOINT_STATE)[1]
-    w = codec.wrench_stamped_msg((0, 0, math.inf, 0, 0, 0), stamp=1.0)
+    w = ros_messages.wrench_stamped_msg((0, 0, math.inf, 0, 0, 0), stamp=1.0)
     assert "wrench.force.z" in codec.decode_safe(codec.encode(w), t.WRENCH_STAMPED)[1]
 
 

@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 import zenoh
 
-from transport.session import free_tcp_endpoint
+from transport.wire.session import free_tcp_endpoint
 
 ROOT = Path(__file__).resolve().parents[2]
 DEPLOY = ROOT / "deploy"

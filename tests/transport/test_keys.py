@@ -5,9 +5,9 @@ from __future__ import annotations
 import pytest
 import zenoh
 
-from transport import keys, qos
-from transport.errors import KeyExprError
-from transport.keys import ROS_TYPES, RosTopics, ros_topic_key
+from transport.wire import keys, qos
+from transport.wire.errors import KeyExprError
+from transport.wire.keys import ROS_TYPES, RosTopics, ros_topic_key
 
 PROJECT_KEYS = ("operator", "mode", "trajectory", "params", "lease", "state", "status", "events")
 PROJECT_KEYS += ("description", "alive", "commands", "consoles_alive")

@@ -13,20 +13,22 @@ pytest.importorskip("mcap")
 
 from mcap.reader import make_reader  # noqa: E402
 
-from transport import codec  # noqa: E402
-from transport import msgtypes as t  # noqa: E402
-from transport.recorder import RecorderError, SessionRecorder  # noqa: E402
-from transport.recording_reader import recording_info  # noqa: E402
+from transport.recording.reader import recording_info  # noqa: E402
+from transport.recording.writer import RecorderError, SessionRecorder  # noqa: E402
+from transport.wire import (
+    controller_messages,
+)
+from transport.wire import msgtypes as t  # noqa: E402
 
 
 def test_unencodable_message_is_counted_and_the_rest_written(tmp_path: Path) -> None:
     path = tmp_path / "e.mcap"
     rec = SessionRecorder(path, {"robot": "r"})
     for i in range(20):
-        payload = object() if i == 5 else codec.event_msg(f"e{i}", stamp=0.0)
+        payload = object() if i == 5 else controller_messages.event_msg(f"e{i}", stamp=0.0)
         rec.record("/e", t.CONTROLLER_EVENT, payload, i)
-    rec.record("/u", "nope/msg/Unknown", codec.event_msg("u", stamp=0.0), 20)
-    rec.record("/e", t.CONTROLLER_EVENT, codec.event_msg("last", stamp=0.0), 21)
+    rec.record("/u", "nope/msg/Unknown", controller_messages.event_msg("u", stamp=0.0), 20)
+    rec.record("/e", t.CONTROLLER_EVENT, controller_messages.event_msg("last", stamp=0.0), 21)
     rec.close()
     assert (rec.written, rec.failed, rec.dropped) == (20, 2, 0)
     assert rec.last_failure is not None and "/u" in rec.last_failure
@@ -43,7 +45,7 @@ def test_write_error_counts_what_follows_and_close_reports_it() -> None:
     if not dev_full.exists():
         pytest.skip("no /dev/full")
     rec = SessionRecorder(dev_full, {"robot": "r"})
-    msg = codec.event_msg("x", stamp=0.0)
+    msg = controller_messages.event_msg("x", stamp=0.0)
     for i in range(10):
         rec.record("/e", t.CONTROLLER_EVENT, msg, i)
     assert rec.wait_idle()
@@ -56,7 +58,7 @@ def test_write_error_counts_what_follows_and_close_reports_it() -> None:
 
 
 def _feedback(stamp: float, n_joints: int = 6) -> Any:
-    from controller.robot import Feedback
+    from controller.robot_io import Feedback
 
     z = np.zeros
     return Feedback(stamp, z(n_joints), z(n_joints), z(3), z(3), z(6))
@@ -64,8 +66,8 @@ def _feedback(stamp: float, n_joints: int = 6) -> Any:
 
 def test_service_recording_skips_a_bad_tick_and_records_the_rest(tmp_path: Path) -> None:
     from controller.params import ControllerParams
-    from controller.robot import Command
-    from transport.service_recording import ServiceRecording
+    from controller.robot_io import Command
+    from transport.service.recording import ServiceRecording
 
     rec = ServiceRecording(tmp_path / "s.mcap", robot="r", target="sim", params=ControllerParams())
     for i in range(30):
@@ -84,7 +86,7 @@ def test_service_recording_close_finishes_the_file_when_converting_raises(
     tmp_path: Path,
 ) -> None:
     from controller.params import ControllerParams
-    from transport.service_recording import ServiceRecording
+    from transport.service.recording import ServiceRecording
 
     rec = ServiceRecording(tmp_path / "s.mcap", robot="r", target="sim", params=ControllerParams())
 

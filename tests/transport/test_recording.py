@@ -20,10 +20,14 @@ from mcap.reader import make_reader  # noqa: E402
 from mcap.records import Chunk, Message  # noqa: E402
 from mcap.stream_reader import StreamReader  # noqa: E402
 
-from transport import codec  # noqa: E402
-from transport import msgtypes as t  # noqa: E402
-from transport.recorder import SessionRecorder  # noqa: E402
-from transport.recording_reader import recording_info  # noqa: E402
+from transport.recording.reader import recording_info  # noqa: E402
+from transport.recording.writer import SessionRecorder  # noqa: E402
+from transport.wire import (  # noqa: E402
+    codec,  # noqa: E402
+    controller_messages,
+    ros_messages,
+)
+from transport.wire import msgtypes as t  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
 JOINTS = ("a", "b", "c")
@@ -48,12 +52,15 @@ def test_round_trip_counts_fields_and_metadata(tmp_path: Path) -> None:
         ns = int(round(stamp * 1e9))
         w = np.arange(6, dtype=float) + i
         rec.record("/wrench", t.WRENCH_STAMPED,
-                   codec.wrench_stamped_msg(w, stamp=stamp), ns)  # fmt: skip
-        js = codec.joint_state_msg(JOINTS, [i, 2 * i, 3 * i], [0.1, 0.2, 0.3], stamp=stamp)
+                   ros_messages.wrench_stamped_msg(w, stamp=stamp), ns)  # fmt: skip
+        js = ros_messages.joint_state_msg(JOINTS, [i, 2 * i, 3 * i], [0.1, 0.2, 0.3], stamp=stamp)
         rec.record("/joint_states", t.JOINT_STATE, codec.encode(js), ns)  # bytes path
         if i % 100 == 0:
             rec.record(
-                "/omnisurf/events", t.CONTROLLER_EVENT, codec.event_msg(f"e{i}", stamp=stamp), ns
+                "/omnisurf/events",
+                t.CONTROLLER_EVENT,
+                controller_messages.event_msg(f"e{i}", stamp=stamp),
+                ns,
             )
     rec.close()
     assert rec.dropped == 0 and rec.written == 2 * n + 4
@@ -89,7 +96,7 @@ def test_round_trip_counts_fields_and_metadata(tmp_path: Path) -> None:
 def test_record_never_blocks_and_counts_drops(tmp_path: Path) -> None:
     rec = SessionRecorder(tmp_path / "d.mcap", {}, queue_size=10)
     rec._poll_s = 1.0  # the writer sleeps: the queue fills
-    msg = codec.event_msg("x", stamp=0.0)
+    msg = controller_messages.event_msg("x", stamp=0.0)
     results = [rec.record("/e", t.CONTROLLER_EVENT, msg, i) for i in range(100)]
     rec.close()
     assert results.count(False) == rec.dropped >= 80
@@ -110,12 +117,14 @@ def _records(path: Path, emit_chunks: bool = False) -> list:
 
 _KILLED = """
 import sys, time
-from transport import codec
-from transport import msgtypes as t
-from transport.recorder import SessionRecorder
+from transport.wire import codec
+from transport.wire import msgtypes as t
+from transport.recording.writer import SessionRecorder
+from transport.wire import ros_messages
+from transport.wire import controller_messages
 rec = SessionRecorder(sys.argv[1], {"robot": "killed"}, chunk_size=16 * 1024)
 for i in range(int(sys.argv[2])):
-    js = codec.joint_state_msg(("a", "b", "c"), [i, i, i], [0, 0, 0], stamp=i * 0.002)
+    js = ros_messages.joint_state_msg(("a", "b", "c"), [i, i, i], [0, 0, 0], stamp=i * 0.002)
     rec.record("/joint_states", t.JOINT_STATE, js, i * 2_000_000)
 assert rec.wait_idle()
 print("ready", flush=True)
@@ -157,10 +166,10 @@ def test_killed_recorder_loses_at_most_the_open_chunk(tmp_path: Path) -> None:
 def test_headless_run_writes_session_mcap(tmp_path: Path) -> None:
     from typer.testing import CliRunner
 
+    from analysis.to_recording import headless_recorder
     from omnisurf_cli.main import app
     from sim.headless import run_scenario, write_outputs
     from sim.scenario import load_scenario
-    from transport.tick_recorder import headless_recorder
 
     sc = load_scenario(REPO / "scenarios" / "flat_panel.toml", ["scenario.duration=3"])
     rec = headless_recorder(tmp_path / "spool.mcap", sc)
@@ -202,7 +211,7 @@ def test_headless_run_writes_session_mcap(tmp_path: Path) -> None:
 
 
 def test_repair_turns_a_killed_recording_into_a_valid_file(tmp_path: Path) -> None:
-    from transport.recording_repair import repair_recording
+    from transport.recording.repair import repair_recording
 
     path, n = tmp_path / "k.mcap", 3000
     _record_then_sigkill(path, n)

@@ -22,12 +22,12 @@ from typer.testing import CliRunner  # noqa: E402
 
 from omnisurf_cli.main import app  # noqa: E402
 from tests.transport.test_recording import REPO, _record_then_sigkill, _records  # noqa: E402
-from transport import codec  # noqa: E402
-from transport import msgtypes as t  # noqa: E402
-from transport.recorder import SessionRecorder  # noqa: E402
-from transport.recording_export import export_csv  # noqa: E402
-from transport.recording_reader import RecordingError, iter_messages  # noqa: E402
-from transport.recording_repair import repair_recording  # noqa: E402
+from transport.recording.export import export_csv  # noqa: E402
+from transport.recording.reader import RecordingError, iter_messages  # noqa: E402
+from transport.recording.repair import repair_recording  # noqa: E402
+from transport.recording.writer import SessionRecorder  # noqa: E402
+from transport.wire import controller_messages, ros_messages  # noqa: E402
+from transport.wire import msgtypes as t  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -65,7 +65,7 @@ import sys, time
 from pathlib import Path
 from sim.headless import run_scenario
 from sim.scenario import load_scenario
-from transport.tick_recorder import headless_recorder
+from analysis.to_recording import headless_recorder
 sc = load_scenario(Path("scenarios/flat_panel.toml"), ["scenario.duration=0.6"])
 rec = headless_recorder(sys.argv[1], sc)
 rec.recorder._writer._chunk_size = 16 * 1024  # small chunks: little is lost at the cut
@@ -101,8 +101,13 @@ def _complete(path: Path) -> Path:
     rec = SessionRecorder(path, {"robot": "r"})
     rec.attach("a.txt", b"hello", "text/plain", log_time_ns=7_000)
     for i in range(50):
-        rec.record("/e", t.CONTROLLER_EVENT, codec.event_msg(f"e{i}", stamp=i * 0.01), i * 10**7)
-        rec.record("/w", t.WRENCH_STAMPED, codec.wrench_stamped_msg([i] * 6, stamp=0.0), i)
+        rec.record(
+            "/e",
+            t.CONTROLLER_EVENT,
+            controller_messages.event_msg(f"e{i}", stamp=i * 0.01),
+            i * 10**7,
+        )
+        rec.record("/w", t.WRENCH_STAMPED, ros_messages.wrench_stamped_msg([i] * 6, stamp=0.0), i)
     rec.close()
     return path
 
@@ -145,7 +150,7 @@ def test_repair_keeps_attachment_log_and_create_times(tmp_path: Path) -> None:
 def test_a_file_that_is_not_mcap_is_refused(
     tmp_path: Path, command: list[str], options: list[str]
 ) -> None:
-    from transport.session import free_tcp_endpoint
+    from transport.wire.session import free_tcp_endpoint
 
     junk = tmp_path / "junk.mcap"
     junk.write_bytes(os.urandom(5000))

@@ -17,8 +17,8 @@ pytest.importorskip("mcap")
 from typer.testing import CliRunner  # noqa: E402
 
 from omnisurf_cli.main import app  # noqa: E402
-from transport.recording_reader import has_footer  # noqa: E402
-from transport.session import free_tcp_endpoint  # noqa: E402
+from transport.recording.reader import has_footer  # noqa: E402
+from transport.wire.session import free_tcp_endpoint  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -35,12 +35,12 @@ def keep_signal_handlers() -> Iterator[None]:
 def test_controller_closes_its_recording_when_the_service_cannot_be_built(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, keep_signal_handlers: None
 ) -> None:
-    import transport.service
+    import transport.service.controller_service
 
     def refuse(*_a: object, **_k: object) -> None:
         raise RuntimeError("service refused to start")
 
-    monkeypatch.setattr(transport.service, "ControllerService", refuse)
+    monkeypatch.setattr(transport.service.controller_service, "ControllerService", refuse)
     argv = ["controller", "--target", "sim", "--robot", "closebot"]
     argv += ["--listen", free_tcp_endpoint(), "--record-dir", str(tmp_path)]
     out = CliRunner().invoke(app, argv)
@@ -50,7 +50,7 @@ def test_controller_closes_its_recording_when_the_service_cannot_be_built(
 
 
 def test_headless_run_stopped_by_sigterm_leaves_a_finished_recording(tmp_path: Path) -> None:
-    from transport.recording_reader import recording_info
+    from transport.recording.reader import recording_info
 
     exe = Path(sys.executable).with_name("omnisurf")
     argv = [str(exe), "run", str(REPO / "scenarios" / "flat_panel.toml"), "--out", str(tmp_path)]
@@ -78,10 +78,10 @@ def test_headless_run_stopped_by_sigterm_leaves_a_finished_recording(tmp_path: P
 def test_headless_outputs_failing_still_finish_the_recording(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    import sim.plots
+    import analysis.plots
+    from analysis.to_recording import headless_recorder
     from sim.headless import run_scenario, write_outputs
     from sim.scenario import load_scenario
-    from transport.tick_recorder import headless_recorder
 
     sc = load_scenario(REPO / "scenarios" / "flat_panel.toml", ["scenario.duration=0.2"])
     rec = headless_recorder(tmp_path / "spool.mcap", sc)
@@ -90,7 +90,7 @@ def test_headless_outputs_failing_still_finish_the_recording(
     def broken(*_a: object, **_k: object) -> None:
         raise RuntimeError("no figures today")
 
-    monkeypatch.setattr(sim.plots, "write_plots", broken)
+    monkeypatch.setattr(analysis.plots, "write_plots", broken)
     with pytest.raises(RuntimeError, match="no figures"):
         write_outputs(result, tmp_path / "out", recorder=rec)
     assert has_footer(tmp_path / "out" / "session.mcap")

@@ -13,9 +13,9 @@ pytest.importorskip("mcap")
 
 from typer.testing import CliRunner  # noqa: E402
 
+from analysis.run_log import RunLog  # noqa: E402
 from omnisurf_cli.main import app  # noqa: E402
-from sim.run_log import RunLog  # noqa: E402
-from transport.recording_reader import recording_info  # noqa: E402
+from transport.recording.reader import recording_info  # noqa: E402
 
 PLOTS = ("force.png", "base_velocity.png", "trace.png", "tilt.png", "tangential_speed.png")
 
@@ -119,9 +119,9 @@ def test_plot_of_a_recorded_run_gives_the_runs_metrics_and_plots(
 def test_plot_without_sim_truth_writes_measured_figures_and_names_what_needs_truth(
     tmp_path: Path,
 ) -> None:
+    from analysis.to_recording import headless_recorder
     from sim.headless import run_scenario, write_outputs
     from sim.scenario import load_scenario
-    from transport.tick_recorder import headless_recorder
 
     scenario_file = tmp_path / "short_raster.toml"
     scenario_file.write_text(SHORT_RASTER)
@@ -145,7 +145,7 @@ def test_plot_without_sim_truth_writes_measured_figures_and_names_what_needs_tru
     run_phase = json.loads((tmp_path / "run" / "metrics.json").read_text())["phase_seconds"]
     assert phase == pytest.approx(run_phase, abs=0.011)  # rows every 10 ms instead of 2 ms
     log = run.log
-    from sim.metrics import in_contact_phase
+    from analysis.metrics import in_contact_phase
 
     measured = log["press_measured"][in_contact_phase(log)]
     assert metrics["measured_force_mean_n"] == pytest.approx(float(measured.mean()), abs=0.05)

@@ -16,13 +16,14 @@ import pytest
 pytest.importorskip("mcap")
 
 from tests.transport.recorded_run import record_headless_run
-from transport import codec, keys  # noqa: E402
-from transport import msgtypes as t  # noqa: E402
-from transport.recording_reader import recording_info  # noqa: E402
-from transport.replay import Replayer  # noqa: E402
-from transport.replay_clock import ReplayClock, ReplayClockError  # noqa: E402
-from transport.replay_control import ReplayControlClient, ReplayControlServer  # noqa: E402
-from transport.session import free_tcp_endpoint, open_session  # noqa: E402
+from transport.recording.reader import recording_info  # noqa: E402
+from transport.replay.client import ReplayControlClient  # noqa: E402
+from transport.replay.clock import ReplayClock, ReplayClockError  # noqa: E402
+from transport.replay.control import ReplayControlServer  # noqa: E402
+from transport.replay.player import Replayer  # noqa: E402
+from transport.wire import codec, keys  # noqa: E402
+from transport.wire import msgtypes as t  # noqa: E402
+from transport.wire.session import free_tcp_endpoint, open_session  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
 ROBOT = "replayctl"

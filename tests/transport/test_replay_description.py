@@ -22,17 +22,18 @@ from console.link import ControllerLink  # noqa: E402
 from controller.description import MJCF_PATH  # noqa: E402
 from controller.params import ControllerParams, from_dict  # noqa: E402
 from tests.transport.recorded_run import record_headless_run
-from transport.recorder import TOPIC_STATE, SessionRecorder  # noqa: E402
-from transport.recording_reader import iter_messages, recording_info  # noqa: E402
-from transport.replay import Replayer  # noqa: E402
-from transport.replay_description import (  # noqa: E402
+from transport.recording.metadata import parameters_metadata  # noqa: E402
+from transport.recording.reader import iter_messages, recording_info  # noqa: E402
+from transport.recording.writer import SessionRecorder  # noqa: E402
+from transport.replay.description import (  # noqa: E402
     DescriptionServer,
-    params_from_metadata,
+    params_fields,
     recorded_description,
 )
-from transport.service_recording import ServiceRecording  # noqa: E402
-from transport.session import free_tcp_endpoint, open_session  # noqa: E402
-from transport.tick_recorder import parameters_metadata  # noqa: E402
+from transport.replay.player import Replayer  # noqa: E402
+from transport.service.recording import ServiceRecording  # noqa: E402
+from transport.wire import topics
+from transport.wire.session import free_tcp_endpoint, open_session  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
 ROBOT = "replaydesc"
@@ -54,7 +55,7 @@ def without_mjcf(headless: tuple[Path, Any], tmp_path_factory: pytest.TempPathFa
     rec = SessionRecorder(out, meta["session"])
     rec.add_metadata("parameters", meta["parameters"])
     rec.add_metadata("scenario_toml", meta["scenario_toml"])
-    for topic, type_name, log_time, data in iter_messages(path, [TOPIC_STATE]):
+    for topic, type_name, log_time, data in iter_messages(path, [topics.STATE]):
         rec.record(topic, type_name, data, log_time)
     rec.close()
     return out
@@ -67,7 +68,7 @@ def test_replay_answers_the_description_query_with_the_recorded_robot_and_world(
     endpoint = free_tcp_endpoint()
     session = open_session(listen=[endpoint])
     replayer = Replayer(path, session, robot=ROBOT, paused=True, hold=True)
-    recorded = recorded_description(replayer.info)
+    recorded = recorded_description(replayer.info, fallback_mjcf=MJCF_PATH, read_params=from_dict)
     assert recorded.notes == ()
     server = DescriptionServer(session, ROBOT, recorded)
     thread = threading.Thread(target=replayer.run, daemon=True)
@@ -104,14 +105,16 @@ def test_a_recording_without_the_mjcf_gets_the_packaged_description_and_says_so(
 ) -> None:
     info = recording_info(without_mjcf)
     assert "robot_mjcf" not in info["metadata"]
-    recorded = recorded_description(info)
+    recorded = recorded_description(info, fallback_mjcf=MJCF_PATH, read_params=from_dict)
     assert recorded.mjcf == MJCF_PATH.read_text()
     assert len(recorded.notes) == 1 and "packaged rbkairos_ur5e.xml" in recorded.notes[0]
     assert recorded.scenario_toml == headless[1].source
     assert recorded.params_toml  # the parameters are still there
 
     # A file with nothing but the session: the packaged robot, no world, no parameters.
-    bare = recorded_description({"metadata": {"session": {"robot": "x"}}})
+    bare = recorded_description(
+        {"metadata": {"session": {"robot": "x"}}}, fallback_mjcf=MJCF_PATH, read_params=from_dict
+    )
     assert bare.mjcf == MJCF_PATH.read_text() and bare.scenario_toml == ""
     assert bare.params_toml == "" and len(bare.notes) == 2
 
@@ -155,6 +158,6 @@ def test_service_recording_records_the_mjcf_and_parameters_read_back(tmp_path: P
     info = recording_info(rec.path)
     assert info["metadata"]["robot_mjcf"] == {"text": "<mujoco/>"}
     assert "robot.xml" in info["attachments"]
-    assert params_from_metadata(parameters_metadata(params)) == params
-    d = recorded_description(info)
+    assert from_dict(params_fields(parameters_metadata(params))) == params
+    d = recorded_description(info, fallback_mjcf=MJCF_PATH, read_params=from_dict)
     assert d.mjcf == "<mujoco/>" and d.scenario_toml == "" and d.notes == ()

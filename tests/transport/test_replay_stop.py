@@ -14,8 +14,8 @@ import pytest
 pytest.importorskip("mcap")
 
 from tests.transport.recorded_run import record_headless_run
-from transport import keys  # noqa: E402
-from transport.session import free_tcp_endpoint, open_session  # noqa: E402
+from transport.wire import keys  # noqa: E402
+from transport.wire.session import free_tcp_endpoint, open_session  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
 ROBOT = "stopbot"

@@ -19,14 +19,14 @@ import numpy as np
 import zenoh
 
 from controller.description import ARM_JOINTS
-from controller.robot import Command
-from transport import codec, keys, qos
-from transport import msgtypes as t
-from transport.keys import RosTopics
-from transport.robot_health import RobotFault
-from transport.ros import robot_mode_msg, safety_mode_msg
-from transport.ros_robot import RosRobot, RosRobotConfig
-from transport.session import free_tcp_endpoint, open_session
+from controller.robot_io import Command
+from transport.ros_gateway.robot import RosRobot, RosRobotConfig
+from transport.service.robot_health import RobotFault
+from transport.wire import codec, keys, operator_messages, qos, ros_messages
+from transport.wire import msgtypes as t
+from transport.wire.keys import RosTopics
+from transport.wire.ros_messages import robot_mode_msg, safety_mode_msg
+from transport.wire.session import free_tcp_endpoint, open_session
 
 REPO = Path(__file__).resolve().parents[2]
 ROBOT = "rosgw"
@@ -107,14 +107,14 @@ class _Console:
         raise AssertionError(f"no reply on {key}")
 
     def lease(self) -> Any:
-        msg = codec.lease_request_to_msg(
+        msg = operator_messages.lease_request_to_msg(
             "acquire", stamp=time.monotonic(), seq=0, console_id=self.id
         )
         return self.query(keys.lease(ROBOT), msg, t.LEASE_REPLY)
 
     def mode(self, request: str) -> Any:
         self.seq += 1
-        msg = codec.mode_request_to_msg(
+        msg = operator_messages.mode_request_to_msg(
             request, stamp=time.monotonic(), seq=self.seq, console_id=self.id
         )
         return self.query(keys.mode(ROBOT), msg, t.MODE_REPLY)
@@ -126,7 +126,7 @@ class _Console:
     def _run(self) -> None:
         while not self._halt.wait(0.02):
             self.seq += 1
-            msg = codec.operator_command_to_msg(
+            msg = operator_messages.operator_command_to_msg(
                 (0.0, 0.0), self.base, stamp=time.monotonic(), seq=self.seq, console_id=self.id
             )
             self.pub.put(codec.encode(msg))
@@ -147,7 +147,7 @@ class _Odom:
     def _on(self, sample: Any) -> None:
         msg, reason = codec.decode_safe(sample.payload, t.ODOMETRY, sample.encoding)
         assert msg is not None, reason
-        self.twists.append((time.monotonic(), codec.read_odometry(msg)[1]))
+        self.twists.append((time.monotonic(), ros_messages.read_odometry(msg)[1]))
 
     def speed_since(self, start: float) -> float:
         recent = [np.abs(v).max() for when, v in self.twists if when >= start]
@@ -242,7 +242,7 @@ def test_ros_robot_staleness_fault_with_a_fake_publisher() -> None:
         robot_side.declare_subscriber(
             k["arm_command"],
             lambda s: arm.append(
-                codec.read_float64_multi_array(
+                ros_messages.read_float64_multi_array(
                     codec.decode_safe(s.payload, t.FLOAT64_MULTI_ARRAY)[0]
                 )
             ),
@@ -264,11 +264,13 @@ def test_ros_robot_staleness_fault_with_a_fake_publisher() -> None:
             q = np.arange(6.0)[::-1].copy()  # the builder needs a contiguous array
             robot_side.put(
                 k["joint_states"],
-                codec.encode(codec.joint_state_msg(names, q, np.zeros(6), stamp=stamp)),
+                codec.encode(ros_messages.joint_state_msg(names, q, np.zeros(6), stamp=stamp)),
             )
             w = (1.0, 2.0, -3.0, 0.1, 0.2, 0.3)
-            robot_side.put(k["wrench"], codec.encode(codec.wrench_stamped_msg(w, stamp=stamp)))
-            odom = codec.odometry_msg((1.0, 2.0, 0.5), (0.1, 0.0, 0.0), stamp=stamp)
+            robot_side.put(
+                k["wrench"], codec.encode(ros_messages.wrench_stamped_msg(w, stamp=stamp))
+            )
+            odom = ros_messages.odometry_msg((1.0, 2.0, 0.5), (0.1, 0.0, 0.0), stamp=stamp)
             robot_side.put(k["odometry"], codec.encode(odom))
 
         command = Command(qd_arm=np.full(6, 0.1), base_velocity=np.zeros(3))

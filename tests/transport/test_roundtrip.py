@@ -7,8 +7,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from tests.transport.strategies import message, same
-from transport import msgtypes as t
-from transport.codec import CDR_LE_HEADER, decode, encode, encoding_of, type_of_encoding
+from transport.wire import msgtypes as t
+from transport.wire.codec import CDR_LE_HEADER, decode, encode, encoding_of, type_of_encoding
 
 STANDARD = (
     t.TWIST,

@@ -17,8 +17,8 @@ import numpy as np
 import pytest
 import zenoh
 
+from analysis.run_log import unpack_raw_truth
 from controller.params import ControllerParams, from_dict
-from sim.run_log import unpack_raw_truth
 from tests.transport.service_rig import (
     REPO,
     ROBOT,
@@ -26,11 +26,11 @@ from tests.transport.service_rig import (
     into_contact,
     wait_for,
 )
-from transport import codec, keys
-from transport.lease import Lease
-from transport.operator_gate import OperatorGate
-from transport.params_toml import params_to_toml
-from transport.session import free_tcp_endpoint, open_session
+from transport.service.lease import Lease
+from transport.service.operator_gate import OperatorGate
+from transport.wire import keys, operator_messages
+from transport.wire.params_toml import params_to_toml
+from transport.wire.session import free_tcp_endpoint, open_session
 
 
 def test_description_and_publication_rates(rig: Rig) -> None:
@@ -174,7 +174,7 @@ def test_lease_expires_after_a_second_of_silence() -> None:
 
 
 def _command(seq: int, stamp: float, console: str = "a") -> Any:
-    return codec.operator_command_to_msg(
+    return operator_messages.operator_command_to_msg(
         (0.0, 0.0), (0.1, 0.0, 0.0), stamp=stamp, seq=seq, console_id=console
     )
 

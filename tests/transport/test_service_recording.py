@@ -24,9 +24,10 @@ from rosbags.typesys import Stores, get_typestore
 from controller import description
 from controller.raster import RasterParams
 from tests.transport.service_rig import wait_for
-from transport import codec, keys, qos
-from transport import msgtypes as t
-from transport.session import free_tcp_endpoint, open_session
+from transport.service import operator_requests
+from transport.wire import codec, keys, operator_messages, qos
+from transport.wire import msgtypes as t
+from transport.wire.session import free_tcp_endpoint, open_session
 
 REPO = Path(__file__).resolve().parents[2]
 ROBOT = "svcrec"
@@ -82,16 +83,20 @@ def _console_session(endpoint: str, record_dir: Path) -> tuple[list[int], list[A
         )
         assert wait_for(lambda: bool(statuses) and pub.matching_status.matching, 30.0)
         cid = "rec1"
-        lease = codec.lease_request_to_msg("acquire", stamp=time.monotonic(), seq=0, console_id=cid)
+        lease = operator_messages.lease_request_to_msg(
+            "acquire", stamp=time.monotonic(), seq=0, console_id=cid
+        )
         assert _query(session, keys.lease(ROBOT), lease, t.LEASE_REPLY).accepted
-        mode = codec.mode_request_to_msg("stop", stamp=time.monotonic(), seq=1, console_id=cid)
+        mode = operator_messages.mode_request_to_msg(
+            "stop", stamp=time.monotonic(), seq=1, console_id=cid
+        )
         assert _query(session, keys.mode(ROBOT), mode, t.MODE_REPLY).accepted
-        change = codec.parameter_change_to_msg(
+        change = operator_messages.parameter_change_to_msg(
             {"force_setpoint": 20.0}, stamp=time.monotonic(), seq=2, console_id=cid
         )
         assert _query(session, keys.params(ROBOT), change, t.PARAMETER_REPLY).accepted
         raster = RasterParams(width=0.2, step_over=0.03, passes=4, speed=0.05)
-        trajectory = codec.trajectory_request_to_msg(
+        trajectory = operator_requests.trajectory_request_to_msg(
             raster, stamp=time.monotonic(), seq=3, console_id=cid
         )
         session.put(
@@ -101,7 +106,7 @@ def _console_session(endpoint: str, record_dir: Path) -> tuple[list[int], list[A
             **qos.TRAJECTORY.put_options(),
         )
         for seq in range(1, SENT + 1):
-            msg = codec.operator_command_to_msg(
+            msg = operator_messages.operator_command_to_msg(
                 (0.0, 0.0), (0.0, 0.01, 0.0), stamp=time.monotonic(), seq=seq, console_id=cid
             )
             pub.put(codec.encode(msg))
@@ -183,7 +188,7 @@ def test_controller_records_commands_as_received_every_tick_and_finalizes_on_sig
     assert metadata["config"]["state_rate"] == "100.0"
     assert metadata["parameters"]["force_setpoint"] == "25.0"
     assert "pipe" in metadata["scenario_toml"]["text"].lower()
-    # The robot description it ran, for a replay to draw (transport.replay_description).
+    # The robot description it ran, for a replay to draw (transport.replay.description).
     assert metadata["robot_mjcf"]["text"] == description.MJCF_PATH.read_text()
     assert attachments == ["robot.xml", "scenario.toml"]
 

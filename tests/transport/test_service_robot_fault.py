@@ -21,16 +21,16 @@ import zenoh
 from controller.configuration import RobotModel
 from controller.params import ControllerParams
 from controller.tracker import SurfaceTracker
+from sim.gateway import SimGateway
 from sim.scenario import load_scenario
+from sim.service_target import DEFAULT_SCENARIO
 from tests.transport.service_rig import ROBOT, Console, wait_for
-from transport import codec
-from transport import msgtypes as t
-from transport.ros_loop import RosControlLoop
-from transport.ros_robot import RosRobot, RosRobotConfig
-from transport.service import ControllerService
-from transport.session import free_tcp_endpoint, open_session
-from transport.sim_gateway import SimGateway
-from transport.sim_target import DEFAULT_SCENARIO
+from transport.ros_gateway.loop import RosControlLoop
+from transport.ros_gateway.robot import RosRobot, RosRobotConfig
+from transport.service.controller_service import ControllerService
+from transport.wire import codec, ros_messages
+from transport.wire import msgtypes as t
+from transport.wire.session import free_tcp_endpoint, open_session
 
 # The simulated robot shares this process and the loaded 2-core machine: the run allows 250 ms /
 # 100 ticks of silence (test_ros_gateway.py says why) so only the silenced stream trips.
@@ -51,13 +51,13 @@ class _Commands:
         msg, _ = codec.decode_safe(sample.payload, t.TWIST_STAMPED)
         if msg is not None:
             with self._lock:
-                self.base.append((time.monotonic(), codec.read_twist_stamped(msg)))
+                self.base.append((time.monotonic(), ros_messages.read_twist_stamped(msg)))
 
     def _on_arm(self, sample: Any) -> None:
         msg, _ = codec.decode_safe(sample.payload, t.FLOAT64_MULTI_ARRAY)
         if msg is not None:
             with self._lock:
-                self.arm.append((time.monotonic(), codec.read_float64_multi_array(msg)))
+                self.arm.append((time.monotonic(), ros_messages.read_float64_multi_array(msg)))
 
     def since(self, start: float) -> tuple[list[np.ndarray], list[np.ndarray]]:
         with self._lock:

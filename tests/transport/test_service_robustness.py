@@ -23,11 +23,12 @@ from tests.transport.service_rig import (
     states_since,
     wait_for,
 )
-from transport import codec, keys, qos
-from transport import msgtypes as t
-from transport.geometry import header
-from transport.msgtypes import msg_class
-from transport.validate import max_size
+from transport.service import operator_requests
+from transport.wire import codec, keys, operator_messages, qos
+from transport.wire import msgtypes as t
+from transport.wire.geometry import header
+from transport.wire.msgtypes import msg_class
+from transport.wire.validate import max_size
 
 INTRUDER = "intruder"
 N_RANDOM = 50  # random payloads per key
@@ -67,7 +68,7 @@ def _operator(
     seq: int, base: tuple[float, float, float], console: str, tool: tuple[float, float] = (0, 0)
 ) -> Any:
     """An OperatorCommand (the builder passes NaN and inf through: only the receiver checks)."""
-    return codec.operator_command_to_msg(
+    return operator_messages.operator_command_to_msg(
         tool, base, stamp=time.monotonic(), seq=seq, console_id=console
     )
 
@@ -121,19 +122,19 @@ def test_junk_on_every_key_is_refused_counted_and_harmless(
     # Valid messages of each key, from a console without the lease.
     op_valid = codec.encode(_operator(1, (0.5, 0.0, 0.0), INTRUDER))
     mode_valid = codec.encode(
-        codec.mode_request_to_msg("approach", stamp=now, seq=1, console_id=INTRUDER)
+        operator_messages.mode_request_to_msg("approach", stamp=now, seq=1, console_id=INTRUDER)
     )
     lease_valid = codec.encode(
-        codec.lease_request_to_msg("acquire", stamp=now, seq=0, console_id=INTRUDER)
+        operator_messages.lease_request_to_msg("acquire", stamp=now, seq=0, console_id=INTRUDER)
     )
     params_valid = codec.encode(
-        codec.parameter_change_to_msg(
+        operator_messages.parameter_change_to_msg(
             {"force_setpoint": 20.0}, stamp=now, seq=0, console_id=INTRUDER
         )
     )
     traj = RasterParams(width=0.2, step_over=0.03, passes=4, speed=0.05)
     traj_valid = codec.encode(
-        codec.trajectory_request_to_msg(traj, stamp=now, seq=0, console_id=INTRUDER)
+        operator_requests.trajectory_request_to_msg(traj, stamp=now, seq=0, console_id=INTRUDER)
     )
     enc = codec.encoding_of
 
@@ -208,7 +209,9 @@ def test_junk_on_every_key_is_refused_counted_and_harmless(
         reply = _reply_of(_get(s, keys.params(ROBOT), codec.encode(msg), None), t.PARAMETER_REPLY)
         assert not reply.accepted and reply.reason
     # An unknown mode request from the holder.
-    msg = codec.mode_request_to_msg("approach", stamp=time.monotonic(), seq=99, console_id="c1")
+    msg = operator_messages.mode_request_to_msg(
+        "approach", stamp=time.monotonic(), seq=99, console_id="c1"
+    )
     msg.request = "fly"
     reply = _reply_of(_get(s, keys.mode(ROBOT), codec.encode(msg), None), t.MODE_REPLY)
     assert not reply.accepted and "request = 'fly'" in reply.reason and reply.mode == "idle"
@@ -229,7 +232,9 @@ def test_junk_on_every_key_is_refused_counted_and_harmless(
     bad_trajectories += [(_oversized(traj_valid, t.TRAJECTORY_REQUEST), None)]
     bad_trajectories += [(mode_valid, enc(t.MODE_REQUEST)), (traj_valid, None)]  # not holder
     for speed, passes in ((math.nan, 4), (math.inf, 4), (1e6, 4), (0.05, 0), (-0.05, 4)):
-        msg = codec.trajectory_request_to_msg(traj, stamp=time.monotonic(), seq=0, console_id="c1")
+        msg = operator_requests.trajectory_request_to_msg(
+            traj, stamp=time.monotonic(), seq=0, console_id="c1"
+        )
         msg.speed, msg.passes = speed, passes
         bad_trajectories.append((codec.encode(msg), None))  # the holder's absurd ones
     for payload, encoding in bad_trajectories:

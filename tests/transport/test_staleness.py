@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import pytest
 
-from transport.ros_config import RosRobotConfig
-from transport.staleness import Latest, StaleRule
+from transport.ros_gateway.config import RosRobotConfig
+from transport.ros_gateway.staleness import Latest, StaleRule
 
 PERIOD = 0.002  # 500 Hz
 DEFAULT = StaleRule(RosRobotConfig().stale_after, RosRobotConfig().stale_ticks)

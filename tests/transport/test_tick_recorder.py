@@ -5,15 +5,15 @@ from __future__ import annotations
 
 import numpy as np
 
+from analysis.run_log import RunLog
+from analysis.tick_messages import tick_messages
 from controller.modes import Mode
-from controller.robot import Command, Feedback
+from controller.robot_io import Command, Feedback
 from controller.tracker import Diagnostics, StepResult
-from sim.run_log import RunLog
-from transport import codec
-from transport import msgtypes as t
-from transport.recorder import TOPIC_OPERATOR, TOPIC_SIM_TRUTH, TOPIC_STATE
-from transport.sim_truth import sim_truth_msg
-from transport.tick_messages import tick_messages
+from transport.recording.sim_truth import sim_truth_msg
+from transport.service import state_messages
+from transport.wire import codec, operator_messages
+from transport.wire import msgtypes as t
 
 
 def _tick(rng: np.random.Generator, i: int, mode: Mode, flags: frozenset[str]):
@@ -78,15 +78,15 @@ def test_messages_from_the_log_equal_the_codecs_from_the_ticks_objects() -> None
         T = np.eye(4)
         T[:3, :3] = truth["R_tool"].reshape(3, 3)
         T[:3, 3] = truth["contact_point"]
-        state = codec.step_result_to_state_msg(
+        state = state_messages.step_result_to_state_msg(
             fb, result, T_odom_contact=T, force_setpoint=25.0, operator_base_velocity=base, tick=i
         )
-        assert topics[TOPIC_STATE][i] == bytes(codec.encode(state)), i
-        op = codec.operator_command_to_msg(tool, base, stamp=fb.stamp, seq=i)
-        assert topics[TOPIC_OPERATOR][i] == bytes(codec.encode(op)), i
+        assert topics[topics.STATE][i] == bytes(codec.encode(state)), i
+        op = operator_messages.operator_command_to_msg(tool, base, stamp=fb.stamp, seq=i)
+        assert topics[topics.OPERATOR][i] == bytes(codec.encode(op)), i
         sim = sim_truth_msg(fb.stamp, i, truth)
-        assert topics[TOPIC_SIM_TRUTH][i] == bytes(codec.encode(sim)), i
-    decoded = codec.decode(topics[TOPIC_STATE][4], t.CONTROLLER_STATE)
+        assert topics[topics.SIM_TRUTH][i] == bytes(codec.encode(sim)), i
+    decoded = codec.decode(topics[topics.STATE][4], t.CONTROLLER_STATE)
     assert decoded.flags == ["base_scaled", "dexterity_assist"] and decoded.mode == "auto"
 
 
@@ -97,8 +97,8 @@ def test_state_every_n_ticks_leaves_the_others_out() -> None:
         fb, result, truth, tool, base = _tick(rng, i, Mode.TELEOP, frozenset())
         log.record(fb, result, base, 25.0, truth, tool)
     topics = {topic: msgs for topic, _, msgs in tick_messages(log, slice(0, 10), ARM, 4, False)}
-    assert TOPIC_SIM_TRUTH not in topics
-    assert [m is not None for m in topics[TOPIC_STATE]] == [i % 4 == 0 for i in range(10)]
+    assert topics.SIM_TRUTH not in topics
+    assert [m is not None for m in topics[topics.STATE]] == [i % 4 == 0 for i in range(10)]
 
 
 ARM = tuple(f"joint{k}" for k in range(6))

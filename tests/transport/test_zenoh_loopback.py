@@ -8,10 +8,11 @@ import time
 import pytest
 import zenoh
 
-from transport import codec, keys, qos
-from transport import msgtypes as t
-from transport.errors import SessionError
-from transport.session import free_tcp_endpoint, open_session, session_config
+from transport.service import operator_requests
+from transport.wire import codec, keys, operator_messages, qos
+from transport.wire import msgtypes as t
+from transport.wire.errors import SessionError
+from transport.wire.session import free_tcp_endpoint, open_session, session_config
 
 ROBOT = "loopback"
 
@@ -51,13 +52,13 @@ def test_operator_command_over_zenoh() -> None:
             **qos.OPERATOR.publisher_options(),
         )
         assert _wait(lambda: pub.matching_status.matching)
-        msg = codec.operator_command_to_msg(
+        msg = operator_messages.operator_command_to_msg(
             (0.05, 0.01), (0.2, 0.0, 0.1), stamp=time.monotonic(), seq=1, console_id="c1"
         )
         pub.put(codec.encode(msg))
         decoded, reason = received.get(timeout=5.0)
         assert reason == ""
-        op = codec.msg_to_operator_input(decoded)
+        op = operator_requests.msg_to_operator_input(decoded)
         assert op.seq == 1
         assert tuple(op.tool_velocity) == (0.05, 0.01)
         assert decoded.console_id == "c1"
@@ -74,7 +75,7 @@ def test_mode_request_is_acknowledged_through_a_query() -> None:
 
         def on_query(query: zenoh.Query) -> None:
             request, reason = codec.decode_safe(query.payload, t.MODE_REQUEST, query.encoding)
-            reply = codec.mode_reply(
+            reply = operator_messages.mode_reply(
                 request.seq if request else 0, request is not None, reason, "idle"
             )
             query.reply(
@@ -87,7 +88,9 @@ def test_mode_request_is_acknowledged_through_a_query() -> None:
         queryable = controller.declare_queryable(keys.mode(ROBOT), on_query)
         replies = []
         for attempt in range(50):  # the queryable's declaration reaches the console first
-            request = codec.mode_request_to_msg("estop", stamp=1.0, seq=attempt, console_id="c1")
+            request = operator_messages.mode_request_to_msg(
+                "estop", stamp=1.0, seq=attempt, console_id="c1"
+            )
             replies = list(
                 console.get(
                     keys.mode(ROBOT),

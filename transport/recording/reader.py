@@ -1,0 +1,219 @@
+"""Reading session recordings (MCAP, see ``transport.recording.writer``) with the ``mcap`` package."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Sequence
+from pathlib import Path
+from typing import Any
+
+from mcap.reader import NonSeekingReader, make_reader
+from mcap.stream_reader import StreamReader
+
+from transport.wire.errors import TransportError
+
+MAGIC = b"\x89MCAP0\r\n"
+_HEADER_OPCODE = 0x01
+REPAIR_HINT = "run `omnisurf recording repair` on it to recover what it holds"
+
+
+class RecordingError(TransportError, ValueError):
+    """A file is not an MCAP recording (bad magic or no Header record)."""
+
+
+def check_recording(path: str | Path) -> None:
+    """Refuses a file that does not start as an MCAP file does (magic, then a Header record).
+
+    Raises:
+        RecordingError: what the file starts with instead.
+        OSError: the file cannot be read.
+    """
+    with Path(path).open("rb") as f:
+        head = f.read(len(MAGIC) + 1)
+    if head[: len(MAGIC)] != MAGIC:
+        raise RecordingError(
+            f"{path}: not an MCAP recording (starts with {head[:8]!r}, not the MCAP magic)"
+        )
+    if len(head) <= len(MAGIC) or head[len(MAGIC)] != _HEADER_OPCODE:
+        raise RecordingError(f"{path}: not an MCAP recording (no Header record after the magic)")
+
+
+def has_footer(path: str | Path) -> bool:
+    """Whether the file ends with its summary and footer (False: the writer was killed)."""
+    try:
+        with Path(path).open("rb") as f:
+            return make_reader(f).get_summary() is not None
+    except Exception:
+        return False
+
+
+def killed_note(path: str | Path) -> str:
+    """The note the tools print when reading a file without its footer."""
+    return f"{path}: no footer (its writer was killed): read up to the cut; {REPAIR_HINT}"
+
+
+def recording_info(path: str | Path) -> dict[str, Any]:
+    """A summary of a recording: duration, channels with counts and rates, metadata.
+
+    Reads the summary section when the file has one; a file without its footer (the process was
+    killed) is scanned with ``StreamReader`` instead (``complete`` is then False).
+
+    Raises:
+        RecordingError: not an MCAP file.
+
+    Returns:
+        ``{"path", "complete", "profile", "start_ns", "end_ns", "duration_s", "message_count",
+        "channels": [{"topic", "type", "encoding", "count", "rate_hz"}], "metadata": {name:
+        {key: value}}, "attachments": [name]}``; a rate is count / duration [Hz].
+    """
+    path = Path(path)
+    check_recording(path)
+    try:
+        info = _from_summary(path)
+    except Exception:  # no footer / summary: recover what is complete
+        info = _from_stream(path)
+    duration = max(0, info["end_ns"] - info["start_ns"]) / 1e9
+    info["duration_s"] = duration
+    for ch in info["channels"]:
+        ch["rate_hz"] = ch["count"] / duration if duration > 0 else 0.0
+    info["channels"].sort(key=lambda c: c["topic"])
+    info["path"] = str(path)
+    return info
+
+
+def iter_messages(
+    path: str | Path, topics: Sequence[str], start_ns: int | None = None
+) -> Iterator[tuple[str, str, int, bytes]]:
+    """``(topic, type, log_time_ns, data)`` of ``topics`` in log-time order, from ``start_ns``.
+
+    A file without its footer (the recorder was killed) is read in file order (which is the
+    order the recorder wrote) up to its last complete chunk.
+
+    Raises:
+        RecordingError: not an MCAP file.
+    """
+    check_recording(path)
+    with Path(path).open("rb") as f:
+        try:
+            reader: Any = make_reader(f)
+            summary = reader.get_summary()
+            if summary is None:
+                raise ValueError("no summary")
+            items = reader.iter_messages(list(topics), starting_at=start_ns, log_time_order=True)
+        except Exception:
+            f.seek(0)
+            reader = NonSeekingReader(f)
+            # log_time_order=False: sorting would buffer the whole file and meet the cut tail
+            items = reader.iter_messages(list(topics), log_time_order=False)
+        try:
+            for schema, channel, message in items:
+                if start_ns is not None and message.log_time < start_ns:
+                    continue
+                yield channel.topic, schema.name if schema else "", message.log_time, message.data
+        except Exception:
+            if isinstance(reader, NonSeekingReader):
+                return  # the truncated tail of a killed recording
+            raise
+
+
+def _from_summary(path: Path) -> dict[str, Any]:
+    with path.open("rb") as f:
+        reader = make_reader(f)
+        header = reader.get_header()
+        summary = reader.get_summary()
+        if summary is None or summary.statistics is None:
+            raise ValueError("no summary")
+        stats = summary.statistics
+        channels = [
+            {
+                "topic": ch.topic,
+                "type": summary.schemas[ch.schema_id].name
+                if ch.schema_id in summary.schemas
+                else "",
+                "encoding": ch.message_encoding,
+                "count": stats.channel_message_counts.get(cid, 0),
+            }
+            for cid, ch in summary.channels.items()
+        ]
+        metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
+        attachments = [a.name for a in summary.attachment_indexes]
+    return {
+        "complete": True,
+        "profile": header.profile,
+        "start_ns": stats.message_start_time,
+        "end_ns": stats.message_end_time,
+        "message_count": stats.message_count,
+        "channels": channels,
+        "metadata": metadata,
+        "attachments": attachments,
+    }
+
+
+def _from_stream(path: Path) -> dict[str, Any]:
+    from mcap.records import Attachment, Channel, Header, Message, Metadata, Schema
+
+    profile = ""
+    schemas: dict[int, str] = {}
+    channels: dict[int, dict[str, Any]] = {}
+    metadata: dict[str, dict[str, str]] = {}
+    attachments: list[str] = []
+    start, end, total = 0, 0, 0
+    with path.open("rb") as f:
+        try:
+            for record in StreamReader(f).records:
+                if isinstance(record, Message):
+                    ch = channels.get(record.channel_id)
+                    if ch is not None:
+                        ch["count"] += 1
+                    start = record.log_time if total == 0 else min(start, record.log_time)
+                    end = max(end, record.log_time)
+                    total += 1
+                elif isinstance(record, Channel):
+                    channels[record.id] = {
+                        "topic": record.topic,
+                        "type": schemas.get(record.schema_id, ""),
+                        "encoding": record.message_encoding,
+                        "count": 0,
+                    }
+                elif isinstance(record, Schema):
+                    schemas[record.id] = record.name
+                elif isinstance(record, Metadata):
+                    metadata[record.name] = dict(record.metadata)
+                elif isinstance(record, Attachment):
+                    attachments.append(record.name)
+                elif isinstance(record, Header):
+                    profile = record.profile
+        except Exception:  # truncated in the middle of a record: keep what was read
+            pass
+    return {
+        "complete": False,
+        "profile": profile,
+        "start_ns": start,
+        "end_ns": end,
+        "message_count": total,
+        "channels": list(channels.values()),
+        "metadata": metadata,
+        "attachments": attachments,
+    }
+
+
+def format_info(info: dict[str, Any]) -> str:
+    """The text ``omnisurf recording info`` prints."""
+    lines = [
+        f"file:      {info['path']}{'' if info['complete'] else '  (no footer: recovered)'}",
+        f"profile:   {info['profile']}",
+        f"duration:  {info['duration_s']:.3f} s",
+        f"messages:  {info['message_count']}",
+        "channels:",
+    ]
+    for ch in info["channels"]:
+        lines.append(
+            f"  {ch['topic']:<42} {ch['type']:<36} {ch['count']:>8}  {ch['rate_hz']:8.1f} Hz"
+        )
+    for name, data in info["metadata"].items():
+        lines.append(f"metadata {name}:")
+        for key, value in data.items():
+            text = value if len(value) <= 80 else value[:77] + "..."
+            lines.append(f"  {key}: {text}")
+    if info["attachments"]:
+        lines.append(f"attachments: {', '.join(info['attachments'])}")
+    return "\n".join(lines)

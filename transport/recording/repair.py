@@ -1,0 +1,93 @@
+"""Repair of a recording whose writer was killed: every complete record before the cut is
+copied into a new, valid MCAP file (with its summary and footer), so seeking readers, Foxglove
+and ``ros2 bag`` open it again."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from mcap.records import Attachment, Channel, DataEnd, Footer, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader
+from mcap.writer import CompressionType, Writer
+
+from transport.recording.reader import check_recording
+
+
+def repair_recording(src: str | Path, dst: str | Path) -> dict[str, Any]:
+    """Copies the readable part of ``src`` into a valid MCAP file ``dst``.
+
+    Returns:
+        What was recovered: messages, channels, schemas, metadata, attachments, and whether the
+        source ended cleanly (``truncated`` False means it had its footer and nothing was lost).
+
+    Raises:
+        RecordingError: ``src`` is not an MCAP file (nothing is written).
+        ValueError: ``dst`` is ``src``.
+    """
+    src, dst = Path(src), Path(dst)
+    if src.resolve() == dst.resolve():
+        raise ValueError(f"repair writes a new file: output {dst} must differ from the input")
+    check_recording(src)
+    counts = {"messages": 0, "channels": 0, "schemas": 0, "metadata": 0, "attachments": 0}
+    truncated = False
+    schema_ids: dict[int, int] = {}
+    channel_ids: dict[int, int] = {}
+    profile = "ros2"
+    with src.open("rb") as f, dst.open("wb") as out:
+        writer = Writer(out, compression=CompressionType.ZSTD, chunk_size=64 * 1024)
+        started = False
+        records = StreamReader(f).records
+        while True:
+            try:
+                record = next(records)
+            except StopIteration:
+                break
+            except Exception:  # the partial record or chunk where the process was killed
+                truncated = True
+                break
+            if not started:
+                profile = getattr(record, "profile", profile)
+                writer.start(profile=profile, library="omnisurf recording repair")
+                started = True
+            if isinstance(record, DataEnd | Footer):
+                break  # the summary section repeats the schemas and channels: not data
+            if isinstance(record, Schema):
+                if record.id in schema_ids:
+                    continue  # a record repeated (as the summary section does)
+                schema_ids[record.id] = writer.register_schema(
+                    record.name, record.encoding, record.data
+                )
+                counts["schemas"] += 1
+            elif isinstance(record, Channel):
+                if record.id in channel_ids:
+                    continue
+                channel_ids[record.id] = writer.register_channel(
+                    record.topic,
+                    record.message_encoding,
+                    schema_ids.get(record.schema_id, 0),
+                    dict(record.metadata),
+                )
+                counts["channels"] += 1
+            elif isinstance(record, Message) and record.channel_id in channel_ids:
+                writer.add_message(
+                    channel_ids[record.channel_id],
+                    record.log_time,
+                    record.data,
+                    record.publish_time,
+                    record.sequence,
+                )
+                counts["messages"] += 1
+            elif isinstance(record, Metadata):
+                writer.add_metadata(record.name, dict(record.metadata))
+                counts["metadata"] += 1
+            elif isinstance(record, Attachment):
+                writer.add_attachment(
+                    record.create_time, record.log_time, record.name, record.media_type,
+                    record.data,
+                )  # fmt: skip
+                counts["attachments"] += 1
+        if not started:
+            writer.start(profile=profile, library="omnisurf recording repair")
+        writer.finish()
+    return {"source": str(src), "output": str(dst), "truncated": truncated, **counts}

@@ -1,0 +1,225 @@
+"""What the controller service does with each incoming sample and query (Zenoh callbacks).
+
+Every handler decodes with ``decode_safe`` (nothing from the network is trusted), checks the
+lease, then hands the command to the loop's thread-safe ``submit_*`` methods; none waits on the
+loop. Queries always get exactly one reply; a refusal says why. E-stop is accepted from any
+console, with or without the lease, and even while the service is shutting down.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from controller.errors import ParameterError
+from controller.loop import ControlLoop
+from controller.modes import Mode, Request
+from controller.params import ControllerParams, with_overrides
+from transport.service import operator_requests
+from transport.service.lease import Lease
+from transport.service.operator_gate import OperatorGate
+from transport.wire import codec, controller_messages, keys, operator_messages, qos
+from transport.wire import msgtypes as t
+from transport.wire.errors import CodecError
+from transport.wire.operator_messages import TARE
+from transport.wire.params_toml import params_to_toml
+
+log = logging.getLogger(__name__)
+
+Emit = Callable[[str, str | None], None]  # (event text, level or None)
+
+
+@dataclass
+class ServiceContext:
+    """What the handlers share with the service.
+
+    Attributes:
+        loop: the control loop commands go to.
+        robot: the robot name of the keys.
+        lease: who may command.
+        gate: order, clock and refusal counts of operator commands.
+        emit: publishes a ControllerEvent.
+        mode: the mode of the last tick.
+        stopping: true once the service is shutting down (only E-stop is still obeyed).
+        reset_robot_fault: a reset request arrived: forgets the robot fault kept for the status;
+            returns "" or, while the fault still holds, the reason to refuse the reset.
+        record: told of each command that decoded, (``operator``, ``mode``, ``params`` or
+            ``trajectory``, its bytes as received), or None (not recording).
+    """
+
+    loop: ControlLoop
+    robot: str
+    lease: Lease
+    gate: OperatorGate
+    emit: Emit
+    mode: Callable[[], Mode]
+    stopping: Callable[[], bool]
+    reset_robot_fault: Callable[[], str] = lambda: ""
+    record: Callable[[str, bytes], None] | None = None
+
+
+class CommandHandlers:
+    """The Zenoh callbacks of the command keys and the description queryable."""
+
+    def __init__(self, ctx: ServiceContext, mjcf: str, scenario_toml: str) -> None:
+        self.ctx = ctx
+        self.mjcf = mjcf
+        self.scenario_toml = scenario_toml
+        self._params = ctx.loop.tracker.params
+        self._params_lock = threading.Lock()
+
+    @property
+    def params(self) -> ControllerParams:
+        """The parameters in force (or taking effect at the next tick)."""
+        return self._params
+
+    # --- samples ------------------------------------------------------------------------------
+
+    def on_operator(self, sample: Any) -> None:
+        """``cmd/operator``: checked, mapped onto the controller clock, handed to the loop."""
+        ctx = self.ctx
+        now = ctx.loop.clock()
+        msg, reason = codec.decode_sample(sample, t.OPERATOR_COMMAND)
+        if msg is not None and ctx.record is not None:
+            ctx.record("operator", sample.payload.to_bytes())
+        if msg is None:
+            ctx.gate.refuse("decode", reason)
+        elif ctx.stopping():
+            ctx.gate.refuse("shutdown", "the controller is shutting down")
+        elif reason := ctx.lease.use(msg.console_id, now):
+            ctx.gate.refuse("lease", reason)
+        else:
+            op, _ = ctx.gate.admit(msg, now)
+            if op is not None:
+                ctx.loop.submit_operator(op)
+
+    def on_trajectory(self, sample: Any) -> None:
+        """``cmd/trajectory``: a put, so refusals come back as warn events."""
+        ctx = self.ctx
+        msg, reason = codec.decode_sample(sample, t.TRAJECTORY_REQUEST)
+        if msg is not None and ctx.record is not None:
+            ctx.record("trajectory", sample.payload.to_bytes())
+        if msg is None:
+            ctx.emit(f"trajectory refused: {reason}", "warn")
+            return
+        if reason := self._refusal(msg.console_id):
+            ctx.emit(f"trajectory refused: {reason}", "warn")
+            return
+        try:
+            trajectory = operator_requests.msg_to_trajectory(msg)
+        except CodecError as exc:
+            ctx.emit(f"{exc} (console {msg.console_id!r})", "warn")
+            return
+        ctx.loop.submit_trajectory(trajectory)
+        ctx.emit(f"trajectory set by console {msg.console_id!r}: {msg.kind}", "info")
+
+    # --- queries ------------------------------------------------------------------------------
+
+    def on_mode(self, query: Any) -> None:
+        """``cmd/mode``: ModeRequest -> ModeReply (accepted: queued for the next tick)."""
+        ctx = self.ctx
+        msg, reason = codec.decode_safe(query.payload, t.MODE_REQUEST, query.encoding)
+        self._record("mode", msg, query)
+        accepted = False
+        if msg is not None:
+            request = operator_requests.msg_to_request(msg)
+            if request is Request.ESTOP:
+                ctx.loop.submit_request(Request.ESTOP)
+                if ctx.lease.holder() != msg.console_id:
+                    ctx.emit(f"E-stop requested by console {msg.console_id!r}", "fault")
+                accepted = True
+            elif not (reason := self._refusal(msg.console_id)):
+                if request == TARE:
+                    ctx.loop.submit_tare()
+                    accepted = True
+                elif request is Request.RESET and (reason := ctx.reset_robot_fault()):
+                    pass  # the robot still faults: the loop stays stopped
+                else:
+                    ctx.loop.submit_request(request)
+                    accepted = True
+        seq = int(msg.seq) if msg is not None else 0
+        reply = operator_messages.mode_reply(seq, accepted, reason, str(ctx.mode()))
+        _reply(query, self._key("mode"), reply, t.MODE_REPLY, qos.MODE)
+
+    def on_params(self, query: Any) -> None:
+        """``cmd/params``: ParameterChange -> ParameterReply; all or nothing."""
+        msg, reason = codec.decode_safe(query.payload, t.PARAMETER_CHANGE, query.encoding)
+        self._record("params", msg, query)
+        if msg is not None and not (reason := self._refusal(msg.console_id)):
+            reason = self._change_params(msg)
+        reply = operator_messages.parameter_reply(not reason, reason)
+        _reply(query, self._key("params"), reply, t.PARAMETER_REPLY, qos.PARAMS)
+
+    def on_lease(self, query: Any) -> None:
+        """``cmd/lease``: LeaseRequest -> LeaseReply."""
+        ctx = self.ctx
+        msg, reason = codec.decode_safe(query.payload, t.LEASE_REQUEST, query.encoding)
+        if msg is None:
+            reply = operator_messages.lease_reply(False, reason, ctx.lease.holder())
+        else:
+            decision = ctx.lease.request(msg.action, msg.console_id)
+            if decision.accepted and msg.action == "acquire":
+                ctx.gate.forget(msg.console_id)  # a (re)started console starts its seq over
+            reply = operator_messages.lease_reply(
+                decision.accepted, decision.reason, decision.holder
+            )
+        _reply(query, self._key("lease"), reply, t.LEASE_REPLY, qos.LEASE)
+
+    def on_description(self, query: Any) -> None:
+        """``description``: the MJCF, the scenario and the parameters in force (any payload)."""
+        reply = controller_messages.description_msg(
+            stamp=self.ctx.loop.clock(),
+            robot=self.ctx.robot,
+            mjcf=self.mjcf,
+            scenario_toml=self.scenario_toml,
+            params_toml=params_to_toml(self._params),
+        )
+        _reply(query, self._key("description"), reply, t.ROBOT_DESCRIPTION, qos.DESCRIPTION)
+
+    # --- helpers ------------------------------------------------------------------------------
+
+    def _record(self, key: str, msg: Any, query: Any) -> None:
+        if msg is not None and self.ctx.record is not None:
+            self.ctx.record(key, query.payload.to_bytes())
+
+    def _refusal(self, console_id: str) -> str:
+        if self.ctx.stopping():
+            return "the controller is shutting down: only E-stop is accepted"
+        return self.ctx.lease.use(console_id)
+
+    def _change_params(self, msg: Any) -> str:
+        try:
+            overrides = operator_messages.msg_to_overrides(msg)
+        except CodecError as exc:
+            return str(exc)
+        if any(k == "dt" or k.startswith("dt.") for k in overrides):
+            return "dt cannot change while the controller runs (the robot's period is fixed)"
+        with self._params_lock:
+            try:
+                params = with_overrides(self._params, overrides)
+            except (ParameterError, ValueError, TypeError) as exc:
+                return str(exc)
+            self._params = params
+            self.ctx.loop.submit_params(params)
+        changed = ", ".join(f"{k} = {v}" for k, v in zip(msg.keys, msg.values_toml, strict=True))
+        self.ctx.emit(f"parameters changed by console {msg.console_id!r}: {changed}", "info")
+        return ""
+
+    def _key(self, name: str) -> str:
+        return str(getattr(keys, name)(self.ctx.robot))
+
+
+def _reply(query: Any, key: str, reply: Any, type_name: str, stream: qos.StreamQos) -> None:
+    """Answers on the queryable's own key (a query's key may hold wildcards)."""
+    try:
+        query.reply(
+            key,
+            codec.encode(reply),
+            encoding=codec.encoding_of(type_name),
+            **stream.reply_options(),
+        )
+    except Exception as exc:  # the querier left, the session closes: nothing to answer to
+        log.warning("controller service: reply on %s failed: %s", key, exc)
