@@ -245,8 +245,8 @@ class RunLog:
         (``raw_truth`` or its ``raw_truth_vector``; the truth is derived from it after the run
         by ``finalize``); ``tool_operator`` the operator's tool velocity (x, y) [m/s].
 
-        One row of the block at once, in ``COLUMNS`` order (a write per column costs ~10 µs a
-        tick)."""
+        One row of the block at once, in ``COLUMNS`` order (one numpy write a tick instead of one
+        per column, whose per-call overhead adds up at 500 Hz)."""
         i = self.rows
         if i >= self.n:
             return

@@ -36,7 +36,7 @@ class TickRecorder:
     those columns when the recording closes (``close``), through fixed CDR templates
     (``transport.wire.cdr_template``), all ticks of a topic at once. The loop pays nothing per tick
     for its recording, and what is written is exactly what the codec would encode from the
-    tick's objects (``tests/transport/test_tick_recorder.py``).
+    tick's objects (``tests/analysis/test_to_recording.py``).
 
     Per tick: ``/omnisurf/state`` (every ``state_every``-th tick), the operator command as
     received, ``/joint_states``, the F/T wrench, the base odometry, the base command, one

@@ -23,7 +23,8 @@ in its own process, a console-like client in this one, real Zenoh on loopback.
   temporary folder; ``--no-record`` turns it off).
 
 The service runs as ``omnisurf controller`` does by default (state at 100 Hz); ``--state-rate
-500`` publishes a state per tick, which costs the service ~50 µs of GIL per tick more.
+500`` publishes a state per tick, which adds GIL-holding work to every tick of the service
+(docs/performance.md).
 
 Prints one JSON line. Usage: ``python -m bench.transport_latency [--seconds S] [--state-rate HZ]
 [--no-record] [-- controller options]``.

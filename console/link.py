@@ -30,9 +30,6 @@ from typing import Any
 
 from transport.wire import codec, keys, operator_messages, qos
 from transport.wire import msgtypes as t
-from transport.wire.geometry import header
-from transport.wire.msgtypes import msg_class
-from transport.wire.operator_messages import TRAJECTORY_FIELDS
 from transport.wire.session import open_session
 
 log = logging.getLogger(__name__)
@@ -275,12 +272,12 @@ class ControllerLink:
         )
 
     def send_trajectory(self, kind: str, speed: float, **fields: Any) -> bool:
-        """Puts a TrajectoryRequest for automatic mode (``trajectory_request``); True when it
+        """Puts a TrajectoryRequest for automatic mode (``operator_messages.trajectory_request_msg``); True when it
         left, False when commands are off or the session is not open. The controller answers
         with an event: ``trajectory set by console ...`` or ``trajectory refused: ...``."""
         if self.commands_off or self._session is None:
             return False
-        msg = trajectory_request(
+        msg = operator_messages.trajectory_request_msg(
             kind,
             speed,
             stamp=time.monotonic(),
@@ -378,31 +375,3 @@ class ControllerLink:
         while not self._stop.wait(PING_PERIOD):
             if self.connection() == CONNECTED:
                 self.ping()
-
-
-def trajectory_request(
-    kind: str, speed: float, *, stamp: float, seq: int, console_id: str, **fields: Any
-) -> Any:
-    """A ``TrajectoryRequest``: ``kind`` raster or spiral, ``speed`` [m/s], and that kind's
-    fields (raster: ``width`` [m], ``step_over`` [m], ``passes``, ``start_direction``; spiral:
-    ``pitch`` [m], ``outer_radius`` [m], ``direction``); the others are zero or empty. The
-    controller checks the ranges.
-
-    Raises:
-        TypeError: a field the message does not have.
-    """
-    unknown = sorted(set(fields) - set(TRAJECTORY_FIELDS))
-    if unknown:
-        raise TypeError(f"trajectory fields {unknown}: allowed {sorted(TRAJECTORY_FIELDS)}")
-    values = {
-        name: type(default)(fields.get(name, default))
-        for name, default in TRAJECTORY_FIELDS.items()
-    }
-    return msg_class(t.TRAJECTORY_REQUEST)(
-        header=header(stamp),
-        seq=int(seq),
-        kind=kind,
-        speed=float(speed),
-        console_id=console_id,
-        **values,
-    )

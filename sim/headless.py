@@ -60,8 +60,8 @@ def run_scenario(
 
     Each command takes effect one control period after the reading it answers
     (``sim.world_process``). ``world``: ``process`` steps the world in a child process while
-    the law computes (about twice as fast on two cores), ``inline`` steps it in this process;
-    both give the same run, bit for bit.
+    the law computes (faster on two cores: docs/scenarios.md and docs/performance.md give the
+    factor), ``inline`` steps it in this process; both give the same run, bit for bit.
     """
     if world not in WORLD_MODES:
         raise ValueError(f"world = {world!r} is not allowed: one of {', '.join(WORLD_MODES)}")
@@ -94,7 +94,7 @@ def _run(
     submitted: list[tuple[float, TrajectorySpec]] = []  # (stamp [s], trajectory)
     report_every = max(1, ticks // 200)
     # What exists now lives through the run: keep the collector from rescanning it every few
-    # ticks (the loop allocates a few hundred objects a tick; a scan costs ~10 µs a tick).
+    # ticks (the loop allocates a few hundred objects a tick, and each scan walks them all).
     gc.freeze()
     start = time.perf_counter()
     for i in range(ticks):

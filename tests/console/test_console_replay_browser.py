@@ -21,7 +21,7 @@ import pytest
 
 from tests.console.scene_frames import SceneFrames
 from tests.console.test_console_browser import ARTIFACTS, CHROMIUM, CHROMIUM_ARGS
-from tests.transport.recorded_run import record_headless_run
+from tests.transport.recording.recorded_run import record_headless_run
 from transport.wire import codec, keys
 from transport.wire import msgtypes as t
 from transport.wire.session import free_tcp_endpoint, open_session

@@ -18,7 +18,7 @@ import viser
 from console.link import ABSENT, CONNECTED, LOST, ControllerLink
 from console.replay_panel import ENDED, PAUSED, ReplayPanel
 from console.replay_seek import JUMPED, LATE, MOVED, StatusPoint, classify
-from tests.transport.recorded_run import record_headless_run
+from tests.transport.recording.recorded_run import record_headless_run
 from transport.wire import msgtypes as t
 from transport.wire.geometry import header
 from transport.wire.msgtypes import msg_class

@@ -15,7 +15,6 @@ import pytest
 
 from console.app import ConsoleApp
 from console.demo import controller_command, stop_child
-from console.link import trajectory_request
 from console.replay_panel import COMMANDS_OFF
 from console.trajectory_panel import (
     RASTER_BOUNDS,
@@ -31,6 +30,7 @@ from transport.service import operator_requests
 from transport.wire import codec
 from transport.wire import msgtypes as t
 from transport.wire.errors import CodecError
+from transport.wire.operator_messages import trajectory_request_msg as trajectory_request
 from transport.wire.session import free_tcp_endpoint
 
 RASTER = TrajectoryChoice(

@@ -6,7 +6,7 @@ from collections.abc import Iterator
 
 import pytest
 
-from tests.transport.service_rig import Rig, running_rig
+from tests.transport.service.service_rig import Rig, running_rig
 
 
 @pytest.fixture

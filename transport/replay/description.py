@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from transport.recording.metadata import MJCF_METADATA, PARAMETERS_METADATA, SCENARIO_METADATA
-from transport.replay.player import check_not_command
+from transport.replay.routes import check_not_command
 from transport.wire import codec, controller_messages, keys, qos
 from transport.wire import msgtypes as t
 from transport.wire.params_toml import params_to_toml

@@ -25,80 +25,20 @@ import contextlib
 import threading
 import time
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from transport.recording.reader import iter_messages, recording_info
 from transport.replay.clock import ReplayClock, ReplayClockError, check_speed
-from transport.wire import codec, keys, qos, topics
-from transport.wire.errors import TransportError
+from transport.replay.routes import ReplayError, Route, routes
+from transport.replay.stats import ReplayStats
+from transport.wire import codec, keys, topics
 
 _SPIN_S = 0.0005  # the last stretch before a message's time is spun, not slept
-_READ_MARGIN_S = 0.0015  # no read-ahead this close to a message's time (a chunk takes ~1 ms)
+_READ_MARGIN_S = 0.0015  # no read-ahead this close to a message's time (a chunk read must fit)
 _READ_AHEAD = 4096  # messages held ahead at most
 _WAIT_S = 0.2  # longest wait before the loop looks at the clock and the stop flag again
-
-
-class ReplayError(TransportError):
-    """A recording cannot be replayed (unreadable, nothing to publish, a command key)."""
-
-
-@dataclass(frozen=True, slots=True)
-class Route:
-    """Where one recorded topic goes: its live key and QoS."""
-
-    key: str
-    stream: qos.StreamQos
-
-
-@dataclass
-class ReplayStats:
-    """What a replay did.
-
-    Attributes:
-        published: messages published, per recorded topic.
-        skipped: messages never published (no route: commands, other topics), per topic (whole
-            recording).
-        duration_s: wall time from the first scheduled message to the last publication [s].
-        late_s: per published message, how late it was published [s] (>= 0, schedule error).
-    """
-
-    published: dict[str, int] = field(default_factory=dict)
-    skipped: dict[str, int] = field(default_factory=dict)
-    duration_s: float = 0.0
-    late_s: list[float] = field(default_factory=list)
-
-
-def routes(robot: str, robot_feedback: bool = False) -> dict[str, Route]:
-    """Recorded topic -> live key and QoS (see the module); raises ``ReplayError`` when a key
-    would be a command key."""
-    out = {
-        topics.STATE: Route(keys.state(robot), qos.STATE),
-        topics.EVENTS: Route(keys.events(robot), qos.EVENTS),
-    }
-    if robot_feedback:
-        ros = keys.RosTopics()
-        out[topics.JOINT_STATES] = Route(ros.key("joint_states"), qos.BRIDGE["joint_states"])
-        out[topics.WRENCH] = Route(ros.key("wrench"), qos.BRIDGE["wrench"])
-    for route in out.values():
-        check_not_command(route.key, robot)
-    return out
-
-
-def command_keys(robot: str) -> list[str]:
-    """Every key expression a replay must never publish on."""
-    ros = keys.RosTopics()
-    return [keys.commands(robot), ros.key("arm_command"), ros.key("base_command")]
-
-
-def check_not_command(key: str, robot: str) -> None:
-    """Raises ``ReplayError`` when ``key`` intersects a command key of ``robot``."""
-    import zenoh
-
-    for forbidden in command_keys(robot):
-        if zenoh.KeyExpr(key).intersects(zenoh.KeyExpr(forbidden)):
-            raise ReplayError(f"replay refuses to publish on {key!r}: a command key ({forbidden})")
 
 
 @dataclass(frozen=True, slots=True)
@@ -413,8 +353,9 @@ def _wait_matching(pub: Any, timeout_s: float, stopped: Callable[[], bool]) -> b
 
 
 class _ReadAhead:
-    """Messages read ahead of their time, so that reading a chunk (decompressing, parsing ~1 ms)
-    happens in the slack before a message is due instead of delaying it."""
+    """Messages read ahead of their time, so that reading a chunk (decompressing and parsing it,
+    a sizeable fraction of the 2 ms period) happens in the slack before a message is due instead
+    of delaying it."""
 
     def __init__(self, source: Iterator[tuple[str, str, int, bytes]]) -> None:
         self.source = source
@@ -448,16 +389,3 @@ def _sleep_until(due: float) -> None:
             time.sleep(left - _SPIN_S)
         else:
             time.sleep(0)  # spin, but let Zenoh's threads take the GIL
-
-
-def format_stats(stats: ReplayStats) -> str:
-    """The summary ``omnisurf replay`` prints on stderr."""
-    late = sorted(stats.late_s)
-    p = (lambda q: late[min(len(late) - 1, int(q * len(late)))] * 1e3) if late else (lambda q: 0)
-    lines = [
-        f"replayed {sum(stats.published.values())} messages in {stats.duration_s:.3f} s "
-        f"(schedule lateness median {p(0.5):.3f} ms, p99 {p(0.99):.3f} ms)"
-    ]
-    lines += [f"  published {topic}: {n}" for topic, n in sorted(stats.published.items())]
-    lines += [f"  not replayed {topic}: {n}" for topic, n in sorted(stats.skipped.items())]
-    return "\n".join(lines)

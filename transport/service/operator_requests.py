@@ -16,11 +16,9 @@ from controller.modes import Request
 from controller.raster import Raster, RasterParams
 from controller.robot_io import OperatorInput
 from controller.spiral import Spiral, SpiralParams
-from transport.wire import msgtypes as t
 from transport.wire.errors import CodecError
-from transport.wire.geometry import header, planar_of_twist, seconds
-from transport.wire.msgtypes import msg_class
-from transport.wire.operator_messages import TARE, TRAJECTORY_FIELDS
+from transport.wire.geometry import planar_of_twist, seconds
+from transport.wire.operator_messages import TARE, trajectory_request_msg
 from transport.wire.validate import MODE_REQUESTS
 
 
@@ -63,32 +61,30 @@ def trajectory_request_to_msg(
     params: RasterParams | SpiralParams, *, stamp: float, seq: int, console_id: str = ""
 ) -> Any:
     """A ``TrajectoryRequest`` for raster or spiral parameters (unused fields zero/empty)."""
-    fields = dict(TRAJECTORY_FIELDS)
     if isinstance(params, RasterParams):
-        kind = "raster"
-        fields.update(
-            width=float(params.width),
-            step_over=float(params.step_over),
-            passes=int(params.passes),
+        return trajectory_request_msg(
+            "raster",
+            params.speed,
+            stamp=stamp,
+            seq=seq,
+            console_id=console_id,
+            width=params.width,
+            step_over=params.step_over,
+            passes=params.passes,
             start_direction=params.start_direction,
         )
-    elif isinstance(params, SpiralParams):
-        kind = "spiral"
-        fields.update(
-            pitch=float(params.pitch),
-            outer_radius=float(params.outer_radius),
+    if isinstance(params, SpiralParams):
+        return trajectory_request_msg(
+            "spiral",
+            params.speed,
+            stamp=stamp,
+            seq=seq,
+            console_id=console_id,
+            pitch=params.pitch,
+            outer_radius=params.outer_radius,
             direction=params.direction,
         )
-    else:
-        raise CodecError(f"{type(params).__name__}: allowed RasterParams or SpiralParams")
-    return msg_class(t.TRAJECTORY_REQUEST)(
-        header=header(stamp),
-        seq=int(seq),
-        kind=kind,
-        speed=float(params.speed),
-        console_id=console_id,
-        **fields,
-    )
+    raise CodecError(f"{type(params).__name__}: allowed RasterParams or SpiralParams")
 
 
 def msg_to_trajectory(msg: Any) -> Raster | Spiral:

@@ -84,6 +84,34 @@ TRAJECTORY_FIELDS: dict[str, Any] = {  # a TrajectoryRequest's kind-specific fie
 }
 
 
+def trajectory_request_msg(
+    kind: str, speed: float, *, stamp: float, seq: int, console_id: str, **fields: Any
+) -> Any:
+    """A ``TrajectoryRequest``: ``kind`` raster or spiral, ``speed`` [m/s], and that kind's
+    fields (raster: ``width`` [m], ``step_over`` [m], ``passes``, ``start_direction``; spiral:
+    ``pitch`` [m], ``outer_radius`` [m], ``direction``); the others are zero or empty. The
+    controller checks the ranges.
+
+    Raises:
+        TypeError: a field the message does not have.
+    """
+    unknown = sorted(set(fields) - set(TRAJECTORY_FIELDS))
+    if unknown:
+        raise TypeError(f"trajectory fields {unknown}: allowed {sorted(TRAJECTORY_FIELDS)}")
+    values = {
+        name: type(default)(fields.get(name, default))
+        for name, default in TRAJECTORY_FIELDS.items()
+    }
+    return msg_class(t.TRAJECTORY_REQUEST)(
+        header=header(stamp),
+        seq=int(seq),
+        kind=kind,
+        speed=float(speed),
+        console_id=console_id,
+        **values,
+    )
+
+
 def toml_value(value: Any) -> str:
     """One TOML value literal for a parameter value (bool, int, float, str or a list of them).
 

@@ -19,7 +19,7 @@ import zenoh
 
 from analysis.run_log import unpack_raw_truth
 from controller.params import ControllerParams, from_dict
-from tests.transport.service_rig import (
+from tests.transport.service.service_rig import (
     REPO,
     ROBOT,
     Rig,

@@ -17,14 +17,14 @@ mcap_ros2_decoder = pytest.importorskip("mcap_ros2.decoder")
 
 from mcap.reader import make_reader  # noqa: E402
 
-from tests.transport.recorded_run import record_headless_run  # noqa: E402
+from tests.transport.recording.recorded_run import record_headless_run  # noqa: E402
 from transport.recording.reader import recording_info  # noqa: E402
-from transport.replay.player import ReplayError, check_not_command, command_keys, routes  # noqa: E402
+from transport.replay.routes import ReplayError, check_not_command, command_keys, routes  # noqa: E402
 from transport.wire import codec, keys  # noqa: E402
 from transport.wire import msgtypes as t  # noqa: E402
 from transport.wire.session import free_tcp_endpoint, open_session  # noqa: E402
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[3]
 ROBOT = "replaybot"
 
 

@@ -23,13 +23,13 @@ from rosbags.typesys import Stores, get_typestore
 
 from controller import description
 from controller.raster import RasterParams
-from tests.transport.service_rig import wait_for
+from tests.transport.service.service_rig import wait_for
 from transport.service import operator_requests
 from transport.wire import codec, keys, operator_messages, qos
 from transport.wire import msgtypes as t
 from transport.wire.session import free_tcp_endpoint, open_session
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[3]
 ROBOT = "svcrec"
 SENT = 100  # operator commands, at 50 Hz
 

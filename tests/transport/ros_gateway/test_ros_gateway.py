@@ -28,7 +28,7 @@ from transport.wire.keys import RosTopics
 from transport.wire.ros_messages import robot_mode_msg, safety_mode_msg
 from transport.wire.session import free_tcp_endpoint, open_session
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[3]
 ROBOT = "rosgw"
 # Three Python processes on this 2-core VM, shared with other work: at a load average of 5 the
 # simulated robot's 500 Hz stream itself went silent for over 50 ms (the default rule, 50 ms and

@@ -29,7 +29,7 @@ from transport.wire import (  # noqa: E402
 )
 from transport.wire import msgtypes as t  # noqa: E402
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[3]
 JOINTS = ("a", "b", "c")
 
 

@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from tests.transport.test_roundtrip import ALL_TYPES
+from tests.transport.wire.test_roundtrip import ALL_TYPES
 from transport.service import operator_requests
 from transport.wire import codec, operator_messages, ros_messages
 from transport.wire import msgtypes as t

@@ -21,7 +21,7 @@ from mcap.records import Message  # noqa: E402
 from typer.testing import CliRunner  # noqa: E402
 
 from omnisurf_cli.main import app  # noqa: E402
-from tests.transport.test_recording import REPO, _record_then_sigkill, _records  # noqa: E402
+from tests.transport.recording.test_recording import REPO, _record_then_sigkill, _records  # noqa: E402
 from transport.recording.export import export_csv  # noqa: E402
 from transport.recording.reader import RecordingError, iter_messages  # noqa: E402
 from transport.recording.repair import repair_recording  # noqa: E402

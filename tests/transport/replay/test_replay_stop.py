@@ -13,11 +13,11 @@ import pytest
 
 pytest.importorskip("mcap")
 
-from tests.transport.recorded_run import record_headless_run
+from tests.transport.recording.recorded_run import record_headless_run
 from transport.wire import keys  # noqa: E402
 from transport.wire.session import free_tcp_endpoint, open_session  # noqa: E402
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[3]
 ROBOT = "stopbot"
 
 

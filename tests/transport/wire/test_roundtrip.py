@@ -6,7 +6,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from tests.transport.strategies import message, same
+from tests.transport.wire.strategies import message, same
 from transport.wire import msgtypes as t
 from transport.wire.codec import CDR_LE_HEADER, decode, encode, encoding_of, type_of_encoding
 

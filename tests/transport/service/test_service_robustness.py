@@ -14,7 +14,7 @@ import pytest
 import zenoh
 
 from controller.raster import RasterParams
-from tests.transport.service_rig import (
+from tests.transport.service.service_rig import (
     ROBOT,
     Rig,
     assert_alive,

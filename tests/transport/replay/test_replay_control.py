@@ -15,7 +15,7 @@ import pytest
 
 pytest.importorskip("mcap")
 
-from tests.transport.recorded_run import record_headless_run
+from tests.transport.recording.recorded_run import record_headless_run
 from transport.recording.reader import recording_info  # noqa: E402
 from transport.replay.client import ReplayControlClient  # noqa: E402
 from transport.replay.clock import ReplayClock, ReplayClockError  # noqa: E402
@@ -25,7 +25,7 @@ from transport.wire import codec, keys  # noqa: E402
 from transport.wire import msgtypes as t  # noqa: E402
 from transport.wire.session import free_tcp_endpoint, open_session  # noqa: E402
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[3]
 ROBOT = "replayctl"
 
 

@@ -20,7 +20,7 @@ from omnisurf_cli.main import app  # noqa: E402
 from transport.recording.reader import has_footer  # noqa: E402
 from transport.wire.session import free_tcp_endpoint  # noqa: E402
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[3]
 
 
 @pytest.fixture

@@ -17,7 +17,7 @@ import zenoh
 
 from transport.wire.session import free_tcp_endpoint
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 DEPLOY = ROOT / "deploy"
 TEMPLATE_DIR = "/etc/omnisurf/zenoh"
 TEMPLATE_HUB = "robot-hub.lan:7447"

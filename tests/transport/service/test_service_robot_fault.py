@@ -24,7 +24,7 @@ from controller.tracker import SurfaceTracker
 from sim.gateway import SimGateway
 from sim.scenario import load_scenario
 from sim.service_target import DEFAULT_SCENARIO
-from tests.transport.service_rig import ROBOT, Console, wait_for
+from tests.transport.service.service_rig import ROBOT, Console, wait_for
 from transport.ros_gateway.loop import RosControlLoop
 from transport.ros_gateway.robot import RosRobot, RosRobotConfig
 from transport.service.controller_service import ControllerService

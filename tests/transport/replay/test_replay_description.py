@@ -21,7 +21,7 @@ from console import mjcf, surfaces  # noqa: E402
 from console.link import ControllerLink  # noqa: E402
 from controller.description import MJCF_PATH  # noqa: E402
 from controller.params import ControllerParams, from_dict  # noqa: E402
-from tests.transport.recorded_run import record_headless_run
+from tests.transport.recording.recorded_run import record_headless_run
 from transport.recording.metadata import parameters_metadata  # noqa: E402
 from transport.recording.reader import iter_messages, recording_info  # noqa: E402
 from transport.recording.writer import SessionRecorder  # noqa: E402
@@ -35,7 +35,7 @@ from transport.service.recording import ServiceRecording  # noqa: E402
 from transport.wire import topics
 from transport.wire.session import free_tcp_endpoint, open_session  # noqa: E402
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[3]
 ROBOT = "replaydesc"
 
 

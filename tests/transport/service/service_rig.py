@@ -23,7 +23,7 @@ from transport.wire import msgtypes as t
 from transport.wire.session import free_tcp_endpoint, open_session
 
 ROBOT = "svc"
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[3]
 
 
 def wait_for(predicate: Callable[[], bool], timeout: float) -> bool:

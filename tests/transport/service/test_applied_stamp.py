@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import time
 
-from tests.transport.service_rig import Rig, wait_for
+from tests.transport.service.service_rig import Rig, wait_for
 
 
 def test_applied_stamp_follows_the_streamed_commands(rig: Rig) -> None:

@@ -15,7 +15,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tests.transport.service_rig import REPO, ROBOT, Rig, assert_alive, base_command_of, wait_for
+from tests.transport.service.service_rig import (
+    REPO,
+    ROBOT,
+    Rig,
+    assert_alive,
+    base_command_of,
+    wait_for,
+)
 
 CONSOLE_SCRIPT = textwrap.dedent(
     """
