@@ -84,7 +84,7 @@ class SessionRecorder:
         self.last_failure: str | None = None
         self.written = 0
         # A deque, not a queue.Queue: append is atomic and wakes nobody (a Queue's notify per
-        # message tripled the cost per tick); the writer polls every ``poll_s``.
+        # message multiplied the cost per tick); the writer polls every ``poll_s``.
         self._queue: collections.deque[Any] = collections.deque()
         self._queue_size = int(queue_size)
         self._poll_s = 0.01

@@ -36,7 +36,7 @@ from transport.replay.stats import ReplayStats
 from transport.wire import codec, keys, topics
 
 _SPIN_S = 0.0005  # the last stretch before a message's time is spun, not slept
-_READ_MARGIN_S = 0.0015  # no read-ahead this close to a message's time (a chunk read must fit)
+_READ_MARGIN_S = 0.0015  # no read-ahead this close to a message's time (more than a chunk's read)
 _READ_AHEAD = 4096  # messages held ahead at most
 _WAIT_S = 0.2  # longest wait before the loop looks at the clock and the stop flag again
 
@@ -353,9 +353,9 @@ def _wait_matching(pub: Any, timeout_s: float, stopped: Callable[[], bool]) -> b
 
 
 class _ReadAhead:
-    """Messages read ahead of their time, so that reading a chunk (decompressing and parsing it,
-    a sizeable fraction of the 2 ms period) happens in the slack before a message is due instead
-    of delaying it."""
+    """Messages read ahead of their time, so that reading a chunk (decompressing and parsing it
+    costs far more than publishing one message) happens in the slack before a message is due
+    instead of delaying it."""
 
     def __init__(self, source: Iterator[tuple[str, str, int, bytes]]) -> None:
         self.source = source

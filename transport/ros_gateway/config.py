@@ -25,11 +25,11 @@ class RosRobotConfig:
         base_decimation: put the base command every this many writes (5: 100 Hz at 500 Hz).
         stale_after: joint states or wrench older than this (receive time) are stale [s]...
         stale_ticks: ...once also this many reads in a row saw no new sample of them
-            (``transport.ros_gateway.staleness``). Defaults 50 ms and 10 ticks: on this project's loaded
-            2-core machines a healthy 500 Hz stream from ``omnisurf sim-gateway`` went silent
-            for up to 27 ms at a load average of 3, so 10 ms / 5 ticks tripped about 3 times a
-            minute and 20 ms / 5 ticks once (``python -m bench.feedback_staleness``); 50 ms of
-            motion on stale feedback is 2.5 mm at the 0.05 m/s tool speed, less at the force
+            (``transport.ros_gateway.staleness``). Defaults 50 ms and 10 ticks: on a loaded
+            2-core machine a healthy 500 Hz stream from ``omnisurf sim-gateway`` goes silent for
+            long enough that tighter thresholds trip on it (``python -m bench.feedback_staleness``
+            counts the false trips per threshold; docs/performance.md gives the figures); 50 ms
+            of motion on stale feedback is 2.5 mm at the 0.05 m/s tool speed, less at the force
             loop's normal speeds. A stream that really stops trips within about 50 ms.
         odom_stale_after: odometry older than this is a fault [s] (odom comes at ~100 Hz).
         require_safety_mode: no safety mode received yet counts as not NORMAL.

@@ -12,12 +12,13 @@ Threads:
 - with a recording, its converter and writer threads (``transport.service.recording``): the
   loop thread only queues a reference per tick.
 
-Where the time went (``omnisurf bench transport`` configuration: state at 500 Hz, recording on;
-per-thread CPU on the 2-core development VM): loop 29-31 % of a core, state publisher 11 %,
-recording 14 % before ``transport.wire.cdr_template`` and 9 % after, Zenoh and callbacks 5 %. A tick
-in wall-clock mode takes 2-2.5x its lockstep time even with no other thread in the process
-(sleeping between ticks leaves it cold: 455-515 µs sleeping, 200-226 µs busy-waiting, 164 µs
-lockstep), and a 12 µs operator command callback takes 100-190 µs waiting for the GIL.
+Where the time goes: all these threads share one interpreter, so the loop thread is the largest
+consumer and everything else is kept short and off it (the recording encodes through
+``transport.wire.cdr_template`` for that reason). A tick in wall-clock mode costs more than the
+same tick in lockstep even with no other thread in the process, because sleeping between ticks
+leaves the caches and the core cold; and an operator command callback spends most of its time
+waiting for the GIL, not running. docs/performance.md gives the measured per-thread shares and
+tick times.
 
 The liveliness token on ``alive`` is declared last in ``start`` (everything answers once it is
 seen) and undeclared first in ``stop`` after the loop has ended.

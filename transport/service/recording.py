@@ -17,9 +17,10 @@ clock [ns], its offset to Unix time in the ``session`` metadata):
   attachment ``robot.xml``) and the scenario TOML (attachment and metadata ``scenario_toml``).
 
 The loop thread only appends a reference to the tick's feedback and command to a bounded deque
-(about 1 µs; a full deque drops and counts, it never waits). A converter thread encodes the
-messages every 10 ms (``transport.wire.cdr_template``: new numbers written into fixed CDR bytes,
-~15 µs per tick instead of ~55 µs through message objects) and hands the bytes to
+(no encoding and no lock on the loop thread; a full deque drops and counts, it never waits). A
+converter thread encodes the messages every 10 ms (``transport.wire.cdr_template``: new numbers
+written into fixed CDR bytes, a fraction of the cost of building message objects;
+docs/performance.md gives the figures) and hands the bytes to
 ``SessionRecorder``, whose own thread writes them (and drops and counts when its queue is full).
 ``dropped`` is both counts; ``failed`` counts the ticks and messages that could not be encoded
 (each skipped, the rest recorded on).

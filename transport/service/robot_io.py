@@ -3,11 +3,13 @@ builds, encodes and publishes it.
 
 The 2 ms loop never waits on Zenoh. Every ``decimation``-th tick it takes a ``StateSnapshot``
 (references to the tick's immutable feedback and result, plus the contact pose, which needs the
-loop thread's kinematics: ~10 µs) and drops it into a size-1 slot; events go into a bounded
-FIFO. The publisher thread builds the ``ControllerState`` (~100 µs of Python), encodes it
-(~35 µs) and puts it. A slow publish (Zenoh puts have multi-ms tails) only means the slot's
-snapshot is replaced by a newer one: state is keep-newest end to end, and the replacement is
-counted. Events are never replaced; they are published before the state of the same wake-up.
+loop thread's kinematics and is cheap) and drops it into a size-1 slot; events go into a bounded
+FIFO. The publisher thread builds the ``ControllerState``, encodes it and puts it: building and
+encoding are many times the snapshot's cost, which is why they stay off the loop thread
+(docs/performance.md gives the figures). A slow publish (Zenoh puts have multi-ms tails) only
+means the slot's snapshot is replaced by a newer one: state is keep-newest end to end, and the
+replacement is counted. Events are never replaced; they are published before the state of the
+same wake-up.
 """
 
 from __future__ import annotations

@@ -2,13 +2,14 @@
 numbers without building a message: the per-tick topics of the service recording.
 
 A controller service recording writes five messages per control tick (joint states, wrench,
-odometry, both commands). Built and encoded through ``transport.wire.codec`` they cost ~55 µs per
-tick of Python holding the GIL, measured ~10 % of a core at 500 Hz, which the loop thread and
-the command callbacks then wait for. Their layout is fixed for a session (the joint names and
-frame ids do not change), so ``CdrTemplate`` encodes one probe message through ``codec`` once,
-finds where its stamp and numbers landed, and afterwards only writes new values into a copy of
-those bytes. The bytes are exactly ``codec.encode``'s (tests/transport/test_cdr_template.py
-checks it); ``codec`` stays the one place that defines every encoding.
+odometry, both commands). Built and encoded through ``transport.wire.codec`` they cost a
+sizeable fraction of the loop's own tick time in Python holding the GIL, which the loop thread
+and the command callbacks then wait for (docs/performance.md gives the figures). Their layout is
+fixed for a session (the joint names and frame ids do not change), so ``CdrTemplate`` encodes one
+probe message through ``codec`` once, finds where its stamp and numbers landed, and afterwards
+only writes new values into a copy of those bytes. The bytes are exactly ``codec.encode``'s
+(tests/transport/wire/test_cdr_template.py checks it); ``codec`` stays the one place that defines
+every encoding.
 """
 
 from __future__ import annotations

@@ -107,7 +107,8 @@ def own_type_names() -> tuple[str, ...]:
 
 @functools.cache
 def typestore() -> Typestore:
-    """The shared type store (built once, ~0.2 s): Jazzy + omnisurf_msgs + driver types.
+    """The shared type store (built once: parsing every definition is slow): Jazzy +
+    omnisurf_msgs + driver types.
 
     Raises:
         CodecError: a ``.msg`` file does not parse (the message names the file).
