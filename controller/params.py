@@ -1,12 +1,15 @@
-"""All controller parameters in one typed, validated tree, and dotted-key overrides of it."""
+"""All controller parameters in one typed, validated tree, dotted-key overrides of it, and
+parameter files."""
 
 from __future__ import annotations
 
 import dataclasses
 import math
+import tomllib
 import types
 import typing
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 from controller.admittance import AdmittanceParams
@@ -191,14 +194,39 @@ def _coerce(key: str, value: Any, hint: Any) -> Any:
 
 def from_dict(table: dict[str, Any]) -> ControllerParams:
     """ControllerParams from a nested table (a scenario's [controller] section)."""
+    return with_overrides(ControllerParams(), _flatten(table))
+
+
+def load_params_file(path: str | Path, base: ControllerParams) -> ControllerParams:
+    """``base`` with the parameters of a TOML file applied.
+
+    The file holds parameter keys at its top level (``force_setpoint = 20.0``, an
+    ``[admittance]`` table ...) or under a ``[controller]`` table, as a scenario does.
+
+    Raises:
+        ParameterError: unreadable file, invalid TOML, unknown key or value out of range (the
+            message names it).
+    """
+    path = Path(path)
+    try:
+        table = tomllib.loads(path.read_text())
+    except OSError as exc:
+        raise ParameterError(f"cannot read parameters {path}: {exc.strerror}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ParameterError(f"{path}: not valid TOML: {exc}") from None
+    if set(table) == {"controller"} and isinstance(table["controller"], dict):
+        table = table["controller"]
+    try:
+        return with_overrides(base, _flatten(table))
+    except ParameterError as exc:
+        raise ParameterError(f"{path}: {exc}") from None
+
+
+def _flatten(table: dict[str, Any], prefix: str = "") -> dict[str, Any]:
     flat: dict[str, Any] = {}
-
-    def walk(prefix: str, t: dict[str, Any]) -> None:
-        for k, v in t.items():
-            if isinstance(v, dict):
-                walk(f"{prefix}{k}.", v)
-            else:
-                flat[f"{prefix}{k}"] = v
-
-    walk("", table)
-    return with_overrides(ControllerParams(), flat)
+    for key, value in table.items():
+        if isinstance(value, dict):
+            flat.update(_flatten(value, f"{prefix}{key}."))
+        else:
+            flat[f"{prefix}{key}"] = value
+    return flat

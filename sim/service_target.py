@@ -20,17 +20,14 @@ from __future__ import annotations
 
 import dataclasses
 import time
-import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 from controller import description
 from controller.configuration import RobotModel
-from controller.errors import ParameterError
 from controller.loop import ControlLoop
-from controller.params import ControllerParams, with_overrides
+from controller.params import load_params_file
 from controller.robot_io import Command, Feedback, Robot
 from controller.tracker import SurfaceTracker
 from sim.scenario import Scenario, load_scenario
@@ -84,31 +81,6 @@ class SimTarget:
         self.sim.close()
 
 
-def load_params_file(path: str | Path, base: ControllerParams) -> ControllerParams:
-    """``base`` with the parameters of a TOML file applied.
-
-    The file holds parameter keys at its top level (``force_setpoint = 20.0``, an
-    ``[admittance]`` table ...) or under a ``[controller]`` table, as a scenario does.
-
-    Raises:
-        ParameterError: unreadable file, invalid TOML, unknown key or value out of range (the
-            message names it).
-    """
-    path = Path(path)
-    try:
-        table = tomllib.loads(path.read_text())
-    except OSError as exc:
-        raise ParameterError(f"cannot read parameters {path}: {exc.strerror}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ParameterError(f"{path}: not valid TOML: {exc}") from None
-    if set(table) == {"controller"} and isinstance(table["controller"], dict):
-        table = table["controller"]
-    try:
-        return with_overrides(base, _flatten(table))
-    except ParameterError as exc:
-        raise ParameterError(f"{path}: {exc}") from None
-
-
 def build_sim_target(
     scenario_path: str | Path = DEFAULT_SCENARIO,
     params_path: str | Path | None = None,
@@ -139,13 +111,3 @@ def build_sim_target(
         mjcf=Path(model.path or description.MJCF_PATH).read_text(),
         scenario_toml=scenario.source,
     )
-
-
-def _flatten(table: dict[str, Any], prefix: str = "") -> dict[str, Any]:
-    flat: dict[str, Any] = {}
-    for key, value in table.items():
-        if isinstance(value, dict):
-            flat.update(_flatten(value, f"{prefix}{key}."))
-        else:
-            flat[f"{prefix}{key}"] = value
-    return flat
