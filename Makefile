@@ -19,12 +19,14 @@ headless: $(STAMP)
 	$(BIN)/omnisurf run scenarios/pipe_brushing.toml --out out/pipe_brushing
 
 test: $(STAMP)
+	$(BIN)/lint-imports --no-cache
 	$(BIN)/python -m pytest -q
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 	$(BIN)/mypy
+	$(BIN)/lint-imports --no-cache
 
 bench: $(STAMP)
 	$(BIN)/omnisurf bench controller

@@ -104,7 +104,8 @@ COLUMNS: dict[str, tuple[int, ...]] = {
     "tangential_speed_true": (),
     "tangential_velocity_true": (2,),
 }
-# The simulator's raw truth of one tick (``sim.robot.raw_truth_into``): what a recording carries as SimTruth.
+# The simulator's raw truth of one tick (``sim.robot.raw_truth_into``): what a recording
+# carries as SimTruth.
 RAW_TRUTH = (
     "contact_point",
     "R_tool",

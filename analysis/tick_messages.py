@@ -1,6 +1,7 @@
 """A headless run's per-tick messages, built from its run log's columns: every tick of a topic at
-once through fixed CDR templates (``transport.wire.cdr_template``), whose bytes equal ``codec.encode``
-of the messages built from the tick's objects (``tests/analysis/test_to_recording.py``).
+once through fixed CDR templates (``transport.wire.cdr_template``), whose bytes equal
+``codec.encode`` of the messages built from the tick's objects
+(``tests/analysis/test_to_recording.py``).
 
 The ControllerState's strings (mode, fault, flags) fix its layout: one template per combination.
 """

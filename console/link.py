@@ -272,8 +272,9 @@ class ControllerLink:
         )
 
     def send_trajectory(self, kind: str, speed: float, **fields: Any) -> bool:
-        """Puts a TrajectoryRequest for automatic mode (``operator_messages.trajectory_request_msg``); True when it
-        left, False when commands are off or the session is not open. The controller answers
+        """Puts a TrajectoryRequest for automatic mode
+        (``operator_messages.trajectory_request_msg``); True when it left, False when commands are
+        off or the session is not open. The controller answers
         with an event: ``trajectory set by console ...`` or ``trajectory refused: ...``."""
         if self.commands_off or self._session is None:
             return False

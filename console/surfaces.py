@@ -1,19 +1,9 @@
 """The scenario's surfaces as drawable meshes, parsed from the description's scenario TOML.
 
-The console never imports ``sim``: this module reads ``[[world.surfaces]]`` with ``tomllib`` and
-follows docs/scenarios.md for the defaults and local frames:
-
-- ``pipe``: along local x, origin at the centre of the axis (radius 0.25, length 3.0 by default);
-- ``plane``: working face normal = local +z, origin at the centre of the face, the thickness
-  behind it along local -z (size [1, 1], thickness 0.02);
-- ``sphere``: origin at the centre, no orientation;
-- ``cylinder``: along local z, origin at the centre (radius, length required);
-- ``wavy_panel``: ``h = amplitude * sin(2 pi x / wavelength) * cos(2 pi y / wavelength)`` along
-  local +z over the mean plane (size [1, 1], amplitude 0.02, wavelength 0.3);
-- ``mesh``: not drawn (the file lives with the controller), a note says so.
-
-``rpy`` is roll, pitch, yaw about the fixed world axes: ``R = Rz(yaw) Ry(pitch) Rx(roll)`` maps
-local to world. Each shape keeps its mesh in local coordinates plus that pose.
+The console never imports ``sim``: this module reads ``[[world.surfaces]]`` with ``tomllib``,
+with the keys, defaults, local frames and pose convention of ``transport.wire.surface_schema``
+(the simulator's own). Each shape keeps its mesh in local coordinates plus its pose; a ``mesh``
+is not drawn (the file lives with the controller), a note says so.
 """
 
 from __future__ import annotations
@@ -24,6 +14,8 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+
+from transport.wire.surface_schema import DEFAULTS, ZERO_RPY, rpy_matrix
 
 SEGMENTS = 48  # around a pipe or cylinder
 SPHERE_RINGS = 24
@@ -61,18 +53,6 @@ class Shape:
     def world_vertices(self) -> np.ndarray:
         """The mesh vertices in the world [m], (N, 3)."""
         return self.vertices.astype(float) @ self.rotation.T + self.position
-
-
-def rpy_matrix(rpy: Any) -> np.ndarray:
-    """``Rz(yaw) Ry(pitch) Rx(roll)``: fixed-axis X, Y, Z rotations, local to world."""
-    r, p, y = (float(a) for a in rpy)
-    cr, sr, cp, sp, cy, sy = (
-        math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
-    )  # fmt: skip
-    Rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
-    Ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
-    Rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
-    return Rz @ Ry @ Rx
 
 
 def matrix_wxyz(R: np.ndarray) -> np.ndarray:
@@ -206,10 +186,14 @@ def surface_shape(index: int, table: dict[str, Any]) -> Shape | None:
     """
     kind = table.get("kind")
     pos = _vec(table, "pos", 3)
-    R = rpy_matrix(_vec(table, "rpy", 3, [0.0, 0.0, 0.0]))
+    defaults = DEFAULTS.get(str(kind), {})
+    R = rpy_matrix(_vec(table, "rpy", 3, defaults.get("rpy", ZERO_RPY)))
     params: dict[str, Any]
     if kind == "pipe":
-        params = {"radius": _length(table, "radius", 0.25), "length": _length(table, "length", 3.0)}
+        params = {
+            "radius": _length(table, "radius", defaults["radius"]),
+            "length": _length(table, "length", defaults["length"]),
+        }
         verts, faces = tube_mesh(params["radius"], params["length"], axis=0)
     elif kind == "cylinder":
         params = {"radius": _length(table, "radius"), "length": _length(table, "length")}
@@ -219,16 +203,19 @@ def surface_shape(index: int, table: dict[str, Any]) -> Shape | None:
         params = {"radius": _length(table, "radius")}
         verts, faces = sphere_mesh(params["radius"])
     elif kind == "plane":
-        size = _vec(table, "size", 2, [1.0, 1.0])
-        params = {"size": size.tolist(), "thickness": _length(table, "thickness", 0.02)}
+        size = _vec(table, "size", 2, defaults["size"])
+        params = {
+            "size": size.tolist(),
+            "thickness": _length(table, "thickness", defaults["thickness"]),
+        }
         half = size / 2
         verts, faces = box_mesh((-half[0], -half[1], -params["thickness"]), (half[0], half[1], 0))
     elif kind == "wavy_panel":
-        size = _vec(table, "size", 2, [1.0, 1.0])
+        size = _vec(table, "size", 2, defaults["size"])
         params = {
             "size": size.tolist(),
-            "amplitude": _length(table, "amplitude", 0.02),
-            "wavelength": _length(table, "wavelength", 0.3),
+            "amplitude": _length(table, "amplitude", defaults["amplitude"]),
+            "wavelength": _length(table, "wavelength", defaults["wavelength"]),
         }
         verts, faces = wavy_mesh(size, params["amplitude"], params["wavelength"])
     elif kind == "mesh":

@@ -6,8 +6,8 @@ Zenoh encoding, as the bridge does):
 
 - ``joint_states`` (JointState, the UR joint names with ``joint_prefix``) at 500 Hz;
 - ``force_torque_sensor_broadcaster/wrench`` (WrenchStamped, frame ``tool0_controller``) at
-  500 Hz, with the sign ``transport.ros_gateway.robot`` assumes of the UR driver (the wrench the outside
-  applies to the tool) minus the offset captured by the last ``zero_ftsensor`` call;
+  500 Hz, with the sign ``transport.ros_gateway.robot`` assumes of the UR driver (the wrench the
+  outside applies to the tool) minus the offset captured by the last ``zero_ftsensor`` call;
 - ``robot/robotnik_base_control/odom`` (Odometry) at 100 Hz;
 - ``io_and_status_controller/safety_mode`` NORMAL and ``robot_mode`` RUNNING (latched: put
   once at start, then answered to queries as the bridge's publication cache does);

@@ -56,7 +56,7 @@ def run_scenario(
     world: str = "process",
 ) -> RunResult:
     """Runs a scenario to its end in lockstep and returns the log; ``recorder`` (e.g.
-    ``transport.recording.writer.headless_recorder``) records every tick, closed by ``write_outputs``.
+    ``analysis.to_recording.headless_recorder``) records every tick, closed by ``write_outputs``.
 
     Each command takes effect one control period after the reading it answers
     (``sim.world_process``). ``world``: ``process`` steps the world in a child process while

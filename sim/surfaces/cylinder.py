@@ -9,6 +9,7 @@ import numpy as np
 
 from sim.surfaces.geoms import _SURFACE_RGBA, SurfaceGeoms, _add_geom
 from sim.surfaces.pose import _normal_query, _pose, _positive, _unit
+from transport.wire.surface_schema import DEFAULTS
 
 
 def _cylinder_closest(
@@ -49,7 +50,7 @@ class Cylinder:
     pos: tuple[float, float, float]
     radius: float
     length: float
-    rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    rpy: tuple[float, float, float] = DEFAULTS["cylinder"]["rpy"]
     _origin: np.ndarray = field(init=False, repr=False, compare=False)
     _rot: np.ndarray = field(init=False, repr=False, compare=False)
 

@@ -25,6 +25,7 @@ from sim.surfaces.height_field import (
 )
 from sim.surfaces.mesh_io import _read_obj, _read_stl, _weld
 from sim.surfaces.pose import _EPS, _fail, _normal_query, _pose, _positive
+from transport.wire.surface_schema import DEFAULTS
 
 
 def _closest_on_triangles(
@@ -84,10 +85,10 @@ class MeshSurface:
 
     path: Path
     pos: tuple[float, float, float]
-    scale: float = 1.0
-    rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    concave: Literal["refuse", "heightfield"] = "refuse"
-    resolution: float = 0.005
+    scale: float = DEFAULTS["mesh"]["scale"]
+    rpy: tuple[float, float, float] = DEFAULTS["mesh"]["rpy"]
+    concave: Literal["refuse", "heightfield"] = DEFAULTS["mesh"]["concave"]
+    resolution: float = DEFAULTS["mesh"]["resolution"]
     _origin: np.ndarray = field(init=False, repr=False, compare=False)
     _rot: np.ndarray = field(init=False, repr=False, compare=False)
     _vertices: np.ndarray = field(init=False, repr=False, compare=False)

@@ -10,7 +10,8 @@ import numpy as np
 
 from sim.surfaces.cylinder import _cylinder_closest
 from sim.surfaces.geoms import _FIXTURE_RGBA, _SURFACE_RGBA, SurfaceGeoms, _add_geom
-from sim.surfaces.pose import _fail, _normal_query, _pose, _positive, _rotation
+from sim.surfaces.pose import _fail, _normal_query, _pose, _positive
+from transport.wire.surface_schema import DEFAULTS, rpy_matrix
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -28,10 +29,10 @@ class Pipe:
     """
 
     pos: tuple[float, float, float]
-    radius: float = 0.25
-    length: float = 3.0
-    rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    supports: bool = True
+    radius: float = DEFAULTS["pipe"]["radius"]
+    length: float = DEFAULTS["pipe"]["length"]
+    rpy: tuple[float, float, float] = DEFAULTS["pipe"]["rpy"]
+    supports: bool = DEFAULTS["pipe"]["supports"]
     _origin: np.ndarray = field(init=False, repr=False, compare=False)
     _rot: np.ndarray = field(init=False, repr=False, compare=False)
 
@@ -104,7 +105,7 @@ class Pipe:
         if self.supports:
             axis = self._rot[:, 0]
             yaw = math.atan2(axis[1], axis[0])
-            block = _rotation((0.0, 0.0, yaw))
+            block = rpy_matrix((0.0, 0.0, yaw))
             for k, station in enumerate(self._support_stations()):
                 top = self._underside(station)
                 centre = self._origin + station * axis

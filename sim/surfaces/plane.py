@@ -9,6 +9,7 @@ import numpy as np
 
 from sim.surfaces.geoms import _SURFACE_RGBA, SurfaceGeoms, _add_geom
 from sim.surfaces.pose import _fail, _normal_query, _pose, _positive, _vector
+from transport.wire.surface_schema import DEFAULTS
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -23,9 +24,9 @@ class Plane:
     """
 
     pos: tuple[float, float, float]
-    size: tuple[float, float] = (1.0, 1.0)
-    rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    thickness: float = 0.02
+    size: tuple[float, float] = DEFAULTS["plane"]["size"]
+    rpy: tuple[float, float, float] = DEFAULTS["plane"]["rpy"]
+    thickness: float = DEFAULTS["plane"]["thickness"]
     _origin: np.ndarray = field(init=False, repr=False, compare=False)
     _rot: np.ndarray = field(init=False, repr=False, compare=False)
 

@@ -13,6 +13,7 @@ import mujoco
 import numpy as np
 
 from sim.errors import SurfaceError
+from transport.wire.surface_schema import rpy_matrix
 
 _EPS = 1e-12
 
@@ -42,19 +43,6 @@ def _vector(owner: str, name: str, value: object, n: int, unit: str) -> tuple[fl
     return tuple(float(v) for v in arr)
 
 
-def _rotation(rpy: tuple[float, ...]) -> np.ndarray:
-    """Rotation matrix (3, 3) of fixed-axis roll-pitch-yaw: Rz(yaw) @ Ry(pitch) @ Rx(roll)."""
-    r, p, y = rpy
-    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
-    return np.array(
-        [
-            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-            [-sp, cp * sr, cp * cr],
-        ]
-    )
-
-
 def _quat(rot: np.ndarray) -> np.ndarray:
     """MuJoCo quaternion (w, x, y, z) of a rotation matrix."""
     q = np.zeros(4)
@@ -70,7 +58,7 @@ def _pose(obj: object, owner: str, pos: object, rpy: object) -> None:
     if hasattr(type(obj), "rpy"):
         object.__setattr__(obj, "rpy", a)
     object.__setattr__(obj, "_origin", np.array(p))
-    object.__setattr__(obj, "_rot", _rotation(a))
+    object.__setattr__(obj, "_rot", rpy_matrix(a))
 
 
 def _to_local(points: np.ndarray, origin: np.ndarray, rot: np.ndarray) -> np.ndarray:

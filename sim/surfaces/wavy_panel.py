@@ -11,6 +11,7 @@ import numpy as np
 from sim.surfaces.geoms import SurfaceGeoms
 from sim.surfaces.height_field import _add_hfield, _box_clamp, _height_closest
 from sim.surfaces.pose import _fail, _normal_query, _pose, _positive, _vector
+from transport.wire.surface_schema import DEFAULTS
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -30,11 +31,11 @@ class WavyPanel:
     """
 
     pos: tuple[float, float, float]
-    size: tuple[float, float] = (1.0, 1.0)
-    amplitude: float = 0.02
-    wavelength: float = 0.3
-    rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    resolution: float = 0.01
+    size: tuple[float, float] = DEFAULTS["wavy_panel"]["size"]
+    amplitude: float = DEFAULTS["wavy_panel"]["amplitude"]
+    wavelength: float = DEFAULTS["wavy_panel"]["wavelength"]
+    rpy: tuple[float, float, float] = DEFAULTS["wavy_panel"]["rpy"]
+    resolution: float = DEFAULTS["wavy_panel"]["resolution"]
     _origin: np.ndarray = field(init=False, repr=False, compare=False)
     _rot: np.ndarray = field(init=False, repr=False, compare=False)
 

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from console import surfaces
-from console.surfaces import parse_scenario, rpy_matrix
+from console.surfaces import parse_scenario
+from transport.wire.surface_schema import rpy_matrix
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIOS = sorted((ROOT / "scenarios").glob("*.toml"))

@@ -1,4 +1,5 @@
-"""Exporting a session recording (MCAP, see ``transport.recording.writer``) to CSV: one file per channel.
+"""Exporting a session recording (MCAP, see ``transport.recording.writer``) to CSV: one file per
+channel.
 
 Messages are read with the ``mcap`` reader and decoded with ``mcap_ros2``'s decoder (the
 schemas embedded in the file), so the export needs none of the project's own types. Each CSV has

@@ -1,4 +1,5 @@
-"""Reading session recordings (MCAP, see ``transport.recording.writer``) with the ``mcap`` package."""
+"""Reading session recordings (MCAP, see ``transport.recording.writer``) with the ``mcap``
+package."""
 
 from __future__ import annotations
 

@@ -1,8 +1,8 @@
 """Session recording: every message of a run into one MCAP file (profile ``ros2``).
 
-Channels carry ``ros2msg`` schemas (``transport.wire.msgtypes.schema_text``, the project's own ``.msg``
-types embedded) and ``cdr`` payloads (``transport.wire.codec.encode``), so Foxglove, ``ros2 bag`` (MCAP
-storage) and ``mcap`` read the file as any ROS 2 recording.
+Channels carry ``ros2msg`` schemas (``transport.wire.msgtypes.schema_text``, the project's own
+``.msg`` types embedded) and ``cdr`` payloads (``transport.wire.codec.encode``), so Foxglove,
+``ros2 bag`` (MCAP storage) and ``mcap`` read the file as any ROS 2 recording.
 
 ``SessionRecorder.record`` never blocks the control loop: it puts the message on a bounded queue
 and a background thread encodes and writes it; when the queue is full the message is dropped and

@@ -1,4 +1,5 @@
-"""Replaying a session recording (MCAP, see ``transport.recording.writer``) on Zenoh at its recorded timing.
+"""Replaying a session recording (MCAP, see ``transport.recording.writer``) on Zenoh at its
+recorded timing.
 
 Each recorded message is published as recorded (its CDR bytes, encoding
 ``codec.encoding_of(type)``) on the live key of its stream, at ``(log_time - start) / speed``

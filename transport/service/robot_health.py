@@ -2,11 +2,11 @@
 and the UR's safety mode, robot mode and speed scaling as last received.
 
 A robot fault (feedback stopped arriving, the safety mode left NORMAL, the robot mode left
-RUNNING) zeroes every command at once (``transport.ros_gateway.robot``) and E-stops the loop. The robot
-may recover by itself a few milliseconds later, yet the operator must still learn what happened:
-``FaultReport`` keeps the first fault until a reset request arrives *and* the robot is fine
-again, so a 10 Hz status never misses a 2 ms fault and a reset during the fault does not hide
-it.
+RUNNING) zeroes every command at once (``transport.ros_gateway.robot``) and E-stops the loop. The
+robot may recover by itself a few milliseconds later, yet the operator must still learn what
+happened: ``FaultReport`` keeps the first fault until a reset request arrives *and* the robot is
+fine again, so a 10 Hz status never misses a 2 ms fault and a reset during the fault does not
+hide it.
 """
 
 from __future__ import annotations

@@ -53,8 +53,8 @@ CONSOLE_SCRIPT = textwrap.dedent(
     def send(base):
         global seq
         seq += 1
-        msg = operator_messages.operator_command_to_msg((0.0, 0.0), base, stamp=time.monotonic(), seq=seq,
-                                            console_id=cid)
+        msg = operator_messages.operator_command_to_msg(
+            (0.0, 0.0), base, stamp=time.monotonic(), seq=seq, console_id=cid)
         pub.put(codec.encode(msg))
 
     query(keys.lease(robot), operator_messages.lease_request_to_msg(
