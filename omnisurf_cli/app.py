@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import typer
 
@@ -25,7 +27,35 @@ SCENARIO_OPTION = typer.Option(
 )
 
 
+class FieldDefault:
+    """An option's default read from a config dataclass, so the dataclass states it once.
+
+    ``typer.Option(default_factory=FieldDefault(_ros_config, "stale_after"))``: click calls it
+    for the value when the option is not given, and ``--help`` shows ``str()`` of it (a plain
+    function would show "(dynamic)"). The config's module is imported only then, not for
+    ``omnisurf --help``.
+
+    Args:
+        config: returns the config built from its defaults, e.g. ``RosRobotConfig()``.
+        name: the field, dotted for a nested one (``topics.namespace``).
+    """
+
+    def __init__(self, config: Callable[[], Any], name: str) -> None:
+        self.config = config
+        self.name = name
+
+    def __call__(self) -> Any:
+        value = self.config()
+        for part in self.name.split("."):
+            value = getattr(value, part)
+        return value
+
+    def __str__(self) -> str:
+        return str(self())
+
+
 def load_or_exit(path: Path, overrides: list[str], seed: int | None):  # noqa: ANN202
+    # lazy: keeps `omnisurf --help` from loading MuJoCo
     from sim.errors import SimError
     from sim.scenario import load_scenario
 
@@ -37,6 +67,7 @@ def load_or_exit(path: Path, overrides: list[str], seed: int | None):  # noqa: A
 
 
 def run_with_progress(sc, runner, label: str = ""):  # noqa: ANN001, ANN202
+    # lazy: rich's progress bars only for the commands that run a scenario
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
     with Progress(
