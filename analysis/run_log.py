@@ -15,6 +15,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from controller.flags import Flag
 from controller.modes import Fault, Mode
 from controller.raster import RasterParams
 from controller.robot_io import Feedback
@@ -30,20 +31,7 @@ class SurfaceQuery(Protocol):
 
 
 MODES = tuple(Mode)
-FLAGS = (
-    "damping_active",
-    "near_singularity",
-    "base_saturated",
-    "base_scaled",
-    "base_accel_limited",
-    "joint_near_limit",
-    "arm_speed_limited",
-    "workspace_edge",
-    "force_limit",
-    "stale_input",
-    "contact_lost",
-    "dexterity_assist",
-)
+FLAGS = tuple(flag.value for flag in Flag)  # bit i of the flags column: Flag's i-th member
 FAULTS = tuple(Fault)
 _MODE_INDEX = {m: i for i, m in enumerate(MODES)}
 _ZERO2 = (0.0, 0.0)

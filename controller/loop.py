@@ -20,15 +20,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from controller.errors import ControllerError, TareRefused
+from controller.errors import ControllerError
 from controller.modes import Request
 from controller.params import ControllerParams
 from controller.robot_io import Feedback, OperatorInput, Robot
+from controller.tare import Tare
 from controller.tracker import StepResult, SurfaceTracker, TrackerState
 from controller.trajectory import Trajectory
-
-# Requests that cancel an approach still waiting for its tare.
-_CANCELS_APPROACH = frozenset({Request.STOP, Request.ESTOP, Request.RETRACT})
 
 
 @dataclass
@@ -90,13 +88,8 @@ class ControlLoop:
         self._requests: list[Request] = []
         self._pending: list[Callable[[TrackerState, Feedback], TrackerState]] = []
         self._events: list[str] = []
-        self._tare_sum: np.ndarray | None = None  # running sum of per-reading biases
-        self._tare_count = 0
-        self._tare_press: list[float] = []  # filtered pressing force of each tare reading
-        self._tare_samples = 0
+        self._tare = Tare(tracker.robot, tracker.params)
         self._tare_request: tuple[int | None] | None = None  # (samples,) asked for, not started
-        self._hold_for_tare = False  # a tare is about to be asked for: hold approaches
-        self._held: list[Request] = []  # approach requests waiting for the tare to finish
 
     # --- inputs, thread-safe ------------------------------------------------------------------
 
@@ -117,6 +110,7 @@ class ControlLoop:
 
         def apply(s: TrackerState, fb: Feedback) -> TrackerState:
             self.tracker = self.tracker.with_params(params)
+            self._tare.params = params
             return s
 
         with self._lock:
@@ -124,12 +118,8 @@ class ControlLoop:
 
     def submit_tare(self, samples: int | None = None) -> None:
         """Captures the F/T bias over ``samples`` ticks from the next one (None: the parameters'
-        ``tare_readings``, 1000 = 2 s at 500 Hz). Each force axis keeps σ/√N of the sensor's
-        noise in the bias, and that error reaches the contact torques through the tool's 0.16 m
-        lever: with the UR5e's σ ≈ 1.75 N, 250 readings leave 0.018 N·m (≈ 0.8° of tilt for the
-        dome pad at 25 N), 1000 half that. An approach asked for meanwhile waits for the tare,
-        and is dropped if the tare is refused. A tare asked for during a tare restarts it.
-        """
+        ``tare_readings``); ``controller.tare`` states the rules (approaches asked for meanwhile
+        wait, refusals, restarts)."""
         count = None if samples is None else max(1, int(samples))
         with self._lock:
             self._tare_request = (count,)
@@ -138,72 +128,11 @@ class ControlLoop:
         """Holds approaches from now until the next tare completes (a tare about to be asked
         for, e.g. once the robot's own sensor is zeroed)."""
         with self._lock:
-            self._hold_for_tare = True
+            self._tare.hold()
 
     @property
     def taring(self) -> bool:
-        return self._tare_sum is not None or self._hold_for_tare
-
-    def _start_tare(self, samples: int | None) -> None:
-        self._tare_sum = np.zeros(6)
-        self._tare_count = 0
-        self._tare_press = []
-        self._tare_samples = self.tracker.params.tare_readings if samples is None else samples
-
-    def _refuse_tare(self, reason: str) -> None:
-        self._tare_sum = None
-        self._hold_for_tare = False
-        self._events.append(reason)
-        if self._held:
-            self._held = []
-            self._events.append("approach dropped: the tare it waited for was refused")
-
-    def _collect_tare(self, state: TrackerState, feedback: Feedback) -> TrackerState:
-        """Adds this tick's reading (one pinocchio call per tick, so no tick pays for all)."""
-        assert self._tare_sum is not None
-        try:
-            self._tare_sum += self.tracker.tare_sample(state, feedback)
-        except TareRefused as exc:
-            self._refuse_tare(str(exc))
-            return state
-        self._tare_count += 1
-        self._tare_press.append(state.press_filtered)
-        if self._tare_count < self._tare_samples:
-            return state
-        bias = self._tare_sum / self._tare_count
-        self._tare_sum = None
-        self._hold_for_tare = False
-        try:
-            self.tracker.check_tare_press(np.asarray(self._tare_press))
-        except TareRefused as exc:
-            self._refuse_tare(str(exc))
-            return state
-        self._events.append(
-            f"tare: sensor bias captured over {self._tare_count} readings "
-            f"(force {bias[0]:+.2f} {bias[1]:+.2f} {bias[2]:+.2f} N)"
-        )
-        return self.tracker.with_bias(state, bias)
-
-    def _gate_requests(self, requests: tuple[Request, ...]) -> tuple[Request, ...]:
-        """Requests in their order: an approach waits while a tare runs (or is about to), a
-        stop, E-stop or retract drops the approaches waiting; held ones go once the tare is
-        done."""
-        if not requests and not self._held:
-            return requests
-        out: list[Request] = []
-        if not self.taring:
-            out, self._held = list(self._held), []
-        for r in requests:
-            if r is Request.APPROACH and self.taring:
-                if not self._held:
-                    self._events.append("approach waits for the tare to finish")
-                self._held.append(r)
-            else:
-                if r in _CANCELS_APPROACH:
-                    self._held = []
-                    out = [q for q in out if q is not Request.APPROACH]
-                out.append(r)
-        return tuple(out)
+        return self._tare.taring
 
     # --- running ------------------------------------------------------------------------------
 
@@ -220,10 +149,10 @@ class ControlLoop:
         for change in pending:
             state = change(state, feedback)
         if tare_request is not None:
-            self._start_tare(tare_request[0])
-        requests = self._gate_requests(requests)
-        if self._tare_sum is not None:
-            state = self._collect_tare(state, feedback)
+            self._tare.start(tare_request[0])
+        requests = self._tare.gate(requests, self._events)
+        if self._tare.running:
+            state = self._tare.collect(state, feedback, self._events)
         state, result = self.tracker.step(state, feedback, operator, requests)
         self.robot.write(result.command)
         self.state = state

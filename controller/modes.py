@@ -29,6 +29,9 @@ class Mode(StrEnum):
 
 
 IN_CONTACT = frozenset({Mode.TELEOP, Mode.AUTO})
+# Modes with the tool at (or coming to) the surface: the base is shaped against the normal, and
+# neither a tare nor a zeroing of the sensor may run (the reading holds a contact force).
+NEAR_SURFACE = frozenset({Mode.APPROACH, Mode.TELEOP, Mode.AUTO, Mode.HOLD})
 
 
 class Fault(StrEnum):

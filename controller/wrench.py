@@ -1,4 +1,5 @@
-"""The wrench chain: F/T sensor → tare → tool gravity compensation → contact point.
+"""The wrench chain: F/T sensor → bias (``controller.tare``) → tool gravity compensation →
+contact point.
 
 Sign convention (the one place it is stated; docs/conventions.md repeats it):
     A wrench is what the outside world applies to the tool. The sensor reports the wrench on the
@@ -15,7 +16,6 @@ from typing import NamedTuple
 import numpy as np
 
 from controller.description import ToolInertial
-from controller.errors import TareRefused
 from controller.scalar import clamp
 
 GRAVITY_ODOM = np.array([0.0, 0.0, -9.81])  # [m/s^2], REP-103 z up
@@ -65,7 +65,7 @@ def contact_wrench(
 
     Args:
         wrench_sensor: raw reading [f, τ] in tool0 about its origin, (6,).
-        bias: sensor bias captured by ``tare`` (6,), subtracted first.
+        bias: sensor bias captured by a tare (``controller.tare``) (6,), subtracted first.
         R_odom_flange: orientation of tool0 (3, 3), for the gravity of the tool.
         R_flange_contact: orientation of the contact frame in tool0 (3, 3).
         tool: the tool's mass, centre of mass, contact point and pad compliance (from the
@@ -91,19 +91,3 @@ def contact_wrench(
         return ContactWrench(np.array((fx, fy, fz, tx, ty, tz)), -fz, (px, py, pz))
     out = np.array(((fx, fy, fz), (tx, ty, tz))) @ R_flange_contact
     return ContactWrench(out.reshape(6), -float(out[0, 2]), (px, py, pz))
-
-
-def tare(
-    wrench_sensor: np.ndarray,
-    R_odom_flange: np.ndarray,
-    tool: ToolInertial,
-    in_contact: bool,
-) -> np.ndarray:
-    """Captures the sensor bias: the reading minus the tool's expected weight, (6,).
-
-    Raises:
-        TareRefused: in contact, where the reading holds the contact force, not just the bias.
-    """
-    if in_contact:
-        raise TareRefused("tare refused: the tool is in contact; retract first")
-    return wrench_sensor - tool_gravity_wrench(R_odom_flange, tool)

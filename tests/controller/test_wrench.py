@@ -1,4 +1,4 @@
-"""The wrench chain: tare, tool gravity compensation, transfer to the contact point."""
+"""The wrench chain: tool gravity compensation, transfer to the contact point."""
 
 from __future__ import annotations
 
@@ -7,8 +7,7 @@ import pinocchio as pin
 import pytest
 
 from controller import description
-from controller.errors import TareRefused
-from controller.wrench import contact_wrench, tare, tool_gravity_wrench
+from controller.wrench import contact_wrench, tool_gravity_wrench
 
 TOOL = description.tool_inertial()
 
@@ -39,12 +38,3 @@ def test_a_force_at_the_compressed_pad_tip_is_recovered_with_no_moment_and_a_pos
     np.testing.assert_allclose(out.wrench_contact[:3], f_contact, atol=1e-12)
     np.testing.assert_allclose(out.wrench_contact[3:], 0.0, atol=1e-12)
     assert out.press_force == pytest.approx(25.0)
-
-
-def test_tare_captures_the_bias_and_is_refused_in_contact():
-    R = random_rotations(1, seed=2)[0]
-    bias = np.array([2.0, -1.0, 3.5, 0.1, -0.05, 0.02])
-    reading = tool_gravity_wrench(R, TOOL) + bias
-    np.testing.assert_allclose(tare(reading, R, TOOL, in_contact=False), bias, atol=1e-12)
-    with pytest.raises(TareRefused, match="in contact"):
-        tare(reading, R, TOOL, in_contact=True)

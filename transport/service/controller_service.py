@@ -37,7 +37,7 @@ from typing import Any
 import zenoh
 
 from controller.loop import ControlLoop
-from controller.modes import Mode, Request
+from controller.modes import NEAR_SURFACE, Mode, Request
 from controller.robot_io import Command, Feedback
 from controller.tracker import StepResult
 from transport.service import state_messages
@@ -52,8 +52,6 @@ from transport.wire import codec, keys, qos, topics
 from transport.wire import msgtypes as t
 
 log = logging.getLogger(__name__)
-
-NEAR_SURFACE = frozenset({Mode.APPROACH, Mode.TELEOP, Mode.AUTO, Mode.HOLD})
 
 
 @dataclass(frozen=True, slots=True)

@@ -1,0 +1,169 @@
+"""The hybrid task's tool-frame twist [x, y, z, φx, φy, φz], axis by axis, each tick.
+
+z is force-controlled (the admittance, ``controller.admittance``); x, y position-controlled (the
+operator's or a trajectory's velocity, ramped, with the odometry feedback of eq. 7,
+``controller.hybrid_task``); φx, φy follow the contact torques (eq. 8, ``controller.alignment``)
+plus the curvature feed-forward (``controller.curvature``); φz is held.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from controller.admittance import admittance_step
+from controller.alignment import alignment_rates_xy, scheduled_gain
+from controller.configuration import Configuration, RobotModel
+from controller.contact_sensing import TorqueFilter
+from controller.curvature import CurvatureState, curvature_update, feedforward_rates
+from controller.hybrid_task import odometry_correction, ramp_vector
+from controller.modes import IN_CONTACT, Mode
+from controller.params import ControllerParams
+from controller.robot_io import Feedback, OperatorInput
+from controller.scalar import clamp
+from controller.tracker_state import TrackerState
+
+_ZERO2 = np.zeros(2)
+_ZERO2.flags.writeable = False
+_NO_CURVATURE = CurvatureState()
+
+
+class ToolTwist:
+    """The twist's rules for one parameter set (the curvature's forgetting factor, the torque
+    filter's coefficient its feed-forward filters with)."""
+
+    def __init__(self, params: ControllerParams, robot: RobotModel, torque_lowpass: float) -> None:
+        self.params = params
+        self.robot = robot
+        self._torque_lowpass = torque_lowpass
+        self._forget = 1.0 - params.dt / params.alignment.curvature_memory_s
+
+    def normal_axis(self, state: TrackerState, mode: Mode, press: float) -> tuple[float, float]:
+        """Tool z: the approach and retract speeds, in contact the admittance (9) on the
+        pressing force. Returns (admittance velocity, commanded z speed) [m/s]."""
+        p = self.params
+        if mode is Mode.APPROACH:
+            return 0.0, p.contact.approach_speed
+        if mode is Mode.RETRACT:
+            return 0.0, -p.contact.retract_speed
+        if mode not in IN_CONTACT:
+            return 0.0, 0.0
+        z_dot = state.z_dot
+        if state.modes.mode not in IN_CONTACT:
+            z_dot = state.axial_speed  # continue the approach speed: no jump at contact
+        z_dot = admittance_step(z_dot, press, p.force_setpoint, p.admittance, p.dt)
+        if press < p.contact.loss_force:
+            # Nothing felt: come back in no faster than an approach, never at admittance speed.
+            z_dot = min(z_dot, p.contact.approach_speed)
+        return z_dot, z_dot
+
+    def tangential(
+        self,
+        state: TrackerState,
+        mode: Mode,
+        stale: bool,
+        op: OperatorInput,
+        traj_time: float,
+        traj_rate: float,
+    ) -> tuple[np.ndarray, float, float, float]:
+        """Tool x, y in contact: the trajectory's velocity in automatic mode (its time slowed to
+        a pause while the operator's input is stale), else the operator's; out of contact or
+        stale, none. Ramped to it within the tool's acceleration and speed. Returns (velocity
+        (2,) [m/s], trajectory time, trajectory rate, trajectory progress)."""
+        p, dt = self.params, self.params.dt
+        traj = state.trajectory
+        xy_target, progress = _ZERO2, 0.0
+        if mode in IN_CONTACT:
+            if mode is Mode.AUTO and traj is not None:
+                target_rate = 0.0 if stale else 1.0
+                traj_rate += clamp(target_rate - traj_rate, -dt / 0.3, dt / 0.3)
+                sample = traj.sample(min(traj_time, traj.duration))
+                xy_target = sample.velocity * traj_rate
+                progress = sample.progress
+                traj_time += traj_rate * dt
+            elif not stale:
+                xy_target = op.tool_velocity
+        tool_xy = ramp_vector(state.tool_xy, xy_target, p.tool_acceleration * dt, p.tool_max_speed)
+        return tool_xy, traj_time, traj_rate, progress
+
+    def measured(self, feedback: Feedback, cfg: Configuration) -> list[float]:
+        """The contact point's measured twist, tool frame (the surface is still), 6 floats."""
+        qd_measured = np.concatenate((feedback.base_velocity, feedback.qd_arm))
+        return (cfg.J_tool @ qd_measured).tolist()
+
+    def alignment(
+        self,
+        state: TrackerState,
+        in_contact: bool,
+        press: float,
+        torque_xy: TorqueFilter,
+        v_x: float,
+        v_y: float,
+        measured: list[float] | None,
+    ) -> tuple[float, float, float, CurvatureState]:
+        """Tool φx, φy in contact: the torque alignment (8), its gain scheduled by the
+        tangential speed, plus the curvature feed-forward, learned from what the tool did, not
+        what it was told (speed limits, damping, the odometry correction and the base's slip
+        all sit in between). Out of contact none, and the curvature is forgotten (a new contact
+        may be on another surface). Returns (φ̇x, φ̇y [rad/s], gain, curvature)."""
+        if not in_contact:
+            return 0.0, 0.0, 0.0, _NO_CURVATURE
+        p, al = self.params, self.params.alignment
+        tau_x, tau_y = torque_xy[2], torque_xy[3]
+        gain = scheduled_gain(math.hypot(v_x, v_y), al)
+        w_x, w_y = alignment_rates_xy(tau_x, tau_y, gain, al)
+        curvature = state.curvature
+        if al.feedforward:
+            f_x, f_y = feedforward_rates(curvature, v_x, v_y)
+            w_x = clamp(w_x + f_x, -al.max_rate, al.max_rate)
+            w_y = clamp(w_y + f_y, -al.max_rate, al.max_rate)
+            pressing = press > p.contact.contact_force
+            assert measured is not None
+            curvature = curvature_update(
+                curvature,
+                measured[0],
+                measured[1],
+                measured[3],
+                measured[4],
+                (tau_x - state.torque_xy[2]) / p.dt,
+                (tau_y - state.torque_xy[3]) / p.dt,
+                self.robot.tool.pad_radius * press if pressing else 0.0,
+                self._torque_lowpass,
+                self._forget,
+                al.feedforward_min_speed,
+                al.curvature_max,
+            )
+        return w_x, w_y, gain, curvature
+
+    def with_odometry(
+        self,
+        state: TrackerState,
+        feedback: Feedback,
+        cfg: Configuration,
+        in_contact: bool,
+        twist: np.ndarray,
+        tool_xy: np.ndarray,
+        base_cmd: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray | None]:
+        """The twist the solve tracks (6,): the commanded ``twist``, in contact with the
+        odometry feedback (7) on x, y against a reference the contact carries, given the shaped
+        base command ``base_cmd`` (3,). Returns (twist, the reference of the contact point in
+        odom or None)."""
+        if not in_contact:
+            return twist.copy(), None
+        J_tool = cfg.J_tool
+        (c_x, c_y), p_ref = odometry_correction(
+            state.p_ref if state.modes.mode in IN_CONTACT else None,
+            cfg.T_odom_contact[:3, 3],
+            cfg.R_odom_contact,
+            tool_xy,
+            J_tool[:2, :3],
+            feedback.base_velocity - base_cmd,
+            self.params,
+        )
+        v_x, v_y, v_z, w_x, w_y, _ = twist.tolist()
+        return np.array((v_x + c_x, v_y + c_y, v_z, w_x, w_y, 0.0)), p_ref
+
+
+__all__ = ["ToolTwist"]
