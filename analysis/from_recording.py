@@ -46,15 +46,30 @@ from transport.wire import codec, ros_messages, topics
 from transport.wire import msgtypes as t
 from transport.wire.geometry import twist6_array, vector3_array, wrench_array
 
-_TOPICS = ()
+_TOPICS = (
+    topics.STATE,
+    topics.SIM_TRUTH,
+    topics.EVENTS,
+    topics.TRAJECTORY,
+    topics.ODOMETRY,
+    topics.JOINT_STATES,
+    topics.WRENCH,
+    topics.OPERATOR,
+)
 
 
 class RecordedScenario(Protocol):
     """The scenario a recording ran, as the rebuilt run needs it (``sim.scenario.Scenario``)."""
 
-    name: str
-    source: str  # the scenario TOML as run
-    coverage_radius: float  # the brush's disc radius for coverage [m]
+    # Read-only members, as the frozen ``Scenario`` dataclass has them.
+    @property
+    def name(self) -> str: ...
+
+    @property
+    def source(self) -> str: ...  # the scenario TOML as run
+
+    @property
+    def coverage_radius(self) -> float: ...  # the brush's disc radius for coverage [m]
 
     @property
     def surfaces(self) -> Sequence[SurfaceQuery]: ...

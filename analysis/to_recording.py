@@ -25,6 +25,7 @@ from transport.recording.metadata import (
 from transport.recording.writer import SessionRecorder
 from transport.service.operator_requests import trajectory_request_to_msg
 from transport.wire import msgtypes as t_
+from transport.wire import topics
 from transport.wire.codec import encode
 from transport.wire.controller_messages import event_msg
 
@@ -115,7 +116,7 @@ class TickRecorder:
             return
         self._written_rows = n
         rows = slice(start, n)
-        topics = tick_messages(log, rows, self.arm_joints, self.state_every, self.sim_truth)
+        per_topic = tick_messages(log, rows, self.arm_joints, self.state_every, self.sim_truth)
         events: dict[int, list[bytes]] = {}
         t = log["t"]
         ticks = {float(stamp): i for i, stamp in enumerate(t[rows].tolist(), start)}
@@ -133,7 +134,7 @@ class TickRecorder:
                 ts, data = trajectories[k]
                 put(topics.TRAJECTORY, t_.TRAJECTORY_REQUEST, data, int(round(ts * 1e9)))
                 k += 1
-            for topic, type_name, messages in topics:
+            for topic, type_name, messages in per_topic:
                 message = messages[j]
                 if message is not None:
                     put(topic, type_name, message, ns)

@@ -121,3 +121,20 @@ def test_no_file_is_over_400_lines_without_a_reason_at_its_top() -> None:
         ):
             long.append(f"{path.relative_to(REPO)} ({text.count(chr(10))} lines)")
     assert long == []
+
+
+def test_every_transport_error_derives_from_transport_error() -> None:
+    import importlib
+    import inspect
+
+    from transport import TransportError
+
+    errors = []
+    for path in sorted((REPO / "transport").rglob("*.py")):
+        name = ".".join(path.relative_to(REPO).with_suffix("").parts).removesuffix(".__init__")
+        module = importlib.import_module(name)
+        for _, cls in inspect.getmembers(module, inspect.isclass):
+            if issubclass(cls, Exception) and cls.__module__ == name:
+                errors.append(cls)
+    assert len(errors) >= 8
+    assert [e.__qualname__ for e in errors if not issubclass(e, TransportError)] == []

@@ -12,7 +12,7 @@ from controller.robot_io import Command, Feedback
 from controller.tracker import Diagnostics, StepResult
 from transport.recording.sim_truth import sim_truth_msg
 from transport.service import state_messages
-from transport.wire import codec, operator_messages
+from transport.wire import codec, operator_messages, topics
 from transport.wire import msgtypes as t
 
 
@@ -73,7 +73,7 @@ def test_messages_from_the_log_equal_the_codecs_from_the_ticks_objects() -> None
     log = RunLog(n=9)
     for fb, result, truth, tool, base in ticks:
         log.record(fb, result, base, 25.0, truth, tool)
-    topics = {topic: msgs for topic, _, msgs in tick_messages(log, slice(0, 9), ARM, 1, True)}
+    by_topic = {topic: msgs for topic, _, msgs in tick_messages(log, slice(0, 9), ARM, 1, True)}
     for i, (fb, result, truth, tool, base) in enumerate(ticks):
         T = np.eye(4)
         T[:3, :3] = truth["R_tool"].reshape(3, 3)
@@ -81,12 +81,12 @@ def test_messages_from_the_log_equal_the_codecs_from_the_ticks_objects() -> None
         state = state_messages.step_result_to_state_msg(
             fb, result, T_odom_contact=T, force_setpoint=25.0, operator_base_velocity=base, tick=i
         )
-        assert topics[topics.STATE][i] == bytes(codec.encode(state)), i
+        assert by_topic[topics.STATE][i] == bytes(codec.encode(state)), i
         op = operator_messages.operator_command_to_msg(tool, base, stamp=fb.stamp, seq=i)
-        assert topics[topics.OPERATOR][i] == bytes(codec.encode(op)), i
+        assert by_topic[topics.OPERATOR][i] == bytes(codec.encode(op)), i
         sim = sim_truth_msg(fb.stamp, i, truth)
-        assert topics[topics.SIM_TRUTH][i] == bytes(codec.encode(sim)), i
-    decoded = codec.decode(topics[topics.STATE][4], t.CONTROLLER_STATE)
+        assert by_topic[topics.SIM_TRUTH][i] == bytes(codec.encode(sim)), i
+    decoded = codec.decode(by_topic[topics.STATE][4], t.CONTROLLER_STATE)
     assert decoded.flags == ["base_scaled", "dexterity_assist"] and decoded.mode == "auto"
 
 
@@ -96,9 +96,9 @@ def test_state_every_n_ticks_leaves_the_others_out() -> None:
     for i in range(10):
         fb, result, truth, tool, base = _tick(rng, i, Mode.TELEOP, frozenset())
         log.record(fb, result, base, 25.0, truth, tool)
-    topics = {topic: msgs for topic, _, msgs in tick_messages(log, slice(0, 10), ARM, 4, False)}
-    assert topics.SIM_TRUTH not in topics
-    assert [m is not None for m in topics[topics.STATE]] == [i % 4 == 0 for i in range(10)]
+    by_topic = {topic: msgs for topic, _, msgs in tick_messages(log, slice(0, 10), ARM, 4, False)}
+    assert topics.SIM_TRUTH not in by_topic
+    assert [m is not None for m in by_topic[topics.STATE]] == [i % 4 == 0 for i in range(10)]
 
 
 ARM = tuple(f"joint{k}" for k in range(6))

@@ -78,7 +78,7 @@ def test_headless_run_stopped_by_sigterm_leaves_a_finished_recording(tmp_path: P
 def test_headless_outputs_failing_still_finish_the_recording(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    import analysis.plots
+    import sim.headless
     from analysis.to_recording import headless_recorder
     from sim.headless import run_scenario, write_outputs
     from sim.scenario import load_scenario
@@ -90,7 +90,7 @@ def test_headless_outputs_failing_still_finish_the_recording(
     def broken(*_a: object, **_k: object) -> None:
         raise RuntimeError("no figures today")
 
-    monkeypatch.setattr(analysis.plots, "write_plots", broken)
+    monkeypatch.setattr(sim.headless, "write_plots", broken)
     with pytest.raises(RuntimeError, match="no figures"):
         write_outputs(result, tmp_path / "out", recorder=rec)
     assert has_footer(tmp_path / "out" / "session.mcap")

@@ -178,7 +178,7 @@ def test_status_event_description() -> None:
 
 
 def test_joint_state_reader_orders_by_name_with_prefix() -> None:
-    arm = [f"arm_{n}" for n in reversed(ros.ARM_JOINTS)]
+    arm = [f"arm_{n}" for n in reversed(ARM_JOINTS)]
     js = _through_wire(
         ros_messages.joint_state_msg(["gripper", *arm], np.arange(7.0), -np.arange(7.0), stamp=1.0)
     )
