@@ -126,7 +126,7 @@ def observe(
         q_y = w[1] - w[3] / pad_radius
         m_x, m_y = -press * v_x / speed, -press * v_y / speed
         g = 1.0 - forget
-        # One construction (a named tuple's _replace costs about twice as much, per call).
+        # One construction (a named tuple's _replace goes through keywords and a dict).
         s = BiasObserverState(
             forget * s.s_mm + g * (m_x * m_x + m_y * m_y),
             forget * s.s_mx + g * m_x,

@@ -85,7 +85,7 @@ class RobotModel:
         T_flange, T_contact, J = self._forward(q)
         eigvals, eigvecs = arm_gram(J)
         parts = (T_flange.ravel(), T_contact.ravel(), J.ravel(), eigvals, eigvecs.ravel())
-        np.concatenate(parts, out=out)  # one copy (slice by slice costs ~5 µs more)
+        np.concatenate(parts, out=out)  # one copy, one call (not one assignment per slice)
 
     def _forward(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Forward kinematics and the contact-point Jacobian at q: T_odom_flange, T_odom_contact

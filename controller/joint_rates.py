@@ -8,7 +8,6 @@ their limits, and the arm's manipulability read off the same solve.
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
 
 import numpy as np
 
@@ -25,20 +24,10 @@ _ZERO6.flags.writeable = False
 _DAMPED = (Flag.DAMPING_ACTIVE, Flag.NEAR_SINGULARITY)
 
 
-class JointRates(NamedTuple):
-    """Attributes:
-    qd: the solve's joint rates (9,), base first (before the arm's speed limit).
-    qd_arm: the arm's commanded rates (6,), within their limits.
-    arm_speed_scale: the factor the arm's rates were scaled by (1: none).
-    problem: the solve (its damping and σ_min go to the diagnostics).
-    manipulability: |det J_arm|.
-    """
-
-    qd: np.ndarray
-    qd_arm: np.ndarray
-    arm_speed_scale: float
-    problem: RedundancyProblem
-    manipulability: float
+# What the solve gives: (the solve's joint rates (9,), base first, before the arm's speed limit;
+# the arm's commanded rates (6,), within their limits; the factor they were scaled by, 1: none;
+# the solve, whose damping and σ_min go to the diagnostics; the manipulability |det J_arm|).
+JointRates = tuple[np.ndarray, np.ndarray, float, RedundancyProblem, float]
 
 
 class JointRateSolver:
@@ -64,7 +53,7 @@ class JointRateSolver:
         flags: list[Flag],
     ) -> JointRates:
         """Joint rates for the task twist ``rd`` (6,), tool frame, and the base command (3,),
-        appending the flags of the limits that acted."""
+        appending the flags of the limits that acted; see ``JointRates``."""
         p, limits = self.params, self.robot.limits
         factors, _ = limit_weights(
             feedback.q_arm,
@@ -108,7 +97,7 @@ class JointRateSolver:
         manip = _manipulability(problem, J_tool)
         if manip < p.manipulability_warn:
             flags.append(Flag.WORKSPACE_EDGE)
-        return JointRates(qd, qd_arm, scale, problem, manip)
+        return qd, qd_arm, scale, problem, manip
 
 
 def _manipulability(problem: RedundancyProblem, J_tool: np.ndarray) -> float:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-try:  # numpy.linalg.eigh's own LAPACK kernel, without its ~8 µs of argument checking per call
+try:  # numpy.linalg.eigh's own LAPACK kernel, without its argument checking on every call
     from numpy.linalg import _umath_linalg
 
     def eigh(M: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

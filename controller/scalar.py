@@ -4,7 +4,7 @@ from __future__ import annotations
 
 
 def clamp(x: float, lo: float, hi: float) -> float:
-    """``min(max(x, lo), hi)``, the same value in every case (NaN in, NaN out), at a fraction
-    of the cost: each builtin ``min``/``max`` call costs ~90 ns, a comparison ~10 ns."""
+    """``min(max(x, lo), hi)``, the same value in every case (NaN in, NaN out), with two
+    comparisons instead of two builtin calls, whose call overhead dominates on plain floats."""
     y = lo if lo > x else x
     return hi if hi < y else y

@@ -8,7 +8,8 @@ import numpy as np
 
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a × b for 3-vectors (numpy.cross costs ~10 µs; this ~1 µs)."""
+    """a × b for 3-vectors (written out: ``numpy.cross``'s general handling of shapes and axes
+    costs far more than the six products at size 3)."""
     a0, a1, a2 = float(a[0]), float(a[1]), float(a[2])
     b0, b1, b2 = float(b[0]), float(b[1]), float(b[2])
     return np.array((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0))

@@ -151,7 +151,7 @@ class ToolTwist:
         base command ``base_cmd`` (3,). Returns (twist, the reference of the contact point in
         odom or None)."""
         if not in_contact:
-            return twist.copy(), None
+            return twist, None
         J_tool = cfg.J_tool
         (c_x, c_y), p_ref = odometry_correction(
             state.p_ref if state.modes.mode in IN_CONTACT else None,

@@ -105,6 +105,7 @@ class SurfaceTracker:
             state, feedback, cfg, in_contact, twist, tool_xy, shaped.velocity
         )
         rates = self._joint_rates.solve(feedback, cfg, state.qd_arm, rd, shaped.velocity, flags)
+        qd, qd_arm = rates[0], rates[1]
         if modes.loss_since is not None:
             flags.append(Flag.CONTACT_LOST)
 
@@ -116,7 +117,7 @@ class SurfaceTracker:
             torque_xy=torque_xy,
             tool_xy=tool_xy,
             base_cmd=shaped.velocity,
-            qd_arm=rates.qd_arm,
+            qd_arm=qd_arm,
             bias=state.bias,
             operator=op,
             operator_refused=refused,
@@ -132,7 +133,7 @@ class SurfaceTracker:
         diag = self._diagnostics(
             cw, press, torque_xy, twist, rates, shaped, gain, progress, flags, dex, drift
         )
-        command = Command(qd_arm=rates.qd_arm, base_velocity=rates.qd[:3])
+        command = Command(qd_arm=qd_arm, base_velocity=qd[:3])
         return new_state, StepResult(command, mode, modes.fault.value, tuple(events), diag)
 
     # --- the stages of the tick, in their order -----------------------------------------------
@@ -229,7 +230,7 @@ class SurfaceTracker:
         dex: Dexterity,
         drift: BiasObserverState,
     ) -> Diagnostics:
-        problem = rates.problem
+        _, _, scale, problem, manip = rates
         return Diagnostics(
             press_force=press,
             force_error=self.params.force_setpoint - press,
@@ -238,10 +239,10 @@ class SurfaceTracker:
             tool_twist=twist,
             lambda_=math.sqrt(problem.lambda_sq),
             sigma_min=problem.sigma_min,
-            manipulability=rates.manipulability,
+            manipulability=manip,
             base_normal_scale=shaped.normal_scale,
             induced_normal_speed=shaped.induced_normal_speed,
-            arm_speed_scale=rates.arm_speed_scale,
+            arm_speed_scale=scale,
             alignment_gain=gain,
             trajectory_progress=progress,
             flags=frozenset(flags),

@@ -27,8 +27,8 @@ class TrackerState(NamedTuple):
     """Everything the law carries from one tick to the next.
 
     Immutable (a tuple: a tick builds the next state, ``_replace`` changes fields); the default
-    arrays are shared and read-only. A named tuple builds in a third of the time a frozen
-    dataclass of 19 fields takes, once per tick."""
+    arrays are shared and read-only. A named tuple rather than a frozen dataclass: one is built
+    per tick, and a frozen dataclass sets each of its 19 fields through ``object.__setattr__``."""
 
     modes: ModeState = ModeState()
     z_dot: float = 0.0  # admittance velocity along tool z [m/s]
