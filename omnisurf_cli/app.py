@@ -23,7 +23,7 @@ SCENARIO_OPTION = typer.Option(
     "--scenario",
     exists=True,
     dir_okay=False,
-    help="Scenario TOML of the simulated world (default: scenarios/pipe_brushing.toml).",
+    help="Scenario TOML of the simulated world (default: pipe_brushing.toml of scenarios/).",
 )
 
 

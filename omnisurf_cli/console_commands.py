@@ -32,8 +32,15 @@ def console(
         None, "--zenoh-config", exists=True, dir_okay=False, help="A full Zenoh config file."
     ),
 ) -> None:
-    """Runs the browser operator console (viser) joined to a controller over Zenoh, until
-    SIGINT or SIGTERM."""
+    """Runs the browser operator console, joined to a controller.
+
+    The console (viser) speaks to the controller over Zenoh and serves
+    http://HOST:PORT/ until SIGINT or SIGTERM.
+
+    Beyond loopback (--host) it needs --credential: open
+    http://HOST:PORT/?token=TOKEN once in the browser.
+    """
+    # lazy: keeps `omnisurf --help` from loading viser and Zenoh
     import logging
     import signal
     import threading
@@ -71,7 +78,13 @@ def demo(
     port: int = typer.Option(8080, "--port", min=1, max=65535, help="Console web port."),
     no_browser: bool = typer.Option(False, "--no-browser", help="Do not open a browser."),
 ) -> None:
-    """Starts a simulated controller and a console joined to it; Ctrl-C stops both."""
+    """Starts a simulated controller and a console joined to it.
+
+    The controller runs in a process of its own, the console serves
+    http://127.0.0.1:PORT/ (opened in a browser unless --no-browser); Ctrl-C
+    stops both.
+    """
+    # lazy: keeps `omnisurf --help` from loading viser, Zenoh and MuJoCo
     import logging
 
     from console.demo import run_demo

@@ -4,10 +4,18 @@ shows."""
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import typer
 
-from omnisurf_cli.app import SCENARIO_OPTION, app
+from omnisurf_cli.app import SCENARIO_OPTION, FieldDefault, app
+
+
+def _gateway_config() -> Any:
+    # lazy: read for `omnisurf sim-gateway` and its --help only, never for `omnisurf --help`
+    from sim.gateway import GatewayConfig
+
+    return GatewayConfig()
 
 
 @app.command("sim-gateway")
@@ -17,14 +25,29 @@ def sim_gateway(
         [], "--listen", help="Zenoh endpoint to listen on (default tcp/127.0.0.1:7448)."
     ),
     connect: list[str] = typer.Option([], "--connect", help="Zenoh endpoint to connect to."),
-    namespace: str = typer.Option("", "--namespace", help="The bridge namespace (keys NS/...)."),
-    joint_prefix: str = typer.Option("", "--joint-prefix", help="Arm joint name prefix."),
+    namespace: str = typer.Option(
+        ...,
+        "--namespace",
+        default_factory=FieldDefault(_gateway_config, "topics.namespace"),
+        help="The bridge namespace (keys NS/...).",
+    ),
+    joint_prefix: str = typer.Option(
+        ...,
+        "--joint-prefix",
+        default_factory=FieldDefault(_gateway_config, "joint_prefix"),
+        help="Arm joint name prefix.",
+    ),
     zenoh_config: Path | None = typer.Option(
         None, "--zenoh-config", exists=True, dir_okay=False, help="A full Zenoh config file."
     ),
 ) -> None:
-    """Runs the MuJoCo world in real time behind the keys zenoh-bridge-ros2dds shows for the
-    real robot (UR driver and Robotnik base topics) until SIGINT or SIGTERM."""
+    """Runs the MuJoCo world behind the real robot's bridge keys.
+
+    The world runs in real time behind the keys zenoh-bridge-ros2dds shows
+    for the real robot (the UR driver's and the Robotnik base's topics), so
+    `omnisurf controller --target ros` can drive it; until SIGINT or SIGTERM.
+    """
+    # lazy: keeps `omnisurf --help` from loading MuJoCo
     import logging
     import signal
     import threading

@@ -1,4 +1,4 @@
-"""Headless commands: run, ablate and the controller benchmark."""
+"""Headless commands: run, plot, ablate, replay and the recording tools."""
 
 from __future__ import annotations
 
@@ -7,77 +7,7 @@ from typing import Any
 
 import typer
 
-from omnisurf_cli.app import app, bench_app, load_or_exit, run_with_progress
-
-
-@bench_app.command("controller")
-def bench_controller(
-    ticks: int = typer.Option(20_000, min=100, help="Timed ticks."),
-    pin_cpu: bool = typer.Option(False, "--pin-cpu", help="Pin the benchmark to one core."),
-) -> None:
-    """Times the full control-law step() at 9 DOF (target p99 <= 200 us)."""
-    import json
-
-    from bench.controller_tick import run
-
-    typer.echo(json.dumps(run(ticks=ticks, pin_cpu=pin_cpu)))
-
-
-@bench_app.command("headless")
-def bench_headless(
-    seconds: float = typer.Option(12.0, min=1.0, help="Simulated seconds of the pipe per run."),
-    repeats: int = typer.Option(3, min=1, help="Runs per mode."),
-) -> None:
-    """Real-time factor of a headless run, world in its own process against inline, alternated
-    in the same run (target: 15)."""
-    import json
-
-    from bench.headless_rtf import run
-
-    typer.echo(json.dumps(run(seconds=seconds, repeats=repeats)))
-
-
-@bench_app.command("world")
-def bench_world(
-    seconds: float = typer.Option(12.0, min=3.0, help="Simulated seconds of the pipe replayed."),
-    repeats: int = typer.Option(3, min=1, help="Replays (the fastest counts)."),
-) -> None:
-    """The world process's work per control period, part by part: a recorded run's commands
-    replayed into a fresh world (the same states, checked)."""
-    import json
-
-    from bench.world_step import run
-
-    typer.echo(json.dumps(run(seconds=seconds, repeats=repeats)))
-
-
-@bench_app.command("transport")
-def bench_transport(
-    seconds: float = typer.Option(60.0, min=5.0, help="Measured streaming time [s]."),
-    state_rate: float = typer.Option(
-        100.0, "--state-rate", min=10.0, max=500.0, help="The service's state rate [Hz]."
-    ),
-) -> None:
-    """Operator-command-to-state latency, state rate and loop overruns across two processes
-    over Zenoh on loopback (targets: p99 <= 5 ms, state >= 50 Hz)."""
-    import json
-
-    from bench.transport_latency import run
-
-    typer.echo(json.dumps(run(seconds=seconds, state_rate=state_rate)))
-
-
-@bench_app.command("console")
-def bench_console(
-    seconds: float = typer.Option(20.0, min=5.0, help="Measured time [s]."),
-) -> None:
-    """The demo console in chromium: scene and plot update rates reached in the browser and
-    the console's CPU share (targets: scene >= 30 Hz, plots >= 10 Hz, < 0.5 core)."""
-    import json
-
-    from bench.console_bench import run
-
-    typer.echo(json.dumps(run(seconds=seconds)))
+from omnisurf_cli.app import app, load_or_exit, run_with_progress
 
 
 @app.command("run")
@@ -96,8 +26,12 @@ def run(
         "inline: in this process. Same run either way.",
     ),
 ) -> None:
-    """Runs a scenario headless in lockstep; writes metrics.json, plots, the log and the recorded
-    session into OUT."""
+    """Runs a scenario headless, world and controller in lockstep.
+
+    Writes metrics.json, the plots, the log and the recorded session
+    (session.mcap, unless --no-record) into OUT, and prints the metrics.
+    """
+    # lazy: keeps `omnisurf --help` from loading MuJoCo
     import json
     import signal
 
@@ -138,6 +72,7 @@ def run(
 
 
 def _check_world(world: str) -> None:
+    # lazy: keeps `omnisurf --help` from loading MuJoCo
     from sim.headless import WORLD_MODES
 
     if world not in WORLD_MODES:
@@ -148,6 +83,7 @@ def _check_world(world: str) -> None:
 
 def _close_partial(recorder: Any) -> None:
     """Closes the recording of a run that stopped early: the ticks so far, with the footer."""
+    # lazy: the MCAP writer only when recording
     from transport.recording.writer import RecorderError
 
     try:
@@ -163,9 +99,13 @@ def plot(
     file: Path = typer.Argument(..., exists=True, dir_okay=False, help="An MCAP recording."),
     out: Path = typer.Option(..., "--out", help="Output directory (created)."),
 ) -> None:
-    """Writes the plots, metrics.json and the log of a recorded run into OUT, as `omnisurf run`
-    did: exactly the run's figures when the recording carries the simulator's truth; from
-    measured data otherwise (the figures that need the truth are null)."""
+    """Writes the plots, metrics and log of a recorded run into OUT.
+
+    The same files as `omnisurf run` writes: exactly the run's figures when
+    the recording carries the simulator's truth; from measured data otherwise
+    (the figures that need the truth are null).
+    """
+    # lazy: keeps `omnisurf --help` from loading matplotlib and the recording reader
     import json
 
     from analysis.from_recording import load_recorded_run, write_recorded_outputs
@@ -204,9 +144,13 @@ def ablate(
         "inline: in this process. Same run either way.",
     ),
 ) -> None:
-    """Runs a scenario with and without the paper's base shaping, with W (12), and without
-    the alignment's curvature feed-forward or drift observer; writes
-    OUT/ablation.json and prints the table."""
+    """Runs a scenario with and without parts of the controller.
+
+    With and without the paper's base shaping, with W (12), and without the
+    alignment's curvature feed-forward or drift observer. Writes
+    OUT/ablation.json and prints the table.
+    """
+    # lazy: keeps `omnisurf --help` from loading MuJoCo
     from sim.ablation import ablate as run_ablation
     from sim.ablation import format_table
     from sim.headless import run_scenario
@@ -236,7 +180,11 @@ def recording_info_command(
     file: Path = typer.Argument(..., exists=True, dir_okay=False, help="An MCAP recording."),
     as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON."),
 ) -> None:
-    """Prints a recording's duration, channels (counts, rates) and metadata."""
+    """Prints a recording's duration, channels and metadata.
+
+    Each channel with its message count and rate; --json for the same as JSON.
+    """
+    # lazy: keeps `omnisurf --help` from loading the MCAP reader
     import json
 
     from transport.recording.reader import RecordingError, format_info, recording_info
@@ -255,8 +203,12 @@ def recording_export_command(
     csv_dir: Path = typer.Option(..., "--csv", help="Folder of the CSV files (created)."),
     topic: list[str] = typer.Option([], "--topic", help="Only this topic, repeatable."),
 ) -> None:
-    """Writes one CSV per channel into DIR: log_time_s, then the flattened fields (nested with
-    '.', arrays as name[i])."""
+    """Writes one CSV file per channel of a recording into DIR.
+
+    Columns: log_time_s, then the message's fields flattened (nested with
+    '.', arrays as name\\[i]).
+    """
+    # lazy: keeps `omnisurf --help` from loading the MCAP reader
     from transport.recording.export import export_csv, stderr_progress
     from transport.recording.reader import RecordingError, has_footer, killed_note
 
@@ -278,7 +230,7 @@ def replay_command(
     speed: float = typer.Option(
         1.0, "--speed", min=0.05, max=20.0, help="Time scale (2: twice as fast)."
     ),
-    start: float = typer.Option(0.0, "--start", min=0.0, help="Skip the first T seconds [s]."),
+    start: float = typer.Option(0.0, "--start", min=0.0, help="Skip the first T seconds \\[s]."),
     connect: list[str] = typer.Option([], "--connect", help="Zenoh endpoint to connect to."),
     listen: list[str] = typer.Option(
         [],
@@ -301,11 +253,17 @@ def replay_command(
         False, "--hold", help="At the end, stay (paused) for seeks until Ctrl-C instead of exiting."
     ),
 ) -> None:
-    """Republishes a recorded session on Zenoh at its recorded timing (state, events), as a
-    controller would; never publishes commands. Play, pause, speed and seek over Zenoh
-    (omnisurf/<NAME>/replay/control), position on omnisurf/<NAME>/replay/status: the console
-    shows a replay panel. Answers omnisurf/<NAME>/description with the recorded robot, scenario
-    and parameters, so the console draws the robot and the surfaces."""
+    """Republishes a recorded session on Zenoh at its timing.
+
+    The state and the events, as a controller would publish them; never the
+    commands. Play, pause, speed and seek over Zenoh
+    (omnisurf/<NAME>/replay/control), the position on
+    omnisurf/<NAME>/replay/status: the console shows a replay panel.
+
+    It answers omnisurf/<NAME>/description with the recorded robot, scenario
+    and parameters, so the console draws the robot and the surfaces.
+    """
+    # lazy: keeps `omnisurf --help` from loading Zenoh and the MCAP reader
     import signal
 
     from controller.description import MJCF_PATH
@@ -313,7 +271,8 @@ def replay_command(
     from transport.recording.reader import killed_note
     from transport.replay.control import ReplayControlServer
     from transport.replay.description import DescriptionServer, recorded_description
-    from transport.replay.player import Replayer, format_stats
+    from transport.replay.player import Replayer
+    from transport.replay.stats import format_stats
     from transport.wire.errors import TransportError
     from transport.wire.session import open_session
 
@@ -370,7 +329,11 @@ def recording_repair_command(
         None, "--out", dir_okay=False, help="Output file (default: FILE with .repaired.mcap)."
     ),
 ) -> None:
-    """Recovers every complete record of a recording whose writer was killed into a valid file."""
+    """Recovers a killed writer's recording into a valid file.
+
+    Every complete record is kept; prints a report as JSON.
+    """
+    # lazy: keeps `omnisurf --help` from loading the MCAP reader
     import json
 
     from transport.recording.repair import repair_recording
