@@ -14,6 +14,7 @@ eigendecomposition JW⁻¹Jᵀ = V diag(σ²) Vᵀ serves both: it gives σ_min,
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -130,8 +131,12 @@ def build_problem(
         J_free = J[:, free]
         J_w = J_free if unit_free else J_free / w[free]
         eigvals, eigvecs = _eigh(J_w @ J_free.T)  # σ² of J W^(-1/2)
-    eigvals = np.maximum(eigvals, 0.0)
-    sigma_min = float(np.sqrt(eigvals[0]))
+    # Ascending: the smallest is first, and only it may have come out slightly negative.
+    smallest = float(eigvals[0])
+    if not smallest > 0.0:
+        eigvals = np.maximum(eigvals, 0.0)
+        smallest = float(eigvals[0])
+    sigma_min = math.sqrt(smallest)
     return RedundancyProblem(
         J=J,
         w=w,

@@ -65,7 +65,13 @@ class SurfaceTracker:
         operator: OperatorInput | None = None,
         requests: tuple[Request, ...] = (),
     ) -> tuple[TrackerState, StepResult]:
-        """One control period: feedback in, command and diagnostics out."""
+        """One control period: feedback in, command and diagnostics out.
+
+        The stages, in order: the contact sensing; the operator's input and the mode machine
+        (stopped: a zero command, and done); the tool twist axis by axis and the drift
+        observer; the dexterity assistant and the base command's shaping; the odometry feedback
+        and the joint-rate solve; the next state and the diagnostics.
+        """
         cfg = feedback.kinematics
         if cfg is None:
             cfg = self.robot.configuration(feedback.q())
@@ -109,26 +115,28 @@ class SurfaceTracker:
         if modes.loss_since is not None:
             flags.append(Flag.CONTACT_LOST)
 
+        # Both named tuples are built positionally, in their fields' order: keyword matching on
+        # 19 fields would cost more than building them.
         new_state = TrackerState(
-            modes=modes,
-            z_dot=z_dot,
-            press_filtered=press,
-            axial_speed=v_z,
-            torque_xy=torque_xy,
-            tool_xy=tool_xy,
-            base_cmd=shaped.velocity,
-            qd_arm=qd_arm,
-            bias=state.bias,
-            operator=op,
-            operator_refused=refused,
-            trajectory=state.trajectory,
-            traj_time=traj_time,
-            traj_rate=traj_rate,
-            p_ref=p_ref,
-            dexterity=dex,
-            dexterity_due=dex_due,
-            curvature=curvature,
-            drift=drift,
+            modes,
+            z_dot,
+            press,  # press_filtered
+            v_z,  # axial_speed
+            torque_xy,
+            tool_xy,
+            shaped.velocity,  # base_cmd
+            qd_arm,
+            state.bias,
+            op,  # operator
+            refused,  # operator_refused
+            state.trajectory,
+            traj_time,
+            traj_rate,
+            p_ref,
+            dex,  # dexterity
+            dex_due,  # dexterity_due
+            curvature,
+            drift,
         )
         diag = self._diagnostics(
             cw, press, torque_xy, twist, rates, shaped, gain, progress, flags, dex, drift
@@ -230,27 +238,28 @@ class SurfaceTracker:
         dex: Dexterity,
         drift: BiasObserverState,
     ) -> Diagnostics:
+        """The tick's diagnostics (positionally, in ``Diagnostics``' field order)."""
         _, _, scale, problem, manip = rates
         return Diagnostics(
-            press_force=press,
-            force_error=self.params.force_setpoint - press,
-            wrench_contact=cw.wrench_contact,
-            tilt_estimate=self._sensing.tilt(torque_xy, press),
-            tool_twist=twist,
-            lambda_=math.sqrt(problem.lambda_sq),
-            sigma_min=problem.sigma_min,
-            manipulability=manip,
-            base_normal_scale=shaped.normal_scale,
-            induced_normal_speed=shaped.induced_normal_speed,
-            arm_speed_scale=scale,
-            alignment_gain=gain,
-            trajectory_progress=progress,
-            flags=frozenset(flags),
-            reach_margin=dex.reach_margin,
-            joint_limit_margin=dex.joint_limit_margin,
-            dexterity_direction=dex.direction,
-            dexterity_magnitude=dex.magnitude,
-            force_drift=(drift.b_x, drift.b_y),
+            press,  # press_force
+            self.params.force_setpoint - press,  # force_error
+            cw.wrench_contact,
+            self._sensing.tilt(torque_xy, press),  # tilt_estimate
+            twist,  # tool_twist
+            math.sqrt(problem.lambda_sq),  # lambda_
+            problem.sigma_min,
+            manip,  # manipulability
+            shaped.normal_scale,  # base_normal_scale
+            shaped.induced_normal_speed,
+            scale,  # arm_speed_scale
+            gain,  # alignment_gain
+            progress,  # trajectory_progress
+            frozenset(flags),
+            dex.reach_margin,
+            dex.joint_limit_margin,
+            dex.direction,  # dexterity_direction
+            dex.magnitude,  # dexterity_magnitude
+            (drift.b_x, drift.b_y),  # force_drift
         )
 
     def _stopped(

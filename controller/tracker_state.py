@@ -28,7 +28,9 @@ class TrackerState(NamedTuple):
 
     Immutable (a tuple: a tick builds the next state, ``_replace`` changes fields); the default
     arrays are shared and read-only. A named tuple rather than a frozen dataclass: one is built
-    per tick, and a frozen dataclass sets each of its 19 fields through ``object.__setattr__``."""
+    per tick, and a frozen dataclass sets each of its 19 fields through ``object.__setattr__``.
+    ``SurfaceTracker.step`` builds it (and ``Diagnostics``) positionally: a new field goes at
+    the end, or into step's constructor call in its place."""
 
     modes: ModeState = ModeState()
     z_dot: float = 0.0  # admittance velocity along tool z [m/s]
