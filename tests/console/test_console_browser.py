@@ -57,14 +57,20 @@ class StateWatch:
         if msg is not None:
             self.status = msg
 
-    def wait(self, what: str, pred: Callable[[], bool], timeout: float = 10.0) -> None:
-        """Waits until ``pred()`` holds, or fails naming ``what`` and the modes seen."""
+    def poll(self, pred: Callable[[], bool], timeout: float = 10.0) -> bool:
+        """Whether ``pred()`` came to hold within ``timeout`` [s]."""
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             with self._lock:
                 if pred():
-                    return
+                    return True
             time.sleep(0.02)
+        return False
+
+    def wait(self, what: str, pred: Callable[[], bool], timeout: float = 10.0) -> None:
+        """Waits until ``pred()`` holds, or fails naming ``what`` and the modes seen."""
+        if self.poll(pred, timeout):
+            return
         pytest.fail(f"timed out waiting for {what}; modes seen: {self.modes}")
 
     def close(self) -> None:

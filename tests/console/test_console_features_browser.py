@@ -65,20 +65,31 @@ def test_console_shows_dexterity_round_trip_coverage_and_trace() -> None:
             tool_x.focus()
             for _ in range(6):
                 page.keyboard.press("ArrowRight")
+            # The slider's value reaches the console at viser's GUI update rate: wait for it.
+            page.wait_for_function(
+                "el => parseFloat(el.getAttribute('aria-valuenow')) > 0",
+                arg=tool_x.element_handle(),
+                timeout=15_000,
+            )
             enable = page.get_by_role("button", name="Enable (hold)")
-            box = enable.bounding_box()
-            assert box is not None
-            page.mouse.move(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
-            page.mouse.down()
-            try:
-                w.wait(
-                    "the tool sliding",
-                    lambda: abs(w.state.tool_twist.linear.x) > 0.02,
-                    timeout=8.0,
-                )
-                page.get_by_text(re.compile(r"uniformity CV \d+ %")).first.wait_for(timeout=10_000)
-            finally:
-                page.mouse.up()
+            enable.scroll_into_view_if_needed()
+            # Hold Enable until the tool slides; on a loaded machine a press can land while the
+            # page is still laying out, so an unanswered hold is released and pressed again.
+            for _attempt in range(6):
+                box = enable.bounding_box()
+                assert box is not None
+                page.mouse.move(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
+                page.mouse.down()
+                try:
+                    if w.poll(lambda: abs(w.state.tool_twist.linear.x) > 0.02, timeout=8.0):
+                        page.get_by_text(re.compile(r"uniformity CV \d+ %")).first.wait_for(
+                            timeout=20_000
+                        )
+                        break
+                finally:
+                    page.mouse.up()
+            else:
+                raise AssertionError(f"the tool never slid; modes seen: {w.modes}")
             status = _status_text(page)
             worked = re.search(r"over (\d+) cm² \(([0-9.]+) J\)", status)
             assert worked is not None, status

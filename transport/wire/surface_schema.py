@@ -51,7 +51,7 @@ DEFAULTS: Mapping[str, Mapping[str, Any]] = MappingProxyType(
 KINDS = tuple(DEFAULTS)
 
 
-def rpy_matrix(rpy: Sequence[float]) -> np.ndarray:
+def rpy_matrix(rpy: Sequence[float] | np.ndarray) -> np.ndarray:
     """Rotation (3, 3), local to world, of fixed-axis roll-pitch-yaw [rad]:
     ``Rz(yaw) @ Ry(pitch) @ Rx(roll)``."""
     r, p, y = (float(a) for a in rpy)
