@@ -130,6 +130,29 @@ def replay_status(robot: str) -> str:
     return f"{robot_prefix(robot)}/replay/status"
 
 
+def relay_arm(robot: str) -> str:
+    """The controller's arm joint speeds to the safety relay (Float64MultiArray, 6 [rad/s]):
+    ``omnisurf/<robot>/relay/arm``. Only the relay publishes on the arm's bridge key."""
+    return f"{robot_prefix(robot)}/relay/arm"
+
+
+def relay_base(robot: str) -> str:
+    """The controller's base twist to the safety relay (the profile's base command type):
+    ``omnisurf/<robot>/relay/base``. Only the relay publishes on the base's bridge key."""
+    return f"{robot_prefix(robot)}/relay/base"
+
+
+def relay_alive(robot: str) -> str:
+    """The safety relay's liveliness token: ``omnisurf/<robot>/relay/alive``."""
+    return f"{robot_prefix(robot)}/relay/alive"
+
+
+def relay_events(robot: str) -> str:
+    """The safety relay's status and its reasons for stopping (ControllerEvent text):
+    ``omnisurf/<robot>/relay/events``."""
+    return f"{robot_prefix(robot)}/relay/events"
+
+
 def all_status() -> str:
     """Every robot's status (discovery): ``omnisurf/*/status``."""
     return f"{ROOT}/*/status"
@@ -200,6 +223,7 @@ class RosTopics:
         odometry: base odometry, Odometry (odom -> base_link), robot -> controller.
         robot_mode: ur_dashboard_msgs/RobotMode (latched), robot -> controller.
         safety_mode: ur_dashboard_msgs/SafetyMode (latched), robot -> controller.
+        program_running: std_msgs/Bool (latched), true while the External Control program runs.
         speed_scaling: std_msgs/Float64 [%], robot -> controller.
         zero_ftsensor: std_srvs/Trigger service that zeroes the F/T sensor.
     """
@@ -212,6 +236,7 @@ class RosTopics:
     odometry: str = topics.ODOMETRY
     robot_mode: str = topics.ROBOT_MODE
     safety_mode: str = topics.SAFETY_MODE
+    program_running: str = topics.PROGRAM_RUNNING
     speed_scaling: str = topics.SPEED_SCALING
     zero_ftsensor: str = topics.ZERO_FTSENSOR
 

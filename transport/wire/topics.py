@@ -14,6 +14,7 @@ JOINT_STATES = "/joint_states"  # JointState [rad, rad/s]
 WRENCH = "/force_torque_sensor_broadcaster/wrench"  # WrenchStamped, frame tool0_controller
 ROBOT_MODE = "/io_and_status_controller/robot_mode"  # ur_dashboard_msgs/RobotMode (latched)
 SAFETY_MODE = "/io_and_status_controller/safety_mode"  # ur_dashboard_msgs/SafetyMode (latched)
+PROGRAM_RUNNING = "/io_and_status_controller/robot_program_running"  # std_msgs/Bool (latched)
 SPEED_SCALING = "/speed_scaling_state_broadcaster/speed_scaling"  # std_msgs/Float64 [%]
 ZERO_FTSENSOR = "/io_and_status_controller/zero_ftsensor"  # std_srvs/Trigger service
 
