@@ -45,6 +45,7 @@ def session_config(
     *,
     multicast_scouting: bool | None = None,
     gossip: bool | None = None,
+    timestamping: bool | None = None,
 ) -> zenoh.Config:
     """The Zenoh configuration ``open_session`` uses.
 
@@ -56,6 +57,8 @@ def session_config(
         mode: ``peer``, ``client`` or ``router``; None: the config file's mode, else ``peer``.
         multicast_scouting: ``scouting/multicast/enabled``; None: the file's value, else off.
         gossip: ``scouting/gossip/enabled``; None: the file's value, else off.
+        timestamping: ``timestamping/enabled`` (a publisher with a cache for late joiners, as
+            the bridge's latched routes, needs it); None: the file's value, else Zenoh's default.
 
     Raises:
         SessionError: bad mode, endpoint syntax or config file.
@@ -83,6 +86,8 @@ def session_config(
         settings.append(("scouting/multicast/enabled", bool(multicast_scouting)))
     if gossip is not None:
         settings.append(("scouting/gossip/enabled", bool(gossip)))
+    if timestamping is not None:
+        settings.append(("timestamping/enabled", bool(timestamping)))
     for key, value in settings:
         try:
             config.insert_json5(key, json.dumps(value))
@@ -99,6 +104,7 @@ def open_session(
     *,
     multicast_scouting: bool | None = None,
     gossip: bool | None = None,
+    timestamping: bool | None = None,
 ) -> zenoh.Session:
     """Opens a Zenoh session (arguments as ``session_config``).
 
@@ -111,7 +117,13 @@ def open_session(
             message names the endpoint.
     """
     config = session_config(
-        listen, connect, config_file, mode, multicast_scouting=multicast_scouting, gossip=gossip
+        listen,
+        connect,
+        config_file,
+        mode,
+        multicast_scouting=multicast_scouting,
+        gossip=gossip,
+        timestamping=timestamping,
     )
     try:
         return zenoh.open(config)
