@@ -94,6 +94,16 @@ class BaseProfile:
 
 
 @dataclass(frozen=True, slots=True)
+class RateProfile:
+    """The lowest healthy rate of each feedback stream [Hz]."""
+
+    joint_states: float
+    wrench: float
+    odometry: float
+    speed_scaling: float
+
+
+@dataclass(frozen=True, slots=True)
 class RobotProfile:
     """One robot's profile (see the module).
 
@@ -102,6 +112,7 @@ class RobotProfile:
         namespace: the bridge's ``namespace`` option ("" for none).
         arm: the UR arm.
         base: the base.
+        rates: the lowest healthy rate of each feedback stream.
         relay_timeout: no valid command for this long and the safety relay publishes zeros [s].
         source: the file it was read from ("" when built in code).
     """
@@ -110,8 +121,18 @@ class RobotProfile:
     namespace: str
     arm: ArmProfile
     base: BaseProfile
+    rates: RateProfile
     relay_timeout: float
     source: str = ""
+
+    def feedback_rates(self) -> dict[str, float]:
+        """ROS topic -> lowest healthy rate [Hz] of each feedback stream."""
+        return {
+            self.arm.joint_states_topic: self.rates.joint_states,
+            self.arm.wrench_topic: self.rates.wrench,
+            self.base.odometry_topic: self.rates.odometry,
+            self.arm.speed_scaling_topic: self.rates.speed_scaling,
+        }
 
     def ros_topics(self) -> RosTopics:
         """The topic names, as ``RosTopics`` (which turns each into its bridge key)."""
@@ -178,17 +199,19 @@ def load_profile(path: str | Path | None = None) -> RobotProfile:
 def parse_profile(table: Mapping[str, Any], source: str = "") -> RobotProfile:
     """A ``RobotProfile`` from a TOML table (see ``load_profile``)."""
     where = source or "robot profile"
-    _only(table, ("robot", "bridge", "arm", "base", "relay"), "", where)
+    _only(table, ("robot", "bridge", "arm", "base", "rates", "relay"), "", where)
     robot = _section(table, "robot", where)
     bridge = _section(table, "bridge", where)
     arm = _section(table, "arm", where)
     base = _section(table, "base", where)
+    rates = _section(table, "rates", where)
     relay = _section(table, "relay", where)
     _only(robot, ("name",), "robot.", where)
     _only(bridge, ("namespace",), "bridge.", where)
     _only(relay, ("timeout",), "relay.", where)
     _only(arm, [f.name for f in fields(ArmProfile)], "arm.", where)
     _only(base, [f.name for f in fields(BaseProfile)], "base.", where)
+    _only(rates, [f.name for f in fields(RateProfile)], "rates.", where)
     namespace = _text(bridge, "namespace", "bridge.", where, empty=True)
     arm_p = ArmProfile(
         joint_prefix=_text(arm, "joint_prefix", "arm.", where, empty=True),
@@ -212,6 +235,12 @@ def parse_profile(table: Mapping[str, Any], source: str = "") -> RobotProfile:
         angular_limit=_number(base, "angular_limit", "base.", where, 0.0, 10.0, "rad/s"),
         timeout=_number(base, "timeout", "base.", where, 0.0, 10.0, "s"),
     )
+    rates_p = RateProfile(
+        **{
+            f.name: _number(rates, f.name, "rates.", where, 0.0, 10_000.0, "Hz")
+            for f in fields(RateProfile)
+        }
+    )
     lo, hi = RELAY_TIMEOUT_RANGE
     relay_timeout = _number(relay, "timeout", "relay.", where, lo, hi, "s", closed=True)
     return RobotProfile(
@@ -219,6 +248,7 @@ def parse_profile(table: Mapping[str, Any], source: str = "") -> RobotProfile:
         namespace=namespace,
         arm=arm_p,
         base=base_p,
+        rates=rates_p,
         relay_timeout=relay_timeout,
         source=source,
     )
@@ -321,6 +351,7 @@ __all__ = [
     "ArmProfile",
     "BaseProfile",
     "ProfileError",
+    "RateProfile",
     "RobotProfile",
     "load_profile",
     "parse_profile",
