@@ -7,6 +7,7 @@ from omnisurf_cli import (  # noqa: F401
     console_commands,
     gateway_commands,
     headless_commands,
+    preflight_commands,
     service_commands,
 )
 from omnisurf_cli.app import app

@@ -96,12 +96,19 @@ def type_mismatches(
     for r in routes:
         if r.kind == kind:
             seen.setdefault(r.key, set()).add(r.ros_type)
-    role = "subscriber" if kind == SUBSCRIBER else "publisher"
+    role = {
+        PUBLISHER: "ROS publisher",
+        SUBSCRIBER: "ROS subscriber",
+        "SS": "ROS service server",
+        "SC": "ROS service client",
+        "AS": "ROS action server",
+        "AC": "ROS action client",
+    }[kind]
     out = []
     for key, want in expected.items():
         have = seen.get(key)
         if not have:
-            out.append(f"{key}: the bridge shows no ROS {role} (the profile says {want})")
+            out.append(f"{key}: the bridge shows no {role} (the profile says {want})")
         elif have != {want}:
             out.append(f"{key}: the robot has {', '.join(sorted(have))}, the profile says {want}")
     return out
