@@ -8,6 +8,7 @@ from omnisurf_cli import (  # noqa: F401
     gateway_commands,
     headless_commands,
     preflight_commands,
+    relay_commands,
     service_commands,
 )
 from omnisurf_cli.app import app

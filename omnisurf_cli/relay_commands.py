@@ -1,0 +1,105 @@
+"""``omnisurf relay``: the safety relay on the robot's computer, beside zenoh-bridge-ros2dds."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from omnisurf_cli.app import app
+
+SWITCH_INTERVAL = 0.0005  # [s]: a woken watchdog waits at most this for the GIL (default 5 ms)
+
+
+@app.command("relay")
+def relay(
+    connect: list[str] = typer.Option(
+        ..., "--connect", help="Zenoh endpoint to connect to (the bridge's), repeatable."
+    ),
+    listen: list[str] = typer.Option(
+        [], "--listen", help="Zenoh endpoint to listen on (for the controller), repeatable."
+    ),
+    robot_profile: Path | None = typer.Option(
+        None,
+        "--robot-profile",
+        exists=True,
+        dir_okay=False,
+        help="Robot profile TOML (default: the shipped rbkairos_ur5e.toml).",
+    ),
+    timeout: float | None = typer.Option(
+        None,
+        "--timeout",
+        help="No valid command for this long stops the robot \\[s], 0.010 to 0.200 "
+        "(default: the profile's relay.timeout).",
+    ),
+    zenoh_config: Path | None = typer.Option(
+        None, "--zenoh-config", exists=True, dir_okay=False, help="A full Zenoh config file."
+    ),
+) -> None:
+    """Runs the safety relay: the only publisher of the robot's command topics.
+
+    It forwards the controller's commands (omnisurf/ROBOT/relay/arm and
+    relay/base) at once to the bridge keys of the profile's arm and base
+    command topics, clamped to the profile's limits, and zeroes both when
+    they stop for --timeout, turn malformed or non-finite, or the
+    controller's liveliness token goes away; reasons on
+    omnisurf/ROBOT/relay/events and stderr. SIGINT or SIGTERM: zeros, then
+    exit 0.
+    """
+    # lazy: the relay loads only the wire (Zenoh), never the controller or MuJoCo
+    import logging
+    import signal
+    import sys
+    import threading
+
+    from transport.relay import Relay, RelayConfig
+    from transport.wire.errors import TransportError
+    from transport.wire.robot_profile import RELAY_TIMEOUT_RANGE, load_profile
+    from transport.wire.session import open_session
+
+    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    lo, hi = RELAY_TIMEOUT_RANGE
+    if timeout is not None and not lo <= timeout <= hi:
+        typer.echo(f"error: --timeout {timeout} s is not allowed: [{lo:.3f}, {hi:.3f}] s", err=True)
+        raise typer.Exit(2)
+    try:
+        profile = load_profile(robot_profile)
+        config = RelayConfig(profile=profile, timeout=timeout)
+        session = open_session(listen=listen, connect=connect, config_file=zenoh_config)
+    except (TransportError, ValueError) as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2) from None
+    sys.setswitchinterval(SWITCH_INTERVAL)
+    stop = threading.Event()
+    why: list[str] = []
+
+    def on_signal(signum: int, _frame: object) -> None:
+        why.append(signal.Signals(signum).name)
+        stop.set()
+
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, on_signal)
+    r = Relay(session, config)
+    try:
+        r.start()
+        typer.echo(
+            f"omnisurf relay: robot {r.robot!r} ({profile.source}), arm -> {r.arm_key}, base -> "
+            f"{r.base_key} ({r.base_type}), timeout {r.timeout * 1e3:.0f} ms, listen {listen}, "
+            f"connect {connect}; SIGINT or SIGTERM stops it",
+            err=True,
+        )
+        while not stop.wait(0.2) and r.alive():
+            pass
+    finally:
+        r.close(why[0] if why else "the watchdog stopped")
+        session.close()
+    st = r.stats
+    typer.echo(
+        f"omnisurf relay stopped: forwarded arm {st.forwarded['arm']}, base "
+        f"{st.forwarded['base']}; refused arm {st.refused['arm']}, base {st.refused['base']}; "
+        f"clamped arm {st.clamped['arm']}, base {st.clamped['base']}; {len(st.stops)} stops; "
+        f"watchdog real-time priority: {'yes' if st.realtime else 'no'}",
+        err=True,
+    )
+    if not why:
+        raise typer.Exit(1)
