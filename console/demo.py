@@ -2,11 +2,14 @@
 
 The controller (``omnisurf controller --target sim``) listens on a free loopback port; the
 console connects to it. SIGINT or SIGTERM stops the console, then sends SIGINT to the child
-(which retracts and exits) and waits for it.
+(which retracts and exits) and waits for it. The child dies with the demo whatever kills the
+demo (``PR_SET_PDEATHSIG``): a SIGKILLed demo leaves no simulated controller running behind it.
 """
 
 from __future__ import annotations
 
+import ctypes
+import os
 import signal
 import subprocess
 import sys
@@ -17,6 +20,16 @@ from console.app import ConsoleApp
 from transport.wire.session import free_tcp_endpoint
 
 CHILD_STOP_TIMEOUT = 10.0  # [s] for the controller to retract and exit before it is killed
+PR_SET_PDEATHSIG = 1  # linux/prctl.h
+
+
+def die_with(parent: int) -> None:
+    """Run in a child between fork and exec: the kernel sends the child SIGKILL when the thread
+    that forked it ends (here the demo's main thread, which lives as long as the demo); a parent
+    already gone before the call is caught by its pid."""
+    libc = ctypes.CDLL(None, use_errno=True)
+    if libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) != 0 or os.getppid() != parent:
+        os._exit(1)
 
 
 def controller_command(endpoint: str, robot: str = "sim") -> list[str]:
@@ -56,7 +69,8 @@ def run_demo(port: int = 8080, host: str = "127.0.0.1", open_browser: bool = Tru
     """
 
     endpoint = free_tcp_endpoint()
-    child = subprocess.Popen(controller_command(endpoint))
+    demo_pid = os.getpid()
+    child = subprocess.Popen(controller_command(endpoint), preexec_fn=lambda: die_with(demo_pid))
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, lambda *_: stop.set())

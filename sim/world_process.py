@@ -8,7 +8,8 @@ after it has read the state. ``DelayedCommands`` is that timing in one process;
 ``WorldProcess`` runs the world in a child process with exactly the same sequence of steps and
 readings, so the two give the same run, bit for bit (``tests/sim/test_world_process.py``).
 
-The two processes meet in a small shared-memory mailbox: the law posts a command, the world
+The two processes meet in a small shared-memory mailbox (an anonymous ``memfd``: no name in
+``/dev/shm``, so it goes with its processes however they die): the law posts a command, the world
 steps with it and posts the reading that follows as soon as it has it, in one of two slots
 (reading k in slot k mod 2: the world writes reading k + 2 only after the command that answers
 reading k, so the slot the law reads is never being written). While waiting, each side spins
@@ -19,6 +20,7 @@ a pipe.
 from __future__ import annotations
 
 import gc
+import mmap
 import os
 import pickle
 import signal
@@ -26,7 +28,6 @@ import subprocess
 import sys
 import traceback
 from dataclasses import replace
-from multiprocessing import resource_tracker, shared_memory
 from pathlib import Path
 from typing import Any
 
@@ -140,17 +141,18 @@ class WorldProcess:
         # Pipes of the blocking handover: a byte says "posted" (the child's exit closes its end).
         cmd_r, self._cmd_w = os.pipe()
         self._fb_r, fb_w = os.pipe()
-        self._shm = shared_memory.SharedMemory(create=True, size=_SLOTS * 8)
-        self._box = np.ndarray((_SLOTS,), dtype=np.float64, buffer=self._shm.buf)
-        self._box[:] = 0.0
+        self._mem_fd = os.memfd_create("omnisurf-world")
+        os.ftruncate(self._mem_fd, _SLOTS * 8)  # zero-filled
+        self._mem = mmap.mmap(self._mem_fd, _SLOTS * 8)
+        self._box = np.ndarray((_SLOTS,), dtype=np.float64, buffer=self._mem)
         # A child of its own (not multiprocessing's spawn, which re-imports the caller's main).
-        argv = [sys.executable, "-m", "sim.world_process", self._shm.name, wait, str(cmd_r)]
+        argv = [sys.executable, "-m", "sim.world_process", str(self._mem_fd), wait, str(cmd_r)]
         self._proc = subprocess.Popen(
             [*argv, str(fb_w), str(os.getpid())],
             stdin=subprocess.PIPE,
             stderr=subprocess.PIPE,
             cwd=str(Path(__file__).resolve().parents[1]),
-            pass_fds=(cmd_r, fb_w),
+            pass_fds=(cmd_r, fb_w, self._mem_fd),
         )
         os.close(cmd_r)
         os.close(fb_w)
@@ -208,8 +210,8 @@ class WorldProcess:
             self._proc.stderr.close()
         os.close(self._fb_r)
         del self._box
-        self._shm.close()
-        self._shm.unlink()
+        self._mem.close()
+        os.close(self._mem_fd)
 
     def __enter__(self) -> WorldProcess:
         return self
@@ -259,7 +261,7 @@ class WorldProcess:
 
 
 def _world_main(
-    shm_name: str,
+    mem_fd: int,
     wait: str,
     cmd_r: int,
     fb_w: int,
@@ -276,10 +278,8 @@ def _world_main(
     block = wait == "block"
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
-    shm = shared_memory.SharedMemory(name=shm_name)
-    # The parent owns the block: the child's resource tracker must not unlink it at exit.
-    resource_tracker.unregister(shm._name, "shared_memory")  # type: ignore[attr-defined]
-    box = np.ndarray((_SLOTS,), dtype=np.float64, buffer=shm.buf)
+    mem = mmap.mmap(mem_fd, _SLOTS * 8)
+    box = np.ndarray((_SLOTS,), dtype=np.float64, buffer=mem)
     try:
         robot = scenario_robot(scenario)
         model = RobotModel(mjcf_path)
@@ -330,10 +330,10 @@ def _world_main(
         raise SystemExit(1) from None
     finally:
         box = np.empty(0)  # lets go of the shared block (post's closure holds this name)
-        shm.close()
+        mem.close()
 
 
 if __name__ == "__main__":
-    name, wait = sys.argv[1], sys.argv[2]
+    mem_fd, wait = int(sys.argv[1]), sys.argv[2]
     cmd_r, fb_w, parent = (int(a) for a in sys.argv[3:6])
-    _world_main(name, wait, cmd_r, fb_w, parent, *pickle.loads(sys.stdin.buffer.read()))
+    _world_main(mem_fd, wait, cmd_r, fb_w, parent, *pickle.loads(sys.stdin.buffer.read()))

@@ -66,11 +66,13 @@ def test_close_stops_the_child_and_frees_the_mailbox():
     stamp = world.read().stamp
     world.write(Command.zero())
     assert world.t == pytest.approx(stamp + 0.002)
-    name = world._shm.name
+    before = _shm_names()
+    assert MAILBOX in Path(f"/proc/{world._proc.pid}/maps").read_text()
     world.close()
     world.close()  # idempotent
     assert world._proc.returncode == 0
-    assert not Path("/dev/shm", name.lstrip("/")).exists()
+    assert world._mem.closed
+    assert _shm_names() <= before  # the mailbox never had a name in /dev/shm
 
 
 def test_the_blocking_handover_gives_the_same_readings_as_spinning():
@@ -111,9 +113,16 @@ if sys.argv[2] == "while-building":  # killed while the child still builds its w
     print("started", flush=True)
 else:
     world = WorldProcess(scenario, wait=sys.argv[1])
-    print(world._proc.pid, world._shm.name, flush=True)
+    print(world._proc.pid, flush=True)
 time.sleep(60)
 """
+
+
+MAILBOX = "/memfd:omnisurf-world"  # how the mailbox shows in /proc/<pid>/maps
+
+
+def _shm_names() -> set[str]:
+    return {p.name for p in Path("/dev/shm").iterdir()}
 
 
 def _world_child(pid: int) -> tuple[int, list[str]] | None:
@@ -139,6 +148,7 @@ def test_a_killed_parent_leaves_neither_the_world_process_nor_its_mailbox(wait: 
     import time
 
     repo = Path(__file__).resolve().parents[2]
+    before = _shm_names()
     holder = subprocess.Popen(
         [sys.executable, "-c", _HOLDER, wait, when], cwd=repo, stdout=subprocess.PIPE, text=True
     )
@@ -146,19 +156,18 @@ def test_a_killed_parent_leaves_neither_the_world_process_nor_its_mailbox(wait: 
         assert holder.stdout is not None
         line = holder.stdout.readline().split()
         if when == "running":
-            child, name = int(line[0]), line[1]
+            child = int(line[0])
         else:
             deadline = time.monotonic() + 10.0
             while (found := _world_child(holder.pid)) is None and time.monotonic() < deadline:
                 time.sleep(0.005)
             assert found is not None, "the world process did not start"
-            child, cmdline = found
-            name = cmdline[cmdline.index("sim.world_process") + 1]
+            child, _cmdline = found
             # Killed once the child has its scenario and its mailbox, before it has its world.
             maps = Path(f"/proc/{child}/maps")
-            while name not in maps.read_text() and time.monotonic() < deadline:
+            while MAILBOX not in maps.read_text() and time.monotonic() < deadline:
                 time.sleep(0.005)
-            assert name in maps.read_text(), "the world process did not open its mailbox"
+            assert MAILBOX in maps.read_text(), "the world process did not open its mailbox"
     finally:
         holder.send_signal(signal.SIGKILL)
         holder.wait(timeout=10)
@@ -175,15 +184,14 @@ def test_a_killed_parent_leaves_neither_the_world_process_nor_its_mailbox(wait: 
             return True
 
     deadline = time.monotonic() + 20.0
-    while time.monotonic() < deadline and not (
-        gone() and not Path("/dev/shm", name.lstrip("/")).exists()
-    ):
+    while time.monotonic() < deadline and not gone():
         time.sleep(0.05)
     outlived = not gone()
     if outlived:
         os.kill(child, signal.SIGKILL)  # leave nothing spinning behind a failed test
     assert not outlived, "the world process outlived its parent"
-    assert not Path("/dev/shm", name.lstrip("/")).exists(), "the mailbox was left behind"
+    left = {n for n in _shm_names() - before if not n.endswith(".zenoh")}
+    assert left == set(), f"left behind in /dev/shm: {left}"
 
 
 def test_the_world_bench_replays_a_run_into_the_same_states_and_times_each_part():

@@ -1,0 +1,64 @@
+"""``kill -9 -- -PGID`` of a running ``omnisurf run`` (what a supervisor or a container stop
+does) leaves no process of its group and no shared-memory segment of its own behind."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def _group_members(pgid: int) -> list[int]:
+    out = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except (FileNotFoundError, ProcessLookupError):
+            continue
+        if int(fields[2]) == pgid and fields[0] != "Z":
+            out.append(int(stat.parent.name))
+    return out
+
+
+def _shm_names() -> set[str]:
+    return {p.name for p in Path("/dev/shm").iterdir()}
+
+
+def test_a_killed_process_group_of_a_run_leaves_nothing_behind(tmp_path: Path) -> None:
+    before = _shm_names()
+    run = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "omnisurf_cli.main",
+            "run",
+            "scenarios/pipe_brushing.toml",
+            "--out",
+            str(tmp_path / "out"),
+        ],
+        cwd=REPO,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        process_group=0,
+    )
+    try:
+        # Running: the world process is up beside it in the group.
+        deadline = time.monotonic() + 120.0
+        while len(_group_members(run.pid)) < 2 and time.monotonic() < deadline:
+            assert run.poll() is None, "the run ended before it was killed"
+            time.sleep(0.05)
+        assert len(_group_members(run.pid)) >= 2, "the world process never started"
+    finally:
+        os.killpg(run.pid, signal.SIGKILL)
+        run.wait(timeout=30)
+    deadline = time.monotonic() + 20.0
+    while _group_members(run.pid) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert _group_members(run.pid) == []
+    left = {n for n in _shm_names() - before if not n.endswith(".zenoh")}
+    assert left == set(), f"left behind in /dev/shm: {left}"
