@@ -21,6 +21,8 @@ from typing import Any, Literal
 import numpy as np
 import viser
 
+from transport.wire.toml_bounds import toml_problem
+
 MANIPULABILITY_FULL = 0.1  # |det J_arm| near the UR5e's best (a sampled maximum is ~0.11)
 MANIPULABILITY_WARN = 0.004  # default of the controller's manipulability_warn
 FULL_OVER_WARN = 2.0  # the full gauge is at least this many times the warning threshold
@@ -112,9 +114,11 @@ class DexterityView:
 
     def set_params(self, params_toml: str) -> None:
         """Reads ``manipulability_warn`` from the description's parameters."""
+        if toml_problem(params_toml or ""):
+            return
         try:
             value = tomllib.loads(params_toml or "").get("manipulability_warn")
-        except tomllib.TOMLDecodeError:
+        except (tomllib.TOMLDecodeError, RecursionError):
             return
         if isinstance(value, int | float) and value > 0:
             self.warn = float(value)

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from transport.wire.surface_schema import DEFAULTS, ZERO_RPY, rpy_matrix
+from transport.wire.toml_bounds import toml_problem
 
 SEGMENTS = 48  # around a pipe or cylinder
 SPHERE_RINGS = 24
@@ -230,9 +231,11 @@ def parse_scenario(text: str) -> tuple[list[Shape], list[str]]:
 
     Never raises: a bad file or surface becomes a note.
     """
+    if problem := toml_problem(text):
+        return [], [f"scenario TOML refused: {problem}"]
     try:
         doc = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
+    except (tomllib.TOMLDecodeError, RecursionError) as exc:
         return [], [f"scenario TOML unreadable: {exc}"]
     world = doc.get("world", {})
     surfaces = world.get("surfaces", []) if isinstance(world, dict) else []

@@ -28,6 +28,7 @@ import viser
 from console.link import QUERY_TIMEOUT, ControllerLink, Reply
 from transport.wire import codec, keys, operator_messages, qos
 from transport.wire import msgtypes as t
+from transport.wire.toml_bounds import toml_problem
 
 log = logging.getLogger(__name__)
 
@@ -170,6 +171,8 @@ class TuningPanel:
     def set_params(self, params_toml: str) -> None:
         """Fills the inputs from the description's parameters (TOML text)."""
         try:
+            if problem := toml_problem(params_toml):
+                raise ValueError(problem)
             params = tomllib.loads(params_toml)
             values = [_field_value(params, f) for f in FIELDS]
         except (tomllib.TOMLDecodeError, KeyError, IndexError, TypeError, ValueError) as exc:

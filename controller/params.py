@@ -25,6 +25,9 @@ from controller.redundancy import W_OPERATOR_BASE, W_SHARED_BASE, DampingParams
 WEIGHT_PRESETS = {"operator_base": W_OPERATOR_BASE, "shared_base": W_SHARED_BASE}
 
 
+MAX_PARAMS_BYTES = 1 << 20  # a parameter file is a few hundred bytes
+
+
 @dataclass(frozen=True, slots=True)
 class ControllerParams:
     """The surface tracker's parameters.
@@ -209,11 +212,18 @@ def load_params_file(path: str | Path, base: ControllerParams) -> ControllerPara
     """
     path = Path(path)
     try:
+        size = path.stat().st_size
+        if size > MAX_PARAMS_BYTES:
+            raise ParameterError(
+                f"parameters {path}: {size} bytes, allowed at most {MAX_PARAMS_BYTES}"
+            )
         table = tomllib.loads(path.read_text())
     except OSError as exc:
         raise ParameterError(f"cannot read parameters {path}: {exc.strerror}") from None
-    except tomllib.TOMLDecodeError as exc:
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ParameterError(f"{path}: not valid TOML: {exc}") from None
+    except RecursionError:
+        raise ParameterError(f"{path}: TOML nested too deep for a parameter file") from None
     if set(table) == {"controller"} and isinstance(table["controller"], dict):
         table = table["controller"]
     try:

@@ -39,6 +39,7 @@ from sim.scenario_fields import (
     vector,
 )
 from sim.surfaces import Cylinder, MeshSurface, Pipe, Plane, Sphere, Surface, WavyPanel
+from transport.wire.toml_bounds import toml_problem
 
 SURFACE_KINDS: dict[str, type] = {
     "pipe": Pipe,
@@ -128,6 +129,10 @@ def load_scenario(
         text = path.read_text()
     except OSError as exc:
         raise ScenarioError(f"cannot read scenario {path}: {exc.strerror}") from None
+    except UnicodeDecodeError:
+        raise ScenarioError(f"scenario {path}: not UTF-8 text") from None
+    if problem := toml_problem(text):
+        raise ScenarioError(f"scenario {path}: {problem}")
     try:
         table = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -373,6 +378,8 @@ def parse_recorded(text: str) -> Scenario:
     Raises:
         ScenarioError: the text is not a scenario of this version.
     """
+    if problem := toml_problem(text):
+        raise ScenarioError(f"recorded scenario: {problem}")
     try:
         table = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

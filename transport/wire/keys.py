@@ -273,6 +273,7 @@ ROS_TYPES = {
     "odometry": t.ODOMETRY,
     "robot_mode": t.ROBOT_MODE,
     "safety_mode": t.SAFETY_MODE,
+    "program_running": t.BOOL,
     "speed_scaling": t.FLOAT64,
     "zero_ftsensor": t.TRIGGER_REQUEST,
 }

@@ -112,5 +112,6 @@ BRIDGE = {
     "speed_scaling": ROBOT_FEEDBACK,
     "robot_mode": StreamQos(_P.DATA_HIGH, _C.BLOCK, express=False, reliable=True),
     "safety_mode": StreamQos(_P.DATA_HIGH, _C.BLOCK, express=False, reliable=True),
+    "program_running": StreamQos(_P.DATA_HIGH, _C.BLOCK, express=False, reliable=True),
     "zero_ftsensor": ROBOT_SERVICE,
 }

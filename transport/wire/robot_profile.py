@@ -22,6 +22,7 @@ from typing import Any
 from transport.wire import msgtypes as t
 from transport.wire.errors import TransportError
 from transport.wire.keys import RosTopics, ros_topic_key
+from transport.wire.toml_bounds import toml_problem
 
 PROFILES = Path(__file__).with_name("profiles")
 DEFAULT_PROFILE = PROFILES / "rbkairos_ur5e.toml"
@@ -189,6 +190,10 @@ def load_profile(path: str | Path | None = None) -> RobotProfile:
         text = path.read_text()
     except OSError as exc:
         raise ProfileError(f"cannot read robot profile {path}: {exc.strerror}") from None
+    except UnicodeDecodeError:
+        raise ProfileError(f"robot profile {path}: not UTF-8 text") from None
+    if problem := toml_problem(text):
+        raise ProfileError(f"robot profile {path}: {problem}")
     try:
         table = tomllib.loads(text)
     except (tomllib.TOMLDecodeError, RecursionError) as exc:

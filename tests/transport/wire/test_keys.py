@@ -54,6 +54,7 @@ def test_bridge_keys_without_namespace() -> None:
         "odometry": "robot/robotnik_base_control/odom",
         "robot_mode": "io_and_status_controller/robot_mode",
         "safety_mode": "io_and_status_controller/safety_mode",
+        "program_running": "io_and_status_controller/robot_program_running",
         "speed_scaling": "speed_scaling_state_broadcaster/speed_scaling",
         "zero_ftsensor": "io_and_status_controller/zero_ftsensor",
     }
