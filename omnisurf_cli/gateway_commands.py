@@ -4,18 +4,10 @@ shows."""
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
 
 import typer
 
-from omnisurf_cli.app import SCENARIO_OPTION, FieldDefault, app
-
-
-def _gateway_config() -> Any:
-    # lazy: read for `omnisurf sim-gateway` and its --help only, never for `omnisurf --help`
-    from sim.gateway import GatewayConfig
-
-    return GatewayConfig()
+from omnisurf_cli.app import SCENARIO_OPTION, app
 
 
 @app.command("sim-gateway")
@@ -25,17 +17,21 @@ def sim_gateway(
         [], "--listen", help="Zenoh endpoint to listen on (default tcp/127.0.0.1:7448)."
     ),
     connect: list[str] = typer.Option([], "--connect", help="Zenoh endpoint to connect to."),
-    namespace: str = typer.Option(
-        ...,
-        "--namespace",
-        default_factory=FieldDefault(_gateway_config, "topics.namespace"),
-        help="The bridge namespace (keys NS/...).",
+    robot_profile: Path | None = typer.Option(
+        None,
+        "--robot-profile",
+        exists=True,
+        dir_okay=False,
+        help="The robot profile TOML: topics and types, namespace, joint prefix, wrench sign, "
+        "base timeout (default: the shipped RB-Kairos + UR5e one).",
     ),
-    joint_prefix: str = typer.Option(
-        ...,
-        "--joint-prefix",
-        default_factory=FieldDefault(_gateway_config, "joint_prefix"),
-        help="Arm joint name prefix.",
+    arm_watchdog: float | None = typer.Option(
+        None,
+        "--arm-watchdog",
+        min=0.001,
+        help="Stop the arm this long \\[s] after its last command. Default: no arm watchdog, as "
+        "on the real robot (the stock forward_velocity_controller holds its last command "
+        "forever); a bench safeguard the real stack LACKS.",
     ),
     zenoh_config: Path | None = typer.Option(
         None, "--zenoh-config", exists=True, dir_okay=False, help="A full Zenoh config file."
@@ -43,9 +39,12 @@ def sim_gateway(
 ) -> None:
     """Runs the MuJoCo world behind the real robot's bridge keys.
 
-    The world runs in real time behind the keys zenoh-bridge-ros2dds shows
-    for the real robot (the UR driver's and the Robotnik base's topics), so
-    `omnisurf controller --target ros` can drive it; until SIGINT or SIGTERM.
+    The world runs in real time behind the keys and route tokens
+    zenoh-bridge-ros2dds shows for the real robot (the UR driver's and the
+    Robotnik base's topics, as the robot profile says), so `omnisurf
+    controller --target ros` can drive it; until SIGINT or SIGTERM. Like the
+    real robot, the arm keeps its last joint speeds if the controller dies
+    (unless --arm-watchdog); the base stops after the profile's timeout.
     """
     # lazy: keeps `omnisurf --help` from loading MuJoCo
     import logging
@@ -57,7 +56,7 @@ def sim_gateway(
     from sim.scenario import load_scenario
     from sim.service_target import DEFAULT_SCENARIO
     from transport.wire.errors import TransportError
-    from transport.wire.keys import RosTopics
+    from transport.wire.robot_profile import load_profile
     from transport.wire.session import open_session
 
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
@@ -65,8 +64,11 @@ def sim_gateway(
         listen = ["tcp/127.0.0.1:7448"]
     try:
         sc = load_scenario(scenario or DEFAULT_SCENARIO)
-        cfg = GatewayConfig(topics=RosTopics(namespace=namespace), joint_prefix=joint_prefix)
-        session = open_session(listen=listen, connect=connect, config_file=zenoh_config)
+        profile = load_profile(robot_profile)
+        cfg = GatewayConfig(profile=profile, arm_watchdog=arm_watchdog)
+        session = open_session(
+            listen=listen, connect=connect, config_file=zenoh_config, timestamping=True
+        )
     except (SimError, TransportError, ValueError) as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(2) from None
@@ -76,9 +78,15 @@ def sim_gateway(
     gateway = SimGateway(sc, session, cfg)
     try:
         gateway.start()
+        watchdog = (
+            "no arm watchdog (as the real robot)"
+            if arm_watchdog is None
+            else f"arm watchdog {arm_watchdog} s (a safeguard the real robot lacks)"
+        )
         typer.echo(
-            f"omnisurf sim-gateway: {sc.name}, namespace {namespace!r}, listen {listen}, "
-            f"connect {connect}; SIGINT or SIGTERM stops it",
+            f"omnisurf sim-gateway: {sc.name}, profile {profile.source}, {watchdog}, base "
+            f"timeout {cfg.base_watchdog} s, listen {listen}, connect {connect}; SIGINT or "
+            "SIGTERM stops it",
             err=True,
         )
         while not stop.wait(0.1) and gateway.alive():

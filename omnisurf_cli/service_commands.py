@@ -32,7 +32,12 @@ def controller(
         "sim", "--target", help="Robot to drive: sim (MuJoCo world) or ros (zenoh-bridge-ros2dds)."
     ),
     scenario: Path | None = SCENARIO_OPTION,
-    robot: str = typer.Option("sim", "--robot", help="Robot name of the keys omnisurf/<NAME>/."),
+    robot: str | None = typer.Option(
+        None,
+        "--robot",
+        help="Robot name of the keys omnisurf/<NAME>/ (default: sim on --target sim, the "
+        "profile's robot name on ros, as the relay's).",
+    ),
     listen: list[str] = typer.Option(
         [],
         "--listen",
@@ -51,14 +56,20 @@ def controller(
     config: Path | None = typer.Option(
         None, "--config", exists=True, dir_okay=False, help="Controller parameters TOML."
     ),
-    namespace: str = _ros_option(
-        "topics.namespace", "the bridge's namespace option (keys NS/...)."
+    robot_profile: Path | None = typer.Option(
+        None,
+        "--robot-profile",
+        exists=True,
+        dir_okay=False,
+        help="--target ros: the robot profile TOML: topics and types, bridge namespace, joint "
+        "prefix, wrench sign, speed-scaling unit (default: the shipped RB-Kairos + UR5e one).",
     ),
-    joint_prefix: str = _ros_option("joint_prefix", "prefix of the arm joint names."),
-    wrench_is_reaction: bool = _ros_option(
-        "wrench_is_reaction",
-        "the driver's wrench is what the tool applies (negate it).",
-        show_default=False,
+    no_relay: bool = typer.Option(
+        False,
+        "--no-relay",
+        help="--target ros: command the bridge's keys directly, without the safety relay "
+        "(`omnisurf relay`), for a bench only: if this process dies the arm keeps its last "
+        "joint speeds.",
     ),
     stale_after: float = _ros_option(
         "stale_after",
@@ -99,8 +110,11 @@ def controller(
     exits 0 (1 if the control loop died, 2 for a bad option or file).
 
     --target sim drives a scenario's MuJoCo world in real time; --target ros
-    the real robot through zenoh-bridge-ros2dds (it waits for the robot's
-    joint states and wrench first, and loads no MuJoCo).
+    the real robot through zenoh-bridge-ros2dds and the safety relay, as its
+    robot profile says (it loads no MuJoCo). Before any command it checks the
+    bridge's route types against the profile (another type: exit 2, nothing
+    sent), and waits for the relay, the robot's feedback, NORMAL, RUNNING and
+    the External Control program.
 
     The session is recorded to MCAP: the commands as received, every tick's
     feedback and commands, the state, the status and the events.
@@ -123,9 +137,8 @@ def controller(
             connect,
             zenoh_config,
             config,
-            namespace,
-            joint_prefix,
-            wrench_is_reaction,
+            robot_profile,
+            no_relay,
             stale_after,
             stale_ticks,
             odom_stale_after,
@@ -133,13 +146,15 @@ def controller(
     elif target == "sim":
         if not (listen or connect or zenoh_config):
             listen = ["tcp/127.0.0.1:7447"]
+        robot = robot or "sim"
         built = sim_target(robot, scenario, listen, connect, zenoh_config, config)
     else:
         typer.echo(f"error: --target {target!r}: allowed sim or ros", err=True)
         raise typer.Exit(2)
+    options["robot"] = built.robot
     serve(
         built,
-        robot,
+        built.robot,
         listen,
         connect,
         state_rate,
@@ -157,9 +172,8 @@ _OPTIONS = (
     "connect",
     "zenoh_config",
     "config",
-    "namespace",
-    "joint_prefix",
-    "wrench_is_reaction",
+    "robot_profile",
+    "no_relay",
     "stale_after",
     "stale_ticks",
     "odom_stale_after",

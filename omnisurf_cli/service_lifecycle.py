@@ -34,6 +34,7 @@ class ServiceTarget:
 
     Attributes:
         name: ``sim`` or ``ros`` (the service's target, the recording's name).
+        robot: the robot name of the keys ``omnisurf/<robot>/``.
         loop: the control loop (``ControlLoop`` or ``RosControlLoop``).
         session: the open Zenoh session, of the robot's side and the console's.
         mjcf: the robot description, MJCF text.
@@ -47,6 +48,7 @@ class ServiceTarget:
     """
 
     name: str
+    robot: str
     loop: Any
     session: Any
     mjcf: str
@@ -89,6 +91,7 @@ def sim_target(
 
     return ServiceTarget(
         name="sim",
+        robot=robot,
         loop=sim.loop,
         session=session,
         mjcf=sim.mjcf,
@@ -102,21 +105,21 @@ def sim_target(
 
 
 def ros_target(
-    robot: str,
+    robot: str | None,
     listen: list[str],
     connect: list[str],
     zenoh_config: Path | None,
     config: Path | None,
-    namespace: str,
-    joint_prefix: str,
-    wrench_is_reaction: bool,
+    robot_profile: Path | None,
+    no_relay: bool,
     stale_after: float,
     stale_ticks: int,
     odom_stale_after: float,
 ) -> ServiceTarget:
-    """``--target ros``: ``RosRobot`` over the bridge's keys, one Zenoh session for the bridge
-    side and the console side. Imports nothing of ``sim``: the real robot's path loads no
-    MuJoCo."""
+    """``--target ros``: ``RosRobot`` over the bridge's keys as the robot profile says, the
+    commands through the safety relay (``--no-relay``: straight to the bridge, with a warning),
+    one Zenoh session for the robot's side and the console's. Imports nothing of ``sim``: the
+    real robot's path loads no MuJoCo."""
     # lazy: the real robot's modules only for --target ros
     import time
 
@@ -129,28 +132,36 @@ def ros_target(
     from transport.ros_gateway.loop import RosControlLoop
     from transport.ros_gateway.robot import RosRobot
     from transport.wire.errors import TransportError
-    from transport.wire.keys import RosTopics, check_name
+    from transport.wire.keys import check_name, relay_alive
+    from transport.wire.robot_profile import load_profile
+    from transport.wire.validate import BRIDGE_ROUTE
 
     try:
-        check_name("robot name", robot)
+        profile = load_profile(robot_profile)
+        robot = check_name("robot name", robot or profile.name)
         params = ControllerParams()
         if config is not None:
             params = load_params_file(config, params)
-        topics = RosTopics(namespace=namespace)
-    except (ParameterError, TransportError, ValueError) as exc:
-        typer.echo(f"error: {exc}", err=True)
-        raise typer.Exit(2) from None
-    session = _open_session_or_exit(listen, connect, zenoh_config)
-    try:
-        clock = time.monotonic
-        cfg = RosRobotConfig(
-            topics=topics,
-            joint_prefix=joint_prefix,
-            wrench_is_reaction=wrench_is_reaction,
+        cfg = RosRobotConfig.from_profile(
+            profile,
+            relay_robot=None if no_relay else robot,
             stale_after=stale_after,
             stale_ticks=stale_ticks,
             odom_stale_after=odom_stale_after,
         )
+    except (ParameterError, TransportError, ValueError) as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2) from None
+    if no_relay:
+        typer.echo(
+            "warning: --no-relay: the commands go straight to the bridge's keys; if this "
+            "process dies or hangs the arm keeps its last joint speeds (the UR's "
+            "forward_velocity_controller has no timeout): a bench only",
+            err=True,
+        )
+    session = _open_session_or_exit(listen, connect, zenoh_config)
+    try:
+        clock = time.monotonic
         ros = RosRobot(session, cfg, clock=clock)
         model = RobotModel()
         loop = RosControlLoop(SurfaceTracker(params, model), ros, clock=clock)
@@ -161,7 +172,16 @@ def ros_target(
 
     def wait_ready(stop: threading.Event) -> bool:
         typer.echo(f"omnisurf controller: waiting for the robot on {connect or listen}", err=True)
+        said = ""
         while not ros.wait_ready(1.0):
+            fault = ros.fault
+            if fault is not None and fault.kind == BRIDGE_ROUTE:
+                typer.echo(f"error: {fault.kind}: {fault.reason}; nothing was sent", err=True)
+                raise typer.Exit(2)
+            why = ros.waiting_for
+            if why.split(":", 1)[0] != said:  # once per kind: a staleness text changes each read
+                said = why.split(":", 1)[0]
+                typer.echo(f"omnisurf controller: not ready: {why}", err=True)
             if stop.is_set():
                 return False
         return True
@@ -174,14 +194,16 @@ def ros_target(
         ros.close()
         session.close()
 
+    relay = "no relay" if no_relay else f"relay {relay_alive(robot)}"
     return ServiceTarget(
         name="ros",
+        robot=robot,
         loop=loop,
         session=session,
         mjcf=mjcf,
         close=close,
         tare=False,  # the console's Tare does it, the tool free
-        banner=f"namespace {namespace!r}, ",
+        banner=f"profile {profile.source}, {relay}, ",
         wait_ready=wait_ready,
         attach=attach,
     )

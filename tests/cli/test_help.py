@@ -80,8 +80,9 @@ def test_the_ros_options_default_to_ros_robot_config() -> None:
     command = _group().commands["controller"]
     defaults = command.make_context("controller", []).params  # no option given: the defaults
     config = RosRobotConfig()
-    assert defaults["namespace"] == config.topics.namespace
-    for name in ("joint_prefix", "wrench_is_reaction", "stale_after", "stale_ticks"):
+    # The robot's own facts (namespace, joint prefix, wrench sign ...) come from the profile.
+    assert defaults["robot_profile"] is None and defaults["no_relay"] is False
+    for name in ("stale_after", "stale_ticks"):
         assert defaults[name] == getattr(config, name), name
     assert defaults["odom_stale_after"] == config.odom_stale_after
     wide = _help("controller", columns=200)

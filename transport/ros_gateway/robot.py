@@ -2,39 +2,38 @@
 zenoh-bridge-ros2dds.
 
 What goes over the wire is exactly what the bridge exposes (docs/protocol.md, "Robot bridge
-keys"): ROS topic ``/a/b`` is key ``a/b`` (``ns/a/b`` with the bridge's ``namespace``
-option), payloads are DDS CDR bytes with the 4-byte encapsulation header, and the bridge sets no
-Zenoh encoding, so each payload is decoded as the type its key carries and our own puts carry
-no encoding either. A ROS service is a Zenoh queryable on the same mapping.
+keys"): ROS topic ``/a/b`` is key ``a/b`` (``ns/a/b`` with the bridge's ``namespace``), CDR
+payloads with the 4-byte header and no Zenoh encoding (each payload is decoded as the type its
+key carries); a ROS service is a Zenoh queryable on the same mapping.
 
-Reading (``read``) never blocks: Zenoh callbacks decode each sample and keep the newest one
-with its arrival time; ``read`` returns the newest values, stamped with the controller's clock.
+Before any command: the bridge does no type check (it hands DDS the bytes it is given), so
+nothing, not one byte, is put on a command key while a command topic's ROS subscriber (MS
+route) or a feedback topic's ROS publisher (MP route) is missing or has another type than the
+profile's (``transport.ros_gateway.liveliness``); another type is a ``bridge_route`` fault
+naming the key and both types. With a safety relay (``RosRobotConfig.relay_robot``) commands go
+to the relay's keys only, and the robot is not ready while the relay's token is absent.
 
-Writing (``write``) puts the six joint speeds on ``forward_velocity_controller/commands`` on
-every call and the base twist on ``robotnik_base_control/cmd_vel`` every ``base_decimation``
-calls (and at once when the command becomes zero). While the robot is not ready or faulted,
-the values put are explicit zeros.
+``read`` never blocks: Zenoh callbacks keep the newest sample of each stream with its arrival
+time. The latched topics (robot and safety modes, ``robot_program_running``) are read through
+``LatchedTopic``, so a controller started after the robot still gets them. ``write`` puts the
+joint speeds on every call and the base command every ``base_decimation`` calls (and at once
+when it becomes zero); explicit zeros while not ready or faulted.
 
-Faults (``transport.service.robot_health``): joint states or the wrench with no new sample for
-``stale_ticks`` reads *and* ``stale_after`` of the controller clock (receive times; see
-``RosRobotConfig`` for the defaults and why), odometry older than ``odom_stale_after``, a safety
-mode other than NORMAL, a robot mode other than RUNNING, or (with ``require_safety_mode`` /
-``require_robot_mode``) none received, once the robot has been ready. A fault zeroes every
-command, sets ``fault``, is kept in ``report`` and calls ``on_fault`` once (the CLI turns it
-into a fault event and an E-stop of the loop). The command hold clears only when the feedback is
-fresh again, both modes are fine and the loop itself has commanded zero (after the E-stop), so
-motion never resumes by itself; ``on_clear`` reports it. The report stays until a reset
-(``reset_fault``) once the hold has cleared, so the status shows it.
+Faults (``transport.service.robot_health``, ``transport.ros_gateway.checks``): joint states or
+wrench without a new sample for ``stale_ticks`` reads *and* ``stale_after`` (receive times; see
+``RosRobotConfig``), odometry older than ``odom_stale_after``, safety mode not NORMAL, robot mode
+not RUNNING, the External Control program not running, a route gone or retyped, the relay gone,
+once ready. A fault zeroes every command, sets ``fault``, is kept in ``report`` and calls
+``on_fault`` once (the service E-stops the loop). The hold clears only when every check passes
+and the loop itself commands zero, so motion never resumes by itself (``on_clear``); the report
+stays until a reset (``reset_fault``).
 
-Wrench sign (``controller.wrench``: a wrench is what the outside applies to the tool): the UR
-ROS 2 driver's ``force_torque_sensor_broadcaster/wrench`` (frame ``tool0_controller``) is
-*assumed* to follow the same convention (the controller's TCP force, i.e. the external wrench
-acting on the tool, expressed in the TCP frame about the TCP), with the pendant's TCP set to the
-flange so that ``tool0_controller`` coincides with ``tool0``. This has not been checked on the
-robot. If the driver reports the reaction (what the tool applies to the outside), set
-``wrench_is_reaction=True``: the reading is then negated. If a payload is configured on the
-pendant, the reading already excludes the tool's weight; zero the sensor (``zero_ftsensor``)
-with the tool in the air and tare before contact.
+Wrench sign (``controller.wrench``: what the outside applies to the tool): the UR driver's
+``force_torque_sensor_broadcaster/wrench`` (frame ``tool0_controller``, the pendant's TCP at the
+flange) is *assumed* to follow it (profile ``wrench_sign = "external"``; not checked on the
+robot); ``reaction`` negates the reading. With a payload set on the pendant the reading excludes
+the tool's weight; zero the sensor (``zero_ftsensor``) with the tool in the air, tare before
+contact.
 """
 
 from __future__ import annotations
@@ -50,25 +49,30 @@ import zenoh
 
 from controller.description import ARM_JOINTS
 from controller.robot_io import Command, Feedback
-from transport.ros_gateway.config import ROBOT_RUNNING, SAFETY_NORMAL, RosRobotConfig
+from transport.ros_gateway.checks import link_problem, mode_problem
+from transport.ros_gateway.config import RosRobotConfig
+from transport.ros_gateway.latched import LatchedTopic
+from transport.ros_gateway.liveliness import RelayWatch, RouteCheck, RouteWatch
 from transport.ros_gateway.staleness import Latest, StaleRule
 from transport.service.robot_health import FaultReport, RobotFault, RobotHealth
-from transport.wire import codec, qos, ros_messages
+from transport.wire import codec, keys, qos, ros_messages
 from transport.wire import msgtypes as t
 from transport.wire.errors import CodecError
 from transport.wire.geometry import planar_twist
-from transport.wire.validate import FEEDBACK_STALE, ROBOT_MODE, SAFETY_MODE
+from transport.wire.keys import ros_topic_key
+from transport.wire.validate import BRIDGE_ROUTE, FEEDBACK_STALE
 
 log = logging.getLogger(__name__)
+WAITING = (FEEDBACK_STALE, "waiting for feedback")
 
 
 class RosRobot:
     """The real robot over zenoh-bridge-ros2dds (see the module docstring).
 
     Args:
-        session: an open Zenoh session reaching the bridge; the caller closes it after
-            ``close``.
-        config: topics, sign and staleness settings.
+        session: an open Zenoh session reaching the bridge (and the relay); the caller closes
+            it after ``close``.
+        config: topics, sign, relay and staleness settings.
         clock: the controller's monotonic clock [s] (feedback stamps, staleness).
         on_fault: called once with the fault when one appears (from the loop thread).
         on_clear: called once with a text when the command hold clears.
@@ -78,8 +82,11 @@ class RosRobot:
         report: the fault kept for the status until a reset.
         robot_mode: (mode, name) of the last RobotMode, or None.
         safety_mode: (mode, name) of the last SafetyMode, or None.
+        program_running: the last robot_program_running, or None.
         speed_scaling: the last speed scaling as a fraction, or None.
         refused: decode failures per stream name.
+        keys: every bridge key of the robot's topics, by ``RosTopics`` field name.
+        command_keys: (arm, base) keys the commands go to: the relay's or the bridge's.
     """
 
     def __init__(
@@ -92,7 +99,7 @@ class RosRobot:
         on_clear: Callable[[str], None] | None = None,
     ) -> None:
         self.session = session
-        self.config = config or RosRobotConfig()
+        self.config = cfg = config or RosRobotConfig()
         self.clock = clock
         self.on_fault = on_fault
         self.on_clear = on_clear
@@ -100,13 +107,13 @@ class RosRobot:
         self.report = FaultReport()
         self.robot_mode: tuple[int, str] | None = None
         self.safety_mode: tuple[int, str] | None = None
+        self.program_running: bool | None = None
         self.speed_scaling: float | None = None
         self.refused: dict[str, int] = {}
         self._lock = threading.Lock()
         self._joints = Latest()
         self._wrench = Latest()
         self._odom = Latest()
-        cfg = self.config
         feedback_rule = StaleRule(cfg.stale_after, cfg.stale_ticks)
         self._streams = (
             ("joint_states", self._joints, feedback_rule),
@@ -116,33 +123,36 @@ class RosRobot:
         self._ready = False
         self._writes = 0
         self._last_base = np.zeros(3)
-        self._closed = False
-        self._problem_now: tuple[str, str] | None = (FEEDBACK_STALE, "waiting for feedback")
-        topics = self.config.topics
+        self._problem_now: tuple[str, str] | None = (BRIDGE_ROUTE, "no bridge route read yet")
+        topics = cfg.topics
         self.keys = topics.keys()
-        base_type = t.TWIST_STAMPED if self.config.base_stamped else t.TWIST
-        self._base_type = base_type
-        # No encoding: the bridge neither sets nor reads one.
-        self._arm_pub = session.declare_publisher(
-            self.keys["arm_command"], **qos.ROBOT_COMMAND.publisher_options()
+        self.keys["program_running"] = ros_topic_key(topics.program_running, topics.namespace)
+        self._base_type = cfg.base_type
+        self._commanded, self._published = cfg.commanded_types(), cfg.published_types()
+        relay = cfg.relay_robot
+        self.command_keys = (
+            (keys.relay_arm(relay), keys.relay_base(relay))
+            if relay is not None
+            else (self.keys["arm_command"], self.keys["base_command"])
         )
-        self._base_pub = session.declare_publisher(
-            self.keys["base_command"], **qos.ROBOT_COMMAND.publisher_options()
-        )
+        # Declared at the first put, once the routes are checked: nothing on a command key before.
+        self._pubs: tuple[zenoh.Publisher, zenoh.Publisher] | None = None
+        self._routes = RouteWatch(session)
+        self._route_version = -1
+        self._route_check = RouteCheck((), ("no bridge route read yet",))
+        self._relay = RelayWatch(session, keys.relay_alive(relay)) if relay is not None else None
         sub = session.declare_subscriber
         self._subs = [
             sub(self.keys["joint_states"], self._guard("joint_states", self._on_joints)),
             sub(self.keys["wrench"], self._guard("wrench", self._on_wrench)),
             sub(self.keys["odometry"], self._guard("odometry", self._on_odom)),
-            sub(self.keys["safety_mode"], self._guard("safety_mode", self._on_safety)),
-            sub(self.keys["robot_mode"], self._guard("robot_mode", self._on_robot_mode)),
             sub(self.keys["speed_scaling"], self._guard("speed_scaling", self._on_scaling)),
         ]
-        # Latched topics: ask the bridge's publication cache for the last sample, until seen.
-        self._latched_thread = threading.Thread(
-            target=self._fetch_latched, name="ros-robot-latched", daemon=True
-        )
-        self._latched_thread.start()
+        self._latched = [
+            LatchedTopic(session, self.keys["safety_mode"], t.SAFETY_MODE, self._on_safety),
+            LatchedTopic(session, self.keys["robot_mode"], t.ROBOT_MODE, self._on_robot_mode),
+            LatchedTopic(session, self.keys["program_running"], t.BOOL, self._on_program),
+        ]
 
     # --- Zenoh callbacks (Zenoh threads) ------------------------------------------------------
 
@@ -151,8 +161,6 @@ class RosRobot:
             "joint_states": t.JOINT_STATE,
             "wrench": t.WRENCH_STAMPED,
             "odometry": t.ODOMETRY,
-            "safety_mode": t.SAFETY_MODE,
-            "robot_mode": t.ROBOT_MODE,
             "speed_scaling": t.FLOAT64,
         }[name]
 
@@ -199,74 +207,66 @@ class RosRobot:
     def _on_robot_mode(self, msg: Any) -> None:
         self.robot_mode = ros_messages.read_robot_mode(msg)
 
+    def _on_program(self, msg: Any) -> None:
+        self.program_running = bool(msg.data)
+
     def _on_scaling(self, msg: Any) -> None:
         self.speed_scaling = ros_messages.read_speed_scaling(
             msg, percent=self.config.speed_scaling_percent
         )
 
-    def _fetch_latched(self) -> None:
-        wanted = {"safety_mode": (t.SAFETY_MODE, self._on_safety)}
-        wanted["robot_mode"] = (t.ROBOT_MODE, self._on_robot_mode)
-        while wanted and not self._closed:
-            for name in list(wanted):
-                if (self.safety_mode if name == "safety_mode" else self.robot_mode) is not None:
-                    del wanted[name]
-                    continue
-                type_name, handle = wanted[name]
-                try:
-                    for reply in self.session.get(self.keys[name], timeout=0.5):
-                        if reply.ok is not None:
-                            msg, _ = codec.decode_safe(reply.ok.payload, type_name)
-                            if msg is not None:
-                                handle(msg)
-                except Exception as exc:  # session closing
-                    log.debug("ros robot: latched %s query failed: %s", name, exc)
-                    return
-            time.sleep(0.2)
-
     # --- Robot protocol (loop thread) ---------------------------------------------------------
 
     @property
     def ready(self) -> bool:
-        """Fresh joint states, wrench and odometry and (when required) a NORMAL safety mode and
-        a RUNNING robot mode have been seen by ``read``; commands are zero until then."""
+        """Every route served with its type, the relay there (when used), fresh joint states,
+        wrench and odometry, NORMAL, RUNNING and the program running have been seen by
+        ``read``; nothing is put before the routes check, zeros until ready."""
         return self._ready
 
-    def _mode_problem(self) -> tuple[str, str] | None:
-        cfg = self.config
-        safety, mode = self.safety_mode, self.robot_mode
-        if safety is None and cfg.require_safety_mode:
-            return SAFETY_MODE, f"no safety mode received on {self.keys['safety_mode']}"
-        if safety is not None and safety[0] != SAFETY_NORMAL:
-            return SAFETY_MODE, f"safety mode {safety[1]} ({safety[0]}): allowed NORMAL"
-        if mode is None and cfg.require_robot_mode:
-            return ROBOT_MODE, f"no robot mode received on {self.keys['robot_mode']}"
-        if mode is not None and mode[0] != ROBOT_RUNNING:
-            return ROBOT_MODE, f"robot mode {mode[1]} ({mode[0]}): allowed RUNNING"
-        return None
+    @property
+    def waiting_for(self) -> str:
+        """Why the robot is not ready or is faulted now ("" when every check passes)."""
+        problem = self._problem_now
+        return f"{problem[0]}: {problem[1]}" if problem is not None else ""
 
-    def _problem(self, now: float) -> tuple[str, str] | None:
+    def _link_problem(self) -> tuple[str, str] | None:
+        version = self._routes.version
+        if version != self._route_version:
+            self._route_version = version
+            self._route_check = self._routes.check(self._commanded, self._published)
+        return link_problem(self._route_check, self._relay)
+
+    def _mode_problem(self) -> tuple[str, str] | None:
+        return mode_problem(
+            self.config, self.keys, self.safety_mode, self.robot_mode, self.program_running
+        )
+
+    def _stale_problem(self, now: float) -> tuple[str, str] | None:
         problem = None
         for name, slot, rule in self._streams:
             slot.tick()  # every stream counts its reads, even after one is found stale
             if problem is None and rule.stale(slot, now):
                 problem = FEEDBACK_STALE, rule.describe(f"{name} ({self.keys[name]})", slot, now)
-        return problem or self._mode_problem()
+        return problem
 
     def read(self) -> Feedback:
         """The newest feedback, stamped now on the controller clock; never blocks. Zeros for
         what has not arrived yet (commands stay zero until ``ready``)."""
         now = self.clock()
+        link = self._link_problem()
         with self._lock:
             joints, wrench, odom = self._joints.value, self._wrench.value, self._odom.value
             seen = self._all_seen()
-            problem = self._problem(now) if seen else (FEEDBACK_STALE, "waiting for feedback")
+            stale = self._stale_problem(now) if seen else WAITING
+        problem = link or stale or self._mode_problem()
         if not self._ready and problem is None:
             self._ready = True
-        if self._ready and problem is not None and self.fault is None:
+        refusal = bool(self._route_check.wrong)  # a wrong type is a fault even before ready
+        if (self._ready or refusal) and problem is not None and self.fault is None:
             self.fault = RobotFault(problem[0], problem[1], now)
             self.report.raise_fault(self.fault)
-            log.warning("ros robot: fault %s: %s; commands zeroed", *problem)
+            log.warning("ros robot: fault %s: %s", *problem)
             if self.on_fault is not None:
                 self.on_fault(self.fault)
         self._problem_now = problem
@@ -286,32 +286,41 @@ class RosRobot:
 
     def write(self, command: Command) -> None:
         """Puts the arm command, and the base command every ``base_decimation`` calls; zeros
-        while not ready or faulted. A fault clears here once the feedback is fine again and
-        ``command`` is zero."""
+        while not ready or faulted, nothing at all while a route is missing or of another type.
+        A fault clears here once every check passes again and ``command`` is zero."""
         qd = np.asarray(command.qd_arm, dtype=float)
         vb = np.asarray(command.base_velocity, dtype=float)
         is_zero = not (qd.any() or vb.any())
-        if self.fault is not None and is_zero and self._problem_now is None:
+        problem = self._problem_now
+        if self.fault is not None and is_zero and problem is None:
             cleared, self.fault = self.fault, None
             log.warning("ros robot: fault cleared (%s)", cleared)
             if self.on_clear is not None:
                 self.on_clear(
-                    f"robot fault cleared: feedback fresh, safety NORMAL, robot RUNNING "
-                    f"({cleared.kind}: {cleared.reason})"
+                    f"robot fault cleared: routes, feedback, safety NORMAL, robot RUNNING, "
+                    f"program running ({cleared.kind}: {cleared.reason})"
                 )
+        if problem is not None and problem[0] == BRIDGE_ROUTE:
+            return  # not one byte on a key whose route is unknown or of another type
         if self.fault is not None or not self._ready:
             qd, vb = np.zeros(6), np.zeros(3)
         self._put(qd, vb)
 
     def _put(self, qd: np.ndarray, vb: np.ndarray) -> None:
-        self._arm_pub.put(codec.encode(ros_messages.float64_multi_array_msg(qd)))
+        if self._pubs is None:
+            options = qos.ROBOT_COMMAND.publisher_options()  # no encoding: the bridge sets none
+            arm_key, base_key = self.command_keys
+            declare = self.session.declare_publisher
+            self._pubs = (declare(arm_key, **options), declare(base_key, **options))
+        arm_pub, base_pub = self._pubs
+        arm_pub.put(codec.encode(ros_messages.float64_multi_array_msg(qd)))
         self._writes += 1
         base_now = self._writes % max(1, self.config.base_decimation) == 0 or (
             not vb.any() and self._last_base.any()
         )
         if base_now:
             self._last_base = vb
-            self._base_pub.put(codec.encode(self._base_msg(vb)))
+            base_pub.put(codec.encode(self._base_msg(vb)))
 
     def _base_msg(self, vb: np.ndarray) -> Any:
         if self._base_type == t.TWIST_STAMPED:
@@ -363,31 +372,31 @@ class RosRobot:
         return False, f"zero_ftsensor: no reply within {timeout:.1f} s"
 
     def wait_ready(self, timeout: float, period: float = 0.02) -> bool:
-        """Sends zero commands every ``period`` [s] until ``ready`` (or ``timeout`` [s])."""
+        """Reads and writes zero commands every ``period`` [s] until ``ready`` (or ``timeout``
+        [s], or a route of another type: then ``fault`` says which)."""
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             self.read()
             self.write(Command.zero())
-            if self._ready:
-                return True
+            if self._ready or self._route_check.wrong:
+                break
             time.sleep(period)
         return self._ready
 
     def close(self) -> None:
-        """Sends zero commands and undeclares everything (the session stays open)."""
-        self._closed = True
-        try:
-            self._put(np.zeros(6), np.zeros(3))
-            self._base_pub.put(codec.encode(self._base_msg(np.zeros(3))))
-        except Exception as exc:
-            log.debug("ros robot: final zero failed: %s", exc)
-        entities: list[zenoh.Subscriber[Any] | zenoh.Publisher] = [
-            *self._subs,
-            self._arm_pub,
-            self._base_pub,
-        ]
+        """Sends zero commands (if any were sent and the routes still match) and undeclares
+        everything (the session stays open)."""
+        problem = self._problem_now
+        if self._pubs is not None and not (problem is not None and problem[0] == BRIDGE_ROUTE):
+            try:
+                self._put(np.zeros(6), np.zeros(3))
+                self._pubs[1].put(codec.encode(self._base_msg(np.zeros(3))))
+            except Exception as exc:
+                log.debug("ros robot: final zero failed: %s", exc)
+        entities: list[Any] = [*self._subs, *self._latched, self._routes]
+        entities += [*(self._pubs or ()), *([self._relay] if self._relay is not None else [])]
         for entity in entities:
             try:
-                entity.undeclare()
+                entity.undeclare() if hasattr(entity, "undeclare") else entity.close()
             except Exception as exc:
                 log.debug("ros robot: undeclare failed: %s", exc)

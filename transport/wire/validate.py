@@ -19,6 +19,7 @@ import numpy as np
 
 from transport.wire import msgtypes as t
 from transport.wire.errors import CodecError
+from transport.wire.toml_bounds import toml_problem
 
 MAX_SPEED = 10.0  # |linear velocity| above this is absurd [m/s]
 MAX_RATE = 10.0  # |angular velocity| above this is absurd [rad/s]
@@ -36,7 +37,18 @@ FAULT_NONE = "none"
 FEEDBACK_STALE = "feedback_stale"
 SAFETY_MODE = "safety_mode"
 ROBOT_MODE = "robot_mode"
-FAULT_KINDS = (FAULT_NONE, FEEDBACK_STALE, SAFETY_MODE, ROBOT_MODE)
+ROBOT_PROGRAM = "robot_program"  # the UR's External Control program is not running
+BRIDGE_ROUTE = "bridge_route"  # a bridge route is missing or has another type than the profile's
+RELAY = "relay"  # the safety relay's liveliness token is gone
+FAULT_KINDS = (
+    FAULT_NONE,
+    FEEDBACK_STALE,
+    SAFETY_MODE,
+    ROBOT_MODE,
+    ROBOT_PROGRAM,
+    BRIDGE_ROUTE,
+    RELAY,
+)
 TRAJECTORY_KINDS = ("raster", "spiral")
 RASTER_DIRECTIONS = ("+x", "-x", "+y", "-y")
 SPIRAL_DIRECTIONS = ("ccw", "cw")
@@ -66,6 +78,7 @@ MAX_SIZE: dict[str, int] = {
     t.TWIST: 128,
     t.ODOMETRY: 2 * _KIB,
     t.FLOAT64: 64,
+    t.BOOL: 64,
     t.FLOAT64_MULTI_ARRAY: 4 * _KIB,
     t.ROBOT_MODE: 64,
     t.SAFETY_MODE: 64,
@@ -92,6 +105,8 @@ def parse_toml_value(text: str) -> Any:
     """
     if len(text) > MAX_TOML_VALUE:
         raise CodecError(f"TOML value of {len(text)} characters: allowed at most {MAX_TOML_VALUE}")
+    if problem := toml_problem(text):
+        raise CodecError(f"TOML value: {problem}")
     try:
         table = tomllib.loads(f"v = {text}")
     except tomllib.TOMLDecodeError as exc:

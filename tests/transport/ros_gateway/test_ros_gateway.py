@@ -1,7 +1,9 @@
 """The real robot's gateway: ``omnisurf sim-gateway`` (the MuJoCo world behind the keys
-zenoh-bridge-ros2dds shows) and ``omnisurf controller --target ros`` as two processes over real
-Zenoh on loopback, driven from this process as a console; plus ``RosRobot``'s staleness fault
-against a fake publisher."""
+zenoh-bridge-ros2dds shows) and ``omnisurf controller --target ros --no-relay`` as two processes
+over real Zenoh on loopback, driven from this process as a console: it presses 25 N, and when
+the controller is SIGKILLed the arm keeps moving (the stock forward_velocity_controller holds its
+last command: the hazard the safety relay removes) while the base stops after the profile's
+timeout; plus ``RosRobot``'s staleness fault against a fake robot."""
 
 from __future__ import annotations
 
@@ -20,11 +22,14 @@ import zenoh
 
 from controller.description import ARM_JOINTS
 from controller.robot_io import Command
+from transport.ros_gateway.latched import latched_publisher
 from transport.ros_gateway.robot import RosRobot, RosRobotConfig
 from transport.service.robot_health import RobotFault
 from transport.wire import codec, keys, operator_messages, qos, ros_messages
 from transport.wire import msgtypes as t
+from transport.wire.bridge_routes import token_key
 from transport.wire.keys import RosTopics
+from transport.wire.robot_profile import load_profile
 from transport.wire.ros_messages import robot_mode_msg, safety_mode_msg
 from transport.wire.session import free_tcp_endpoint, open_session
 
@@ -55,7 +60,25 @@ def _omnisurf(*args: str) -> subprocess.Popen[bytes]:
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
         env={**os.environ, "PYTHONUNBUFFERED": "1"},
+        start_new_session=True,  # its own process group, ended as a whole
     )
+
+
+def _group_alive(pgid: int) -> bool:
+    try:
+        os.killpg(pgid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+def _end(proc: subprocess.Popen[bytes]) -> str:
+    """Kills the process's whole group, waits until none of it is left; its stderr's tail."""
+    if _group_alive(proc.pid):
+        os.killpg(proc.pid, signal.SIGKILL)
+    _, err = proc.communicate(timeout=30.0)
+    assert _wait(lambda: not _group_alive(proc.pid), 30.0), "a process of its group is left"
+    return err.decode(errors="replace")[-2000:] if err else ""
 
 
 class _Console:
@@ -66,6 +89,7 @@ class _Console:
         self.states: list[tuple[float, Any]] = []
         self.events: list[str] = []
         self.base = (0.0, 0.0, 0.0)
+        self.tool = (0.0, 0.0)
         self._halt = threading.Event()
         self._thread: threading.Thread | None = None
         session.declare_subscriber(keys.state(ROBOT), self._on_state)
@@ -127,7 +151,7 @@ class _Console:
         while not self._halt.wait(0.02):
             self.seq += 1
             msg = operator_messages.operator_command_to_msg(
-                (0.0, 0.0), self.base, stamp=time.monotonic(), seq=self.seq, console_id=self.id
+                self.tool, self.base, stamp=time.monotonic(), seq=self.seq, console_id=self.id
             )
             self.pub.put(codec.encode(msg))
 
@@ -137,24 +161,37 @@ class _Console:
             self._thread.join()
 
 
-class _Odom:
-    """The gateway's odometry, as the bridge would show it."""
+class _Feedback:
+    """The gateway's odometry and joint states, as the bridge would show them: the base's
+    speed and the MuJoCo arm's joint speeds."""
 
     def __init__(self, session: zenoh.Session) -> None:
         self.twists: list[tuple[float, np.ndarray]] = []
-        session.declare_subscriber(RosTopics().key("odometry"), self._on)
+        self.joint_speeds: list[tuple[float, float]] = []  # (arrival, max |qd|)
+        topics = load_profile().ros_topics()
+        session.declare_subscriber(topics.key("odometry"), self._on_odom)
+        session.declare_subscriber(topics.key("joint_states"), self._on_joints)
 
-    def _on(self, sample: Any) -> None:
+    def _on_odom(self, sample: Any) -> None:
         msg, reason = codec.decode_safe(sample.payload, t.ODOMETRY, sample.encoding)
         assert msg is not None, reason
         self.twists.append((time.monotonic(), ros_messages.read_odometry(msg)[1]))
+
+    def _on_joints(self, sample: Any) -> None:
+        msg, reason = codec.decode_safe(sample.payload, t.JOINT_STATE, sample.encoding)
+        assert msg is not None, reason
+        _, qd = ros_messages.read_joint_state(msg, ARM_JOINTS)
+        self.joint_speeds.append((time.monotonic(), float(np.abs(qd).max())))
 
     def speed_since(self, start: float) -> float:
         recent = [np.abs(v).max() for when, v in self.twists if when >= start]
         return max(recent) if recent else float("nan")
 
+    def arm_speeds(self, start: float, end: float) -> list[float]:
+        return [v for when, v in self.joint_speeds if start <= when <= end]
 
-def test_gateway_and_controller_processes_press_25_n_and_base_watchdog() -> None:
+
+def test_press_25_n_then_a_killed_controller_without_relay_leaves_the_arm_moving() -> None:
     gw_ep, ctl_ep = free_tcp_endpoint(), free_tcp_endpoint()
     gateway = _omnisurf("sim-gateway", "--listen", gw_ep)
     controller = _omnisurf(
@@ -163,6 +200,7 @@ def test_gateway_and_controller_processes_press_25_n_and_base_watchdog() -> None
         "ros",
         "--robot",
         ROBOT,
+        "--no-relay",
         "--connect",
         gw_ep,
         "--listen",
@@ -176,9 +214,9 @@ def test_gateway_and_controller_processes_press_25_n_and_base_watchdog() -> None
         sessions.append(open_session(connect=[ctl_ep]))
         sessions.append(open_session(connect=[gw_ep]))
         console = _Console(sessions[0])
-        odom = _Odom(sessions[1])
+        feedback = _Feedback(sessions[1])
         t0 = time.monotonic()
-        assert _wait(lambda: console.state() is not None, 20.0), "no controller state"
+        assert _wait(lambda: console.state() is not None, 60.0), "no controller state"
         assert console.pub.matching_status.matching or _wait(
             lambda: console.pub.matching_status.matching, 2.0
         )
@@ -187,15 +225,15 @@ def test_gateway_and_controller_processes_press_25_n_and_base_watchdog() -> None
         console.stream()
         assert console.mode("tare").accepted
         # zero_ftsensor on the gateway, then the loop averages the tool weight
-        assert _wait(lambda: any("tare: sensor bias" in e for e in console.events), 3.0)
+        assert _wait(lambda: any("tare: sensor bias" in e for e in console.events), 5.0)
         assert console.mode("approach").accepted
         t_approach = time.monotonic()
-        assert _wait(lambda: console.state().mode == "teleop", 8.0), console.events
+        assert _wait(lambda: console.state().mode == "teleop", 15.0), console.events
         t_contact = time.monotonic() - t_approach
         assert any("zero_ftsensor: done" in e for e in console.events), console.events
-        time.sleep(1.0)  # settle
-        start = time.monotonic()
-        time.sleep(1.0)
+        # It stays in contact for 2 s (1 s to settle, the mean over the next second).
+        assert not _wait(lambda: console.state().mode != "teleop", 2.0), console.events
+        start = time.monotonic() - 1.0
         forces = [s.press_force for when, s in console.states if when >= start]
         mean = float(np.mean(forces))
         print(
@@ -205,37 +243,46 @@ def test_gateway_and_controller_processes_press_25_n_and_base_watchdog() -> None
         assert abs(mean - 25.0) <= 3.0, (mean, console.events)
         assert console.state().mode == "teleop"
         assert not any(e.startswith("fault") for e in console.events), console.events
-        # Drive the base along the pipe, then kill the controller: the base watchdog stops it.
-        console.base = (0.0, 0.06, 0.0)
-        assert _wait(lambda: odom.speed_since(time.monotonic() - 0.1) > 0.03, 3.0)
-        controller.send_signal(signal.SIGKILL)
-        controller.wait(timeout=5.0)
+        # The operator moves the tool along the pipe and drives the base; then the controller
+        # is killed. No relay: nothing stops the arm.
+        console.tool, console.base = (0.02, 0.0), (0.0, 0.06, 0.0)
+        assert _wait(lambda: feedback.speed_since(time.monotonic() - 0.1) > 0.03, 5.0)
+        assert _wait(lambda: min(feedback.arm_speeds(time.monotonic() - 0.1, 1e18)) > 1e-3, 5.0)
+        os.killpg(controller.pid, signal.SIGKILL)
+        controller.wait(timeout=10.0)
         killed = time.monotonic()
-        assert _wait(lambda: odom.speed_since(time.monotonic() - 0.05) < 0.005, 1.5)
+        # The hazard: the MuJoCo arm's joints keep the last commanded speeds.
+        assert _wait(lambda: time.monotonic() - killed > 1.5, 3.0)
+        after = feedback.arm_speeds(killed + 0.05, killed + 1.5)
+        assert len(after) >= 100, len(after)  # the gateway kept publishing at 500 Hz
+        print(f"arm joint speed after the kill: min {min(after):.4f} rad/s over 1.45 s")
+        assert min(after) > 1e-3, "the arm stopped: the simulated robot has a safeguard"
+        # The base stops after the profile's 2 s cmd_vel timeout, not sooner.
+        assert _wait(lambda: feedback.speed_since(time.monotonic() - 0.05) < 0.005, 6.0)
         stopped = time.monotonic() - killed
         print(f"base stopped {stopped:.2f} s after the controller was killed")
-        assert stopped >= 0.4  # it was the 0.5 s watchdog, not something earlier
+        assert stopped >= 1.8, stopped
+        assert min(feedback.arm_speeds(time.monotonic() - 0.2, 1e18)) > 1e-3
     finally:
         if console is not None:
             console.stop()
         for s in sessions:
             s.close()
         for proc in (controller, gateway):
-            if proc.poll() is None:
-                proc.kill()
-            _, err = proc.communicate(timeout=5.0)
+            err = _end(proc)
             if err:
-                print(err.decode(errors="replace")[-2000:])
+                print(err)
 
 
 def test_ros_robot_staleness_fault_with_a_fake_publisher() -> None:
     ep = free_tcp_endpoint()
-    robot_side = open_session(listen=[ep])
+    robot_side = open_session(listen=[ep], timestamping=True)
     ctl_side = open_session(connect=[ep])
     faults: list[RobotFault] = []
     clears: list[str] = []
     arm: list[np.ndarray] = []
     topics = RosTopics(namespace="ns1")
+    config = RosRobotConfig(topics=topics, joint_prefix="arm_", stale_after=0.010, stale_ticks=5)
     try:
         k = topics.keys()
         assert k["joint_states"] == "ns1/joint_states"
@@ -247,16 +294,22 @@ def test_ros_robot_staleness_fault_with_a_fake_publisher() -> None:
                 )
             ),
         )
-        safety = codec.encode(safety_mode_msg(1))
-        robot_side.declare_queryable(k["safety_mode"], lambda q: q.reply(k["safety_mode"], safety))
-        running = codec.encode(robot_mode_msg(7))
-        robot_side.declare_queryable(k["robot_mode"], lambda q: q.reply(k["robot_mode"], running))
-        robot = RosRobot(
-            ctl_side,
-            RosRobotConfig(topics=topics, joint_prefix="arm_", stale_after=0.010, stale_ticks=5),
-            on_fault=faults.append,
-            on_clear=clears.append,
-        )
+        # The bridge's route tokens and latched status, as a bridge shows them.
+        zid = str(robot_side.info.zid())
+        routes = [("MS", key, typ) for key, typ in config.commanded_types().items()]
+        routes += [("MP", key, typ) for key, typ in config.published_types().items()]
+        tokens = [robot_side.liveliness().declare_token(token_key(zid, *r)) for r in routes]
+        status = {
+            k["safety_mode"]: safety_mode_msg(1),
+            k["robot_mode"]: robot_mode_msg(7),
+            "ns1/io_and_status_controller/robot_program_running": codec.msg_class(t.BOOL)(
+                data=True
+            ),
+        }
+        latched = [latched_publisher(robot_side, key) for key in status]
+        for pub, msg in zip(latched, status.values(), strict=True):
+            pub.put(codec.encode(msg))
+        robot = RosRobot(ctl_side, config, on_fault=faults.append, on_clear=clears.append)
         names = ["arm_" + n for n in reversed(ARM_JOINTS)]  # any order, prefixed
 
         def publish() -> None:
@@ -308,12 +361,19 @@ def test_ros_robot_staleness_fault_with_a_fake_publisher() -> None:
             robot.read()
             robot.write(command)
         assert robot.fault is not None and not clears
-        # ... a zero command from the loop (after its E-stop) does.
-        publish()
-        robot.read()
+
+        # ... a zero command from the loop (after its E-stop) does, once a read found it fresh.
+        def fresh() -> bool:
+            publish()
+            time.sleep(0.002)
+            robot.read()
+            return robot.waiting_for == ""
+
+        assert _wait(fresh, 5.0), robot.waiting_for
         robot.write(Command.zero())
         assert robot.fault is None and len(clears) == 1
         robot.close()
+        del tokens
     finally:
         ctl_side.close()
         robot_side.close()

@@ -30,6 +30,7 @@ from transport.ros_gateway.robot import RosRobot, RosRobotConfig
 from transport.service.controller_service import ControllerService
 from transport.wire import codec, ros_messages
 from transport.wire import msgtypes as t
+from transport.wire.geometry import planar_of_twist
 from transport.wire.session import free_tcp_endpoint, open_session
 
 # The simulated robot shares this process and the loaded 2-core machine: the run allows 250 ms /
@@ -48,10 +49,10 @@ class _Commands:
         session.declare_subscriber(gateway.keys["arm_command"], self._on_arm)
 
     def _on_base(self, sample: Any) -> None:
-        msg, _ = codec.decode_safe(sample.payload, t.TWIST_STAMPED)
+        msg, _ = codec.decode_safe(sample.payload, t.TWIST)  # the shipped profile's base type
         if msg is not None:
             with self._lock:
-                self.base.append((time.monotonic(), ros_messages.read_twist_stamped(msg)))
+                self.base.append((time.monotonic(), planar_of_twist(msg)))
 
     def _on_arm(self, sample: Any) -> None:
         msg, _ = codec.decode_safe(sample.payload, t.FLOAT64_MULTI_ARRAY)
@@ -78,7 +79,7 @@ class _RosRig:
 @pytest.fixture
 def ros_rig() -> Iterator[_RosRig]:
     gw_ep, ctl_ep = free_tcp_endpoint(), free_tcp_endpoint()
-    sessions = [open_session(listen=[gw_ep])]
+    sessions = [open_session(listen=[gw_ep], timestamping=True)]  # the latched publishers
     gateway = SimGateway(load_scenario(DEFAULT_SCENARIO), sessions[0])
     robot: RosRobot | None = None
     service: ControllerService | None = None
