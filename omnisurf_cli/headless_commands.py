@@ -328,10 +328,12 @@ def recording_repair_command(
     out: Path | None = typer.Option(
         None, "--out", dir_okay=False, help="Output file (default: FILE with .repaired.mcap)."
     ),
+    force: bool = typer.Option(False, "--force", help="Replace an existing output file."),
 ) -> None:
     """Recovers a killed writer's recording into a valid file.
 
-    Every complete record is kept; prints a report as JSON.
+    Every complete record is kept; prints a report as JSON. The input is
+    never touched; an existing output is refused without --force.
     """
     # lazy: keeps `omnisurf --help` from loading the MCAP reader
     import json
@@ -340,7 +342,7 @@ def recording_repair_command(
 
     target = out or file.with_suffix(".repaired.mcap")
     try:
-        report = repair_recording(file, target)
+        report = repair_recording(file, target, force=force)
     except (OSError, ValueError) as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(2) from None

@@ -100,6 +100,8 @@ def iter_decoded(path: str | Path) -> Iterator[tuple[str, str, int, Any]]:
             if reader.get_summary() is None:
                 raise ValueError("no summary")
             items = reader.iter_decoded_messages(log_time_order=True)
+        except MemoryError:
+            raise
         except Exception:
             f.seek(0)
             reader = NonSeekingReader(f, decoder_factories=factories)
@@ -108,6 +110,8 @@ def iter_decoded(path: str | Path) -> Iterator[tuple[str, str, int, Any]]:
         try:
             for schema, channel, message, decoded in items:
                 yield channel.topic, schema.name if schema else "", message.log_time, decoded
+        except MemoryError:
+            raise
         except Exception:
             if isinstance(reader, NonSeekingReader):
                 return  # the truncated tail of a killed recording
@@ -146,6 +150,7 @@ def export_csv(
     Returns:
         One ``ChannelExport`` per channel written, sorted by topic.
     """
+    check_recording(path)  # before anything is created or allocated
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     total = message_total(path) if progress is not None else 0

@@ -3,6 +3,7 @@ package."""
 
 from __future__ import annotations
 
+import struct
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
@@ -14,7 +15,11 @@ from transport.wire.errors import TransportError
 
 MAGIC = b"\x89MCAP0\r\n"
 _HEADER_OPCODE = 0x01
+_CHUNK_OPCODE = 0x06
 REPAIR_HINT = "run `omnisurf recording repair` on it to recover what it holds"
+MAX_CHUNK = 64 << 20  # a chunk's declared uncompressed size, at most [bytes] (ours are 64 KiB)
+MAX_RECORD = 256 << 20  # any other record (an attachment, metadata), at most [bytes]
+LZ4_MAX_RATIO = 255  # what lz4 can expand to, per byte: its decompressor ignores the declared size
 
 
 class RecordingError(TransportError, ValueError):
@@ -22,20 +27,67 @@ class RecordingError(TransportError, ValueError):
 
 
 def check_recording(path: str | Path) -> None:
-    """Refuses a file that does not start as an MCAP file does (magic, then a Header record).
+    """Refuses a file that does not start as an MCAP file does (magic, then a Header record), or
+    that holds a record over the bounds (``MAX_CHUNK`` uncompressed, ``MAX_RECORD``): every
+    record's length is read (and skipped) before any reader allocates for it, so a small file
+    claiming a huge chunk (a decompression bomb) is refused instead of taking the memory it
+    claims. A file cut short (a killed writer) passes: the readers recover up to the cut.
 
     Raises:
-        RecordingError: what the file starts with instead.
+        RecordingError: what the file starts with instead, or the record over its bound.
         OSError: the file cannot be read.
     """
     with Path(path).open("rb") as f:
         head = f.read(len(MAGIC) + 1)
-    if head[: len(MAGIC)] != MAGIC:
+        if head[: len(MAGIC)] != MAGIC:
+            raise RecordingError(
+                f"{path}: not an MCAP recording (starts with {head[:8]!r}, not the MCAP magic)"
+            )
+        if len(head) <= len(MAGIC) or head[len(MAGIC)] != _HEADER_OPCODE:
+            raise RecordingError(
+                f"{path}: not an MCAP recording (no Header record after the magic)"
+            )
+        _check_records(f, path)
+
+
+def _check_records(f: Any, path: str | Path) -> None:
+    """Walks the records' headers (opcode, length), reading only a chunk's sizes."""
+    f.seek(len(MAGIC))
+    end = f.seek(0, 2)
+    at = len(MAGIC)
+    while at + 9 <= end:
+        f.seek(at)
+        opcode, length = struct.unpack("<BQ", f.read(9))
+        if opcode == _CHUNK_OPCODE:
+            _check_chunk(f, path, at, length)
+        elif length > MAX_RECORD:
+            raise RecordingError(
+                f"{path}: a record at byte {at} claims {length} bytes: allowed at most "
+                f"{MAX_RECORD} ({MAX_RECORD >> 20} MiB) per record"
+            )
+        at += 9 + length
+        if at + len(MAGIC) == end:
+            return  # the closing magic
+
+
+def _check_chunk(f: Any, path: str | Path, at: int, length: int) -> None:
+    head = f.read(32)
+    if len(head) < 32:
+        return  # cut short: the readers stop there
+    (uncompressed,) = struct.unpack_from("<Q", head, 16)
+    (name_len,) = struct.unpack_from("<I", head, 28)
+    compression = f.read(min(name_len, 16)).decode(errors="replace")
+    if uncompressed > MAX_CHUNK:
         raise RecordingError(
-            f"{path}: not an MCAP recording (starts with {head[:8]!r}, not the MCAP magic)"
+            f"{path}: a chunk at byte {at} claims {uncompressed} bytes uncompressed: allowed at "
+            f"most {MAX_CHUNK} ({MAX_CHUNK >> 20} MiB) per chunk"
         )
-    if len(head) <= len(MAGIC) or head[len(MAGIC)] != _HEADER_OPCODE:
-        raise RecordingError(f"{path}: not an MCAP recording (no Header record after the magic)")
+    if compression == "lz4" and length * LZ4_MAX_RATIO > MAX_CHUNK:
+        raise RecordingError(
+            f"{path}: an lz4 chunk at byte {at} of {length} bytes could expand past "
+            f"{MAX_CHUNK >> 20} MiB: allowed lz4 chunks of at most {MAX_CHUNK // LZ4_MAX_RATIO} "
+            "bytes (zstd chunks are bounded by their declared size)"
+        )
 
 
 def has_footer(path: str | Path) -> bool:
@@ -70,6 +122,8 @@ def recording_info(path: str | Path) -> dict[str, Any]:
     check_recording(path)
     try:
         info = _from_summary(path)
+    except MemoryError:
+        raise
     except Exception:  # no footer / summary: recover what is complete
         info = _from_stream(path)
     duration = max(0, info["end_ns"] - info["start_ns"]) / 1e9
@@ -100,6 +154,8 @@ def iter_messages(
             if summary is None:
                 raise ValueError("no summary")
             items = reader.iter_messages(list(topics), starting_at=start_ns, log_time_order=True)
+        except MemoryError:
+            raise
         except Exception:
             f.seek(0)
             reader = NonSeekingReader(f)
@@ -110,6 +166,8 @@ def iter_messages(
                 if start_ns is not None and message.log_time < start_ns:
                     continue
                 yield channel.topic, schema.name if schema else "", message.log_time, message.data
+        except MemoryError:
+            raise
         except Exception:
             if isinstance(reader, NonSeekingReader):
                 return  # the truncated tail of a killed recording
@@ -183,6 +241,8 @@ def _from_stream(path: Path) -> dict[str, Any]:
                     attachments.append(record.name)
                 elif isinstance(record, Header):
                     profile = record.profile
+        except MemoryError:
+            raise
         except Exception:  # truncated in the middle of a record: keep what was read
             pass
     return {

@@ -4,6 +4,9 @@ and ``ros2 bag`` open it again."""
 
 from __future__ import annotations
 
+import contextlib
+import os
+import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -11,30 +14,58 @@ from mcap.records import Attachment, Channel, DataEnd, Footer, Message, Metadata
 from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
-from transport.recording.reader import check_recording
+from transport.recording.reader import RecordingError, check_recording
 
 
-def repair_recording(src: str | Path, dst: str | Path) -> dict[str, Any]:
-    """Copies the readable part of ``src`` into a valid MCAP file ``dst``.
+def repair_recording(src: str | Path, dst: str | Path, force: bool = False) -> dict[str, Any]:
+    """Copies the readable part of ``src`` into a valid MCAP file ``dst``; never touches ``src``.
+
+    The copy goes to a new temporary file beside ``dst`` and replaces ``dst`` only once it is
+    finished, so a failure leaves neither a half-written ``dst`` nor a changed ``src``.
+
+    Args:
+        src: the damaged recording.
+        dst: the repaired file.
+        force: replace an existing ``dst`` (never ``src`` itself, nor a link to it).
 
     Returns:
         What was recovered: messages, channels, schemas, metadata, attachments, and whether the
         source ended cleanly (``truncated`` False means it had its footer and nothing was lost).
 
     Raises:
-        RecordingError: ``src`` is not an MCAP file (nothing is written).
-        ValueError: ``dst`` is ``src``.
+        RecordingError: ``src`` is not an MCAP file, ``dst`` is ``src`` (the same file, a hard
+            or symbolic link to it), or ``dst`` exists and ``force`` is False; nothing is written.
     """
     src, dst = Path(src), Path(dst)
-    if src.resolve() == dst.resolve():
-        raise ValueError(f"repair writes a new file: output {dst} must differ from the input")
+    if dst.exists() and os.path.samefile(src, dst):
+        raise RecordingError(
+            f"repair writes a new file: output {dst} is the input {src} (the same file or a link "
+            "to it)"
+        )
+    if dst.exists() and not force:
+        raise RecordingError(f"output {dst} exists: allowed a new file, or --force to replace it")
     check_recording(src)
+    fd, tmp_name = tempfile.mkstemp(prefix=f".{dst.name}.", suffix=".part", dir=dst.parent)
+    tmp = Path(tmp_name)
+    try:
+        with os.fdopen(fd, "wb") as out:
+            report = _copy(src, out)
+        os.replace(tmp, dst)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            tmp.unlink()
+        raise
+    return {"source": str(src), "output": str(dst), **report}
+
+
+def _copy(src: Path, out: Any) -> dict[str, Any]:
+    """Copies every complete record of ``src`` into the open file ``out``."""
     counts = {"messages": 0, "channels": 0, "schemas": 0, "metadata": 0, "attachments": 0}
     truncated = False
     schema_ids: dict[int, int] = {}
     channel_ids: dict[int, int] = {}
     profile = "ros2"
-    with src.open("rb") as f, dst.open("wb") as out:
+    with src.open("rb") as f:
         writer = Writer(out, compression=CompressionType.ZSTD, chunk_size=64 * 1024)
         started = False
         records = StreamReader(f).records
@@ -43,6 +74,8 @@ def repair_recording(src: str | Path, dst: str | Path) -> dict[str, Any]:
                 record = next(records)
             except StopIteration:
                 break
+            except MemoryError:
+                raise
             except Exception:  # the partial record or chunk where the process was killed
                 truncated = True
                 break
@@ -90,4 +123,4 @@ def repair_recording(src: str | Path, dst: str | Path) -> dict[str, Any]:
         if not started:
             writer.start(profile=profile, library="omnisurf recording repair")
         writer.finish()
-    return {"source": str(src), "output": str(dst), "truncated": truncated, **counts}
+    return {"truncated": truncated, **counts}
