@@ -52,7 +52,7 @@ def relay(
     import sys
     import threading
 
-    from transport.relay import Relay, RelayConfig
+    from transport.relay import Relay, RelayConfig, realtime_priority
     from transport.wire.errors import TransportError
     from transport.wire.robot_profile import RELAY_TIMEOUT_RANGE, load_profile
     from transport.wire.session import open_session
@@ -65,6 +65,7 @@ def relay(
     try:
         profile = load_profile(robot_profile)
         config = RelayConfig(profile=profile, timeout=timeout)
+        realtime_priority()  # before the session: Zenoh's threads inherit it
         session = open_session(listen=listen, connect=connect, config_file=zenoh_config)
     except (TransportError, ValueError) as exc:
         typer.echo(f"error: {exc}", err=True)
@@ -98,7 +99,8 @@ def relay(
         f"omnisurf relay stopped: forwarded arm {st.forwarded['arm']}, base "
         f"{st.forwarded['base']}; refused arm {st.refused['arm']}, base {st.refused['base']}; "
         f"clamped arm {st.clamped['arm']}, base {st.clamped['base']}; {len(st.stops)} stops; "
-        f"watchdog real-time priority: {'yes' if st.realtime else 'no'}",
+        f"watchdog real-time priority: {'yes' if st.realtime else 'no'}, latest wake-up "
+        f"{st.late_max * 1e3:.2f} ms, {st.late_over_period} over one period",
         err=True,
     )
     if not why:

@@ -5,13 +5,14 @@ zeroes both when they stop, turn bad, or the controller's liveliness token goes 
 ``transport.relay.relay``). It imports only the wire.
 
 API: ``Relay`` (start, close, state, stats), ``RelayConfig``, ``RelayError``, ``RelayStats``,
-``State``; the command readers ``read_arm`` / ``read_base`` with their ``Accepted`` / ``Refused``
-results; ``PERIOD`` (the zeros' period) and ``ZERO_FOR`` (how long zeros are sent).
+``State``; ``realtime_priority`` (SCHED_FIFO for the process's threads); the command readers
+``read_arm`` / ``read_base`` with their ``Accepted`` / ``Refused`` results; ``PERIOD`` (the
+zeros' period) and ``ZERO_FOR`` (how long zeros are sent).
 """
 
 from transport.relay.commands import Accepted, Refused, read_arm, read_base
 from transport.relay.config import PERIOD, ZERO_FOR, RelayConfig, RelayError, RelayStats, State
-from transport.relay.relay import Relay
+from transport.relay.relay import Relay, realtime_priority
 
 __all__ = [
     "PERIOD",
@@ -25,4 +26,5 @@ __all__ = [
     "State",
     "read_arm",
     "read_base",
+    "realtime_priority",
 ]

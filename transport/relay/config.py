@@ -16,6 +16,7 @@ HELD_POLL = 0.1  # the watchdog's sleep while nothing is due [s]
 REPORT_EVERY = 1.0  # repeated warnings (refusals while stopped, clamping) at most this often [s]
 CLOSE_ZEROS = 3  # zeros sent on close, one period apart
 STREAMS = ("arm", "base")
+RT_PRIORITY = 10  # SCHED_FIFO priority of the relay's threads (the UR driver's control thread: 50)
 
 
 class RelayError(TransportError, ValueError):
@@ -78,6 +79,8 @@ class RelayStats:
     stops: list[str] = field(default_factory=list)
     errors: int = 0
     realtime: bool = False
+    late_max: float = 0.0  # the watchdog's latest wake-up past a deadline [s]
+    late_over_period: int = 0  # wake-ups later than one period
 
 
 __all__ = [
@@ -86,6 +89,7 @@ __all__ = [
     "HELD_POLL",
     "PERIOD",
     "REPORT_EVERY",
+    "RT_PRIORITY",
     "STREAMS",
     "ZERO_FOR",
     "RelayConfig",

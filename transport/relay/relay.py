@@ -52,6 +52,7 @@ from transport.relay.config import (
     HELD_POLL,
     PERIOD,
     REPORT_EVERY,
+    RT_PRIORITY,
     STREAMS,
     ZERO_FOR,
     RelayConfig,
@@ -237,7 +238,7 @@ class Relay:
     # --- watchdog (its own thread) ------------------------------------------------------------
 
     def _watch(self) -> None:
-        self.stats.realtime = self.config.realtime and _realtime_priority()
+        self.stats.realtime = self.config.realtime and realtime_priority()
         while True:
             self._wake.clear()  # before reading the state: a stop set after this wakes the wait
             with self._lock:
@@ -274,7 +275,11 @@ class Relay:
                             if self._next_zero <= now:  # late: skip the missed periods, no burst
                                 self._next_zero = now + PERIOD
                         wake_at = min(self._next_zero, self._zero_until)
-            self._wake.wait(max(0.0, wake_at - self._clock()))
+            if not self._wake.wait(max(0.0, wake_at - self._clock())):
+                late = self._clock() - wake_at  # how late the deadline's wake-up was
+                st = self.stats
+                st.late_max = max(st.late_max, late)
+                st.late_over_period += late > PERIOD
 
     # --- under the lock -----------------------------------------------------------------------
 
@@ -345,13 +350,19 @@ def _read(fn: Callable[[], Accepted | Refused]) -> Accepted | Refused:
         return Refused(f"cannot read the command ({type(exc).__name__}: {exc})")
 
 
-def _realtime_priority() -> bool:
-    """SCHED_FIFO for the calling thread, when the system allows it."""
+def realtime_priority(priority: int = RT_PRIORITY) -> bool:
+    """SCHED_FIFO at ``priority`` for the calling thread and the threads it starts from now
+    on, when the system allows it (root or CAP_SYS_NICE); False when it does not.
+
+    ``omnisurf relay`` calls it before opening its session, so Zenoh's threads and every thread
+    that takes the GIL share the watchdog's priority: a woken watchdog then never waits for a
+    GIL held by a thread that the rest of the machine's load keeps off the CPU.
+    """
     try:
-        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(10))
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
     except (AttributeError, OSError):
         return False
     return True
 
 
-__all__ = ["Relay"]
+__all__ = ["Relay", "realtime_priority"]

@@ -63,13 +63,15 @@ class Bridge:
     relay_alive: threading.Event = field(default_factory=threading.Event)
 
     def on_arm(self, sample: Any) -> None:
+        now = time.monotonic()
         msg = codec.decode(sample.payload.to_bytes(), t.FLOAT64_MULTI_ARRAY)
-        self.arm.append(Seen(time.monotonic(), tuple(float(v) for v in msg.data)))
+        self.arm.append(Seen(now, tuple(float(v) for v in msg.data)))
 
     def on_base(self, sample: Any) -> None:
+        now = time.monotonic()
         msg = codec.decode(sample.payload.to_bytes(), self.profile.base.command_type)
         tw = msg.twist if self.profile.base.stamped else msg
-        self.base.append(Seen(time.monotonic(), (tw.linear.x, tw.linear.y, tw.angular.z)))
+        self.base.append(Seen(now, (tw.linear.x, tw.linear.y, tw.angular.z)))
 
     def on_event(self, sample: Any) -> None:
         msg = codec.decode(sample.payload.to_bytes(), t.CONTROLLER_EVENT)

@@ -58,14 +58,14 @@ def test_forwarding_clamps_and_a_killed_controller_stops_the_robot(tmp_path: Pat
         killed = time.monotonic()
         ctl.kill()
         _stop_gaps(rig, killed - 1.0, "SIGKILL")
-        first_zero = stop_gap(rig.bridge.arm, killed - 1.0)
-        assert first_zero is not None and first_zero[2].t >= killed, "stopped before the kill"
         _fault(rig)
         # Zeros for one second at the command rate, then silence.
         wait_for(
             lambda: time.monotonic() - rig.bridge.arm[-1].t > 0.3, 10.0, "the relay going silent"
         )
         for name, samples, least in (("arm", rig.bridge.arm, 250), ("base", rig.bridge.base, 50)):
+            first_zero = stop_gap(samples, killed - 1.0)
+            assert first_zero is not None and first_zero[2].t >= killed, "stopped before the kill"
             zeros = [s for s in samples if s.t >= first_zero[2].t]
             assert all(s.zero for s in zeros), name
             span = zeros[-1].t - zeros[0].t
