@@ -107,6 +107,12 @@ def rig() -> Iterator[_Rig]:
             s.close()
 
 
+def _put_once(session: zenoh.Session, key: str, payload: bytes) -> None:
+    pub = session.declare_publisher(key)
+    assert _wait(lambda: pub.matching_status.matching, 5.0), key
+    pub.put(payload)
+
+
 def _drive(robot: RosRobot, until: Callable[[], bool], timeout: float, qd: float = 0.0) -> bool:
     """The loop's side: read and write every 2 ms until ``until`` (or ``timeout`` [s])."""
     command = Command(qd_arm=np.full(6, qd), base_velocity=np.array([0.0, qd, 0.0]))
@@ -278,4 +284,24 @@ def test_a_twist_stamped_sent_to_a_twist_base_is_read_as_wrong_numbers(rig: _Rig
         for g in gw2_rig.gateways:
             g.stop()
         for s in reversed(gw2_rig.sessions):
+            s.close()
+
+
+def test_the_arm_holds_its_last_command_unless_a_bench_watchdog_is_asked_for(rig: _Rig) -> None:
+    held = rig.gateway()  # as the real robot: no arm watchdog
+    bench_rig = _Rig(free_tcp_endpoint())
+    try:
+        bench = bench_rig.gateway(GatewayConfig(arm_watchdog=0.1))
+        command = codec.encode(ros_messages.float64_multi_array_msg(np.full(6, 0.05)))
+        # One command each, then silence (a controller that died).
+        _put_once(rig.session(), held.keys["arm_command"], command)
+        _put_once(bench_rig.session(), bench.keys["arm_command"], command)
+        assert _wait(lambda: bool(held.arm_command.any() and bench.arm_command.any()), 5.0)
+        assert _wait(lambda: not bench.arm_command.any(), 2.0)  # the bench's watchdog
+        assert not _wait(lambda: not held.arm_command.any(), 1.5)  # held, on and on
+        assert held.arm_command.tolist() == [0.05] * 6
+    finally:
+        for g in bench_rig.gateways:
+            g.stop()
+        for s in reversed(bench_rig.sessions):
             s.close()
