@@ -219,9 +219,7 @@ class RosRobot:
 
     @property
     def ready(self) -> bool:
-        """Every route served with its type, the relay there (when used), fresh joint states,
-        wrench and odometry, NORMAL, RUNNING and the program running have been seen by
-        ``read``; nothing is put before the routes check, zeros until ready."""
+        """Every check of ``read`` has passed once (routes, relay, feedback, modes, program)."""
         return self._ready
 
     @property
@@ -384,8 +382,7 @@ class RosRobot:
         return self._ready
 
     def close(self) -> None:
-        """Sends zero commands (if any were sent and the routes still match) and undeclares
-        everything (the session stays open)."""
+        """Zero commands (if the routes match) and undeclares everything (not the session)."""
         problem = self._problem_now
         if self._pubs is not None and not (problem is not None and problem[0] == BRIDGE_ROUTE):
             try:
