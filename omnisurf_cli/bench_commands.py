@@ -97,3 +97,22 @@ def bench_console(
     from bench.console_bench import run
 
     typer.echo(json.dumps(run(seconds=seconds)))
+
+
+@bench_app.command("relay")
+def bench_relay(
+    seconds: float = typer.Option(20.0, min=2.0, help="Measured streaming time \\[s]."),
+    rate: float = typer.Option(500.0, min=10.0, max=2000.0, help="Commands per path [Hz]."),
+) -> None:
+    """Latency to the bridge key through the safety relay vs direct.
+
+    The relay runs in its own process; each period one arm command goes
+    through it and one straight to the bridge key, measured in the same run
+    on loopback. Prints p50/p99 of both and their difference as JSON.
+    """
+    # lazy: the benchmarks load what they measure (pinocchio, MuJoCo, Zenoh, chromium)
+    import json
+
+    from bench.relay_latency import run
+
+    typer.echo(json.dumps(run(seconds=seconds, rate=rate)))

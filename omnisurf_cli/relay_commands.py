@@ -36,11 +36,12 @@ def relay(
         None, "--zenoh-config", exists=True, dir_okay=False, help="A full Zenoh config file."
     ),
 ) -> None:
-    """Runs the safety relay: the only publisher of the robot's command topics.
+    """Runs the safety relay: zeros the robot when commands stop.
 
-    It forwards the controller's commands (omnisurf/ROBOT/relay/arm and
-    relay/base) at once to the bridge keys of the profile's arm and base
-    command topics, clamped to the profile's limits, and zeroes both when
+    The only publisher of the robot's command topics: it forwards the
+    controller's commands (omnisurf/ROBOT/relay/arm and relay/base) at once
+    to the bridge keys of the profile's arm and base command topics,
+    clamped to the profile's limits, and zeroes both when
     they stop for --timeout, turn malformed or non-finite, or the
     controller's liveliness token goes away; reasons on
     omnisurf/ROBOT/relay/events and stderr. SIGINT or SIGTERM: zeros, then
