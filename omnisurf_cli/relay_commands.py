@@ -26,6 +26,11 @@ def relay(
         dir_okay=False,
         help="Robot profile TOML (default: the shipped rbkairos_ur5e.toml).",
     ),
+    robot: str | None = typer.Option(
+        None,
+        "--robot",
+        help="The controller's robot name (keys omnisurf/ROBOT/...; default: the profile's).",
+    ),
     timeout: float | None = typer.Option(
         None,
         "--timeout",
@@ -65,7 +70,7 @@ def relay(
         raise typer.Exit(2)
     try:
         profile = load_profile(robot_profile)
-        config = RelayConfig(profile=profile, timeout=timeout)
+        config = RelayConfig(profile=profile, timeout=timeout, robot=robot)
         realtime_priority()  # before the session: Zenoh's threads inherit it
         session = open_session(listen=listen, connect=connect, config_file=zenoh_config)
     except (TransportError, ValueError) as exc:

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from tests.transport.relay.rig import REPO, running_rig, wait_for
-from transport.wire.robot_profile import DEFAULT_PROFILE
+from transport.wire.robot_profile import DEFAULT_PROFILE, load_profile
 
 LINT_IMPORTS = Path(sys.executable).with_name("lint-imports")
 
@@ -32,7 +32,8 @@ def test_a_timeout_outside_its_range_is_refused_naming_the_option(value: str) ->
 
 
 def test_sigterm_puts_zeros_and_exits_0(tmp_path: Path) -> None:
-    with running_rig(tmp_path, "--timeout", "0.1") as rig:
+    robot = load_profile().name  # --robot given, as the controller's name
+    with running_rig(tmp_path, "--timeout", "0.1", "--robot", robot) as rig:
         ctl = rig.controller()
         wait_for(rig.bridge.forwarding, 30.0, f"forwarding\n{rig.why()}")
         ctl.kill()  # first the controller, so nothing is forwarded after the relay's zeros
