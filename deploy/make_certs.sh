@@ -2,13 +2,13 @@
 # Generates the omnisurf Zenoh TLS material into DIR (never commit DIR):
 #   ca.pem / ca.key                   the deployment's own certificate authority
 #   router.pem / router.key           the hub router's server certificate
-#   controller|console|bridge .pem/.key   per-node client certificates (for mutual TLS and
+#   controller|console|bridge|relay .pem/.key   per-node client certificates (mutual TLS,
 #                                     access control by certificate common name)
 #
 # Usage: deploy/make_certs.sh DIR [ROUTER_NAME ...]
 #   ROUTER_NAME: extra DNS names or IP addresses the router is reached by (the name in the
 #   clients' tls/<name>:7447 endpoint must be one of them); localhost and 127.0.0.1 always are.
-# Environment: DAYS (validity, default 825), NODES (default "controller console bridge").
+# Environment: DAYS (validity, default 825), NODES (default "controller console bridge relay").
 set -euo pipefail
 
 if [[ $# -lt 1 ]]; then
@@ -18,7 +18,7 @@ fi
 dir=$1
 shift
 days=${DAYS:-825}
-nodes=${NODES:-controller console bridge}
+nodes=${NODES:-controller console bridge relay}
 openssl=${OPENSSL:-openssl}
 
 mkdir -p "$dir"

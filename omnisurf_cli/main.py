@@ -5,6 +5,7 @@ from __future__ import annotations
 from omnisurf_cli import (  # noqa: F401
     bench_commands,
     console_commands,
+    deploy_commands,
     gateway_commands,
     headless_commands,
     preflight_commands,

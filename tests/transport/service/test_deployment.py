@@ -14,18 +14,32 @@ from pathlib import Path
 
 import pytest
 import zenoh
+import zenoh.ext as zext
 
+from transport.wire import bridge_routes, keys
+from transport.wire import msgtypes as t
+from transport.wire.robot_profile import load_profile
 from transport.wire.session import free_tcp_endpoint
 
 ROOT = Path(__file__).resolve().parents[3]
 DEPLOY = ROOT / "deploy"
 TEMPLATE_DIR = "/etc/omnisurf/zenoh"
 TEMPLATE_HUB = "robot-hub.lan:7447"
-ARM_KEY = "forward_velocity_controller/commands"
-BASE_KEY = "robot/robotnik_base_control/cmd_vel"
-OPERATOR_KEY = "omnisurf/sim/cmd/operator"
-STATE_KEY = "omnisurf/sim/state"
-PASSWORDS = {"controller": "ctl-secret", "console": "con-secret", "bridge": "brg-secret"}
+PROFILE = load_profile()  # the shipped profile deploy/*.json5 are generated from
+ROBOT = PROFILE.name
+ARM_KEY = PROFILE.key(PROFILE.arm.command_topic)
+BASE_KEY = PROFILE.key(PROFILE.base.command_topic)
+ROBOT_MODE_KEY = PROFILE.key(PROFILE.arm.robot_mode_topic)
+RELAY_ARM = keys.relay_arm(ROBOT)
+RELAY_BASE = keys.relay_base(ROBOT)
+OPERATOR_KEY = keys.operator(ROBOT)
+STATE_KEY = keys.state(ROBOT)
+PASSWORDS = {
+    "controller": "ctl-secret",
+    "console": "con-secret",
+    "bridge": "brg-secret",
+    "relay": "rly-secret",
+}
 
 pytestmark = pytest.mark.skipif(shutil.which("openssl") is None, reason="needs openssl")
 
@@ -50,7 +64,7 @@ class Hub:
         """A client config from ``deploy/<node>.json5``.
 
         Args:
-            node: ``controller``, ``console`` or ``bridge``.
+            node: ``controller``, ``console``, ``bridge`` or ``relay``.
             user: the login (default: the node's own).
             password: the password (default: the right one of ``user``).
             ca: the CA file stem in ``certs`` (``""``: no CA certificate at all).
@@ -121,7 +135,7 @@ def _isolated_or_refused(config: zenoh.Config) -> str:
 
 
 def test_make_certs_issues_every_node(hub: Hub) -> None:
-    for name in ("router", "controller", "console", "bridge"):
+    for name in ("router", "controller", "console", "bridge", "relay"):
         out = subprocess.run(
             [
                 "openssl",
@@ -138,25 +152,31 @@ def test_make_certs_issues_every_node(hub: Hub) -> None:
         assert (hub.certs / f"{name}.key").stat().st_mode & 0o077 == 0
 
 
-def test_controller_puts_on_robot_keys_console_only_on_cmd(hub: Hub) -> None:
-    bridge = controller = console = None
-    try:
-        bridge = _open_connected(hub.config("bridge"))
-        controller = _open_connected(hub.config("controller"))
-        console = _open_connected(hub.config("console"))
-        robot_rx: queue.Queue[tuple[str, bytes]] = queue.Queue()
-        ctl_rx: queue.Queue[tuple[str, bytes]] = queue.Queue()
-        for key in (ARM_KEY, BASE_KEY):
-            bridge.declare_subscriber(
-                key, lambda s: robot_rx.put((str(s.key_expr), s.payload.to_bytes()))
-            )
-        controller.declare_subscriber(
-            "omnisurf/*/cmd/**", lambda s: ctl_rx.put((str(s.key_expr), s.payload.to_bytes()))
-        )
+def _collector(session: zenoh.Session, *key_exprs: str) -> queue.Queue[tuple[str, bytes]]:
+    rx: queue.Queue[tuple[str, bytes]] = queue.Queue()
+    for key in key_exprs:
+        session.declare_subscriber(key, lambda s: rx.put((str(s.key_expr), s.payload.to_bytes())))
+    return rx
 
-        # (a) the controller's arm and base commands reach the robot side.
-        arm = controller.declare_publisher(ARM_KEY)
-        base = controller.declare_publisher(BASE_KEY)
+
+def _nothing_arrives(rx: queue.Queue[tuple[str, bytes]], timeout: float = 1.0) -> None:
+    with pytest.raises(queue.Empty):
+        rx.get(timeout=timeout)
+
+
+def test_only_the_relay_puts_on_robot_command_keys(hub: Hub) -> None:
+    sessions: list[zenoh.Session] = []
+    try:
+        bridge, relay, controller, console = (
+            _open_connected(hub.config(n)) for n in ("bridge", "relay", "controller", "console")
+        )
+        sessions += [bridge, relay, controller, console]
+        robot_rx = _collector(bridge, ARM_KEY, BASE_KEY)
+        relay_rx = _collector(relay, RELAY_ARM, RELAY_BASE)
+
+        # (a) the relay's arm and base commands reach the robot side.
+        arm = relay.declare_publisher(ARM_KEY)
+        base = relay.declare_publisher(BASE_KEY)
         assert _wait(lambda: arm.matching_status.matching and base.matching_status.matching)
         for i in range(3):
             arm.put(f"arm {i}")
@@ -166,14 +186,43 @@ def test_controller_puts_on_robot_keys_console_only_on_cmd(hub: Hub) -> None:
             (BASE_KEY, f"base {i}".encode()) for i in range(3)
         }
 
-        # (b) the console's put on the same robot key is dropped at the router ...
+        # (b) the controller's and the console's puts on the same keys are dropped at the
+        # router; the controller's publisher never sees the bridge's subscriber.
+        ctl_arm = controller.declare_publisher(ARM_KEY)
         for _ in range(5):
+            ctl_arm.put(b"controller arm")
+            controller.put(BASE_KEY, b"controller base")
             console.put(ARM_KEY, b"console arm")
             console.put(BASE_KEY, b"console base")
             time.sleep(0.05)
-        with pytest.raises(queue.Empty):
-            robot_rx.get(timeout=1.0)
-        # ... and its operator command reaches the controller.
+        _nothing_arrives(robot_rx)
+        assert not ctl_arm.matching_status.matching
+
+        # (c) the controller's commands reach the relay; a console's do not.
+        to_relay = controller.declare_publisher(RELAY_ARM)
+        assert _wait(lambda: to_relay.matching_status.matching)
+        to_relay.put(b"ctl arm")
+        controller.put(RELAY_BASE, b"ctl base")
+        assert {relay_rx.get(timeout=2.0) for _ in range(2)} == {
+            (RELAY_ARM, b"ctl arm"),
+            (RELAY_BASE, b"ctl base"),
+        }
+        for _ in range(5):
+            console.put(RELAY_ARM, b"console arm")
+            time.sleep(0.05)
+        _nothing_arrives(relay_rx)
+        assert robot_rx.empty()
+    finally:
+        for s in reversed(sessions):
+            s.close()
+
+
+def test_console_commands_reach_the_controller(hub: Hub) -> None:
+    controller = console = None
+    try:
+        controller = _open_connected(hub.config("controller"))
+        console = _open_connected(hub.config("console"))
+        ctl_rx = _collector(controller, keys.commands(ROBOT))
         op = console.declare_publisher(OPERATOR_KEY)
         assert _wait(lambda: op.matching_status.matching)
         for i in range(3):
@@ -181,11 +230,82 @@ def test_controller_puts_on_robot_keys_console_only_on_cmd(hub: Hub) -> None:
         assert [ctl_rx.get(timeout=2.0) for _ in range(3)] == [
             (OPERATOR_KEY, f"op {i}".encode()) for i in range(3)
         ]
-        assert robot_rx.empty()
     finally:
-        for s in (console, controller, bridge):
+        for s in (console, controller):
             if s is not None:
                 s.close()
+
+
+def _history(session: zenoh.Session) -> list[tuple[str, bytes]]:
+    """What an advanced subscriber's history query on the robot mode gets (its replies carry
+    the sample's own key, outside the queried ``@adv`` space)."""
+    replies = session.get(
+        f"{ROBOT_MODE_KEY}/@adv/**", accept_replies=zenoh.ReplyKeyExpr.ANY, timeout=1.0
+    )
+    return [(str(r.ok.key_expr), r.ok.payload.to_bytes()) for r in replies if r.ok is not None]
+
+
+def test_latched_history_route_tokens_and_relay_token(hub: Hub) -> None:
+    sessions: list[zenoh.Session] = []
+    try:
+        # The bridge's side as zenoh-bridge-ros2dds >= 1.5.1 serves a latched topic: an
+        # AdvancedPublisher with a cache and publisher detection (the file turns timestamping
+        # on), and a route token carrying the ROS type.
+        bridge = _open_connected(hub.config("bridge"))
+        sessions.append(bridge)
+        latched = zext.declare_advanced_publisher(
+            bridge, ROBOT_MODE_KEY, cache=zext.CacheConfig(max_samples=1), publisher_detection=True
+        )
+        latched.put(b"RUNNING")
+        route = bridge_routes.token_key(
+            str(bridge.info.zid()), bridge_routes.PUBLISHER, ROBOT_MODE_KEY, t.ROBOT_MODE
+        )
+        tokens = [bridge.liveliness().declare_token(route)]  # a dropped token is undeclared
+        time.sleep(0.3)  # the sample is published before anyone subscribes: only history has it
+
+        controller = _open_connected(hub.config("controller"))
+        console = _open_connected(hub.config("console"))
+        relay = _open_connected(hub.config("relay"))
+        sessions += [controller, console, relay]
+
+        # The controller's advanced subscriber gets the cached sample through <key>/@adv/**.
+        history: queue.Queue[bytes] = queue.Queue()
+        zext.declare_advanced_subscriber(
+            controller,
+            ROBOT_MODE_KEY,
+            lambda s: history.put(s.payload.to_bytes()),
+            history=zext.HistoryConfig(detect_late_publishers=True),
+        )
+        assert history.get(timeout=3.0) == b"RUNNING"
+        # The same history query as a plain get: the controller's is answered, a console's
+        # is refused at the router.
+        assert _history(controller) == [(ROBOT_MODE_KEY, b"RUNNING")]
+        assert _history(console) == []
+
+        # The controller reads the bridge's route tokens; the type is the profile's.
+        routes = bridge_routes.discover_routes(controller, timeout=2.0)
+        assert [(r.kind, r.key, r.ros_type) for r in routes] == [
+            (bridge_routes.PUBLISHER, ROBOT_MODE_KEY, t.ROBOT_MODE)
+        ]
+
+        # The relay watches the controller's token; the controller sees the relay's, and a
+        # controller cannot pass for the relay.
+        seen: queue.Queue[str] = queue.Queue()
+        relay.liveliness().declare_subscriber(
+            keys.alive(ROBOT), lambda s: seen.put(f"{s.kind} {s.key_expr}"), history=True
+        )
+        tokens.append(controller.liveliness().declare_token(keys.alive(ROBOT)))
+        assert seen.get(timeout=2.0) == f"{zenoh.SampleKind.PUT} {keys.alive(ROBOT)}"
+        tokens.append(controller.liveliness().declare_token(keys.relay_alive(ROBOT)))
+        time.sleep(0.3)
+        assert [r for r in console.liveliness().get(keys.relay_alive(ROBOT)) if r.ok] == []
+        tokens.append(relay.liveliness().declare_token(keys.relay_alive(ROBOT)))
+        assert _wait(
+            lambda: bool([r for r in console.liveliness().get(keys.relay_alive(ROBOT)) if r.ok])
+        )
+    finally:
+        for s in reversed(sessions):
+            s.close()
 
 
 def test_console_receives_state_and_round_trip(hub: Hub) -> None:
