@@ -21,7 +21,11 @@ def preflight(
         dir_okay=False,
         help="Robot profile TOML (default: the shipped RB-Kairos + UR5e profile).",
     ),
-    robot: str = typer.Option("sim", "--robot", help="Robot name of the keys omnisurf/<NAME>/."),
+    robot: str | None = typer.Option(
+        None,
+        "--robot",
+        help="Robot name of the keys omnisurf/<NAME>/ (default: the profile's robot.name).",
+    ),
     listen_s: float = typer.Option(
         2.0, "--listen-s", min=0.5, max=60.0, help="How long the streams are counted, in seconds."
     ),
@@ -61,7 +65,7 @@ def preflight(
         checks = run_preflight(
             session,
             profile,
-            robot,
+            robot or profile.name,
             listen=listen_s,
             relay_required=not no_relay,
             zero_ft=zero_ft,
