@@ -1,8 +1,10 @@
 """Session recording: every message of a run into one MCAP file (profile ``ros2``).
 
 Channels carry ``ros2msg`` schemas (``transport.wire.msgtypes.schema_text``, the project's own
-``.msg`` types embedded) and ``cdr`` payloads (``transport.wire.codec.encode``), so Foxglove,
-``ros2 bag`` (MCAP storage) and ``mcap`` read the file as any ROS 2 recording.
+``.msg`` types embedded), ``cdr`` payloads (``transport.wire.codec.encode``) and the metadata
+rosbag2 writes on each channel (``transport.recording.channel_metadata``: the offered QoS
+profiles, reliable and transient-local for latched topics, and the RIHS01 type hash), so
+Foxglove, ``ros2 bag`` (MCAP storage) and ``mcap`` read the file as any ROS 2 recording.
 
 ``SessionRecorder.record`` never blocks the control loop: it puts the message on a bounded queue
 and a background thread encodes and writes it; when the queue is full the message is dropped and
@@ -15,12 +17,13 @@ from __future__ import annotations
 import collections
 import threading
 import time
-from collections.abc import Mapping
+from collections.abc import Collection, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from mcap.writer import CompressionType, Writer
 
+from transport.recording.channel_metadata import channel_metadata
 from transport.wire.codec import (
     encode,
 )
@@ -57,6 +60,8 @@ class SessionRecorder:
         chunk_size: uncompressed bytes per chunk; a killed process loses at most one chunk.
         compression: ``zstd``, ``lz4`` or ``none``.
         queue_size: messages the queue holds before ``record`` drops.
+        latched_topics: topics recorded as latched (reliable, transient-local) besides the UR
+            driver's status topics, which always are (``channel_metadata.is_latched``).
 
     Attributes:
         path: the file.
@@ -74,10 +79,12 @@ class SessionRecorder:
         chunk_size: int = 64 * 1024,
         compression: str = "zstd",
         queue_size: int = 50_000,
+        latched_topics: Collection[str] = (),
     ) -> None:
         if compression not in _COMPRESSION:
             raise ValueError(f"compression {compression!r}: allowed {', '.join(_COMPRESSION)}")
         self.path = Path(path)
+        self._latched = frozenset(latched_topics)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.dropped = 0
         self.failed = 0
@@ -249,7 +256,8 @@ class SessionRecorder:
                 type_name, SCHEMA_ENCODING, schema_text(type_name).encode()
             )
             self._schemas[type_name] = schema
-        channel = self._writer.register_channel(topic, MESSAGE_ENCODING, schema)
+        metadata = channel_metadata(topic, type_name, self._latched)
+        channel = self._writer.register_channel(topic, MESSAGE_ENCODING, schema, metadata)
         self._channels[topic] = channel
         self._sequence[channel] = 0
         return channel
