@@ -36,7 +36,7 @@ def deploy_config(
         False, "--force", help="Replace existing files whose contents differ."
     ),
 ) -> None:
-    """Writes the router's, the bridge's and the clients' Zenoh configs.
+    """Writes a deployment's Zenoh configs from a robot profile.
 
     From one robot profile: the bridge's allow-lists (exactly the profile's
     topics and service, its namespace), the router's access control (only the
