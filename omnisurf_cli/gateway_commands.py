@@ -66,8 +66,15 @@ def sim_gateway(
         sc = load_scenario(scenario or DEFAULT_SCENARIO)
         profile = load_profile(robot_profile)
         cfg = GatewayConfig(profile=profile, arm_watchdog=arm_watchdog)
+        # A router, as zenoh-bridge-ros2dds runs by default (zenoh-bridge-ros2dds/src/
+        # zenoh_args.rs: "set Router mode by default"): the relay and the controller attached
+        # to it reach each other through it, as on the robot's computer.
         session = open_session(
-            listen=listen, connect=connect, config_file=zenoh_config, timestamping=True
+            listen=listen,
+            connect=connect,
+            config_file=zenoh_config,
+            mode=None if zenoh_config else "router",
+            timestamping=True,
         )
     except (SimError, TransportError, ValueError) as exc:
         typer.echo(f"error: {exc}", err=True)

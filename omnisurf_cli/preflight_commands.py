@@ -39,7 +39,7 @@ def preflight(
         None, "--zenoh-config", exists=True, dir_okay=False, help="A full Zenoh config file."
     ),
 ) -> None:
-    """Checks the robot's stack before any motion; exits 1 on any failure.
+    """Checks the real robot's stack with motion disabled.
 
     With motion disabled (nothing is put on a command key): the bridge's route
     types against the profile, every feedback stream and its rate, the latched

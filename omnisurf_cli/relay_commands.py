@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import typer
 
@@ -72,10 +73,21 @@ def relay(
         profile = load_profile(robot_profile)
         config = RelayConfig(profile=profile, timeout=timeout, robot=robot)
         realtime_priority()  # before the session: Zenoh's threads inherit it
-        session = open_session(listen=listen, connect=connect, config_file=zenoh_config)
+        # A client of the bridge's router (it runs as one by default): a Zenoh 1.x router
+        # routes between its clients and a peer, never between two peers attached to it, so a
+        # relay in peer mode would not see the controller (nor it the relay). Listening for the
+        # controller directly takes peer mode.
+        mode = None if zenoh_config else ("peer" if listen else "client")
+        session = _open_when_reachable(
+            lambda: open_session(
+                listen=listen, connect=connect, config_file=zenoh_config, mode=mode
+            )
+        )
     except (TransportError, ValueError) as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(2) from None
+    except KeyboardInterrupt:
+        raise typer.Exit(0) from None
     sys.setswitchinterval(SWITCH_INTERVAL)
     stop = threading.Event()
     why: list[str] = []
@@ -111,3 +123,24 @@ def relay(
     )
     if not why:
         raise typer.Exit(1)
+
+
+def _open_when_reachable(open_: Any) -> Any:
+    """Opens the session, retrying while the router is not reachable yet (the relay may start
+    before the bridge, as a service does at boot); a bad argument fails at once."""
+    # lazy: keeps `omnisurf --help` from loading zenoh
+    import time
+
+    from transport.wire.errors import SessionError
+
+    said = False
+    while True:
+        try:
+            return open_()
+        except SessionError as exc:
+            if "cannot open" not in str(exc):
+                raise
+            if not said:
+                typer.echo(f"omnisurf relay: waiting for the bridge's router ({exc})", err=True)
+                said = True
+            time.sleep(0.5)

@@ -73,6 +73,9 @@ TRIGGER = "std_srvs/srv/Trigger"
 _TWIST_CDR = 4 + 6 * 8  # a Twist's CDR bytes: the header and six doubles
 
 
+ZERO_WINDOW = 250  # periods averaged by zero_ftsensor (0.5 s at 500 Hz)
+
+
 @dataclass(frozen=True, slots=True)
 class GatewayConfig:
     """The simulated robot: its profile, rates and what differs from the profile.
@@ -153,7 +156,9 @@ class SimGateway:
         self._arm_in = (np.zeros(6), -float("inf"))
         self._base_in = (np.zeros(3), -float("inf"))
         self._ft_offset = np.zeros(6)
-        self._last_wrench = np.zeros(6)
+        # The raw readings of the last ZERO_WINDOW periods: zero_ftsensor takes their mean (the
+        # driver's service is assumed to zero on an averaged reading, not on one noisy sample).
+        self._recent_wrench = np.zeros((ZERO_WINDOW, 6))
         self._lock = threading.Lock()
         self._halt = threading.Event()
         self._status = {"robot_mode": RUNNING, "safety_mode": NORMAL, "program_running": True}
@@ -304,7 +309,8 @@ class SimGateway:
 
     def _on_zero(self, query: Any) -> None:
         with self._lock:
-            self._ft_offset = self._last_wrench.copy()  # the raw reading now reads zero
+            filled = self._recent_wrench[: max(1, min(self.periods, ZERO_WINDOW))]
+            self._ft_offset = filled.mean(axis=0)  # the raw reading now reads zero
         query.reply(str(query.key_expr), codec.encode(trigger_response(True, "F/T sensor zeroed")))
 
     def _refuse(self, reason: str) -> None:
@@ -340,7 +346,7 @@ class SimGateway:
             joints = ros_messages.joint_state_msg(self.names, fb.q_arm, fb.qd_arm, stamp=stamp)
             self._joints_pub.put(codec.encode(joints))
         with self._lock:
-            self._last_wrench = fb.wrench_sensor
+            self._recent_wrench[self.periods % ZERO_WINDOW] = fb.wrench_sensor
             wrench = fb.wrench_sensor - self._ft_offset
         if "wrench" not in silenced:
             shown = -wrench if self._reaction else wrench

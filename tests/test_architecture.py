@@ -138,3 +138,17 @@ def test_every_transport_error_derives_from_transport_error() -> None:
                 errors.append(cls)
     assert len(errors) >= 8
     assert [e.__qualname__ for e in errors if not issubclass(e, TransportError)] == []
+
+
+def test_every_package_is_in_the_wheel() -> None:
+    import tomllib
+
+    listed = set(
+        tomllib.loads((REPO / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"]
+    )
+    found = {
+        ".".join(init.parent.relative_to(REPO).parts)
+        for pkg in PACKAGES
+        for init in (REPO / pkg).rglob("__init__.py")
+    }
+    assert found - listed == set()

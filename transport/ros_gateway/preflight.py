@@ -11,8 +11,9 @@ The checks, against a robot profile (``transport.wire.robot_profile``):
   no less than the profile's rates (joint states with the profile's prefixed joint names);
 - latched modes: robot mode RUNNING, safety mode NORMAL, ``robot_program_running`` true;
 - the safety relay is present (its liveliness token), unless ``relay_required`` is False;
-- the F/T reading at rest: the mean force's magnitude is the tool's weight (payload not set on
-  the pendant) or zero (payload set, or the sensor zeroed), within the sensor's accuracy;
+- the F/T reading at rest: the magnitude of the mean force while listening is the tool's
+  weight (payload not set on the pendant) or zero (payload set, or the sensor zeroed), within
+  the sensor's accuracy;
 - speed scaling at 100 %;
 - the clock offset of the robot's stamps when a stamped command is used (its stamps must be on
   this host's ROS time).
@@ -62,6 +63,7 @@ class _Stream:
         self.refused = ""
         self.last: Any = None
         self.offsets: list[float] = []  # header stamp − this host's clock at receipt [s]
+        self.force_sum = np.zeros(3)  # a wrench stream's summed force [N]
         self._lock = threading.Lock()
         self._sub = session.declare_subscriber(key, self._on)
 
@@ -74,6 +76,8 @@ class _Stream:
                 return
             self.count += 1
             self.last = msg
+            if self.type_name == t.WRENCH_STAMPED:
+                self.force_sum += ros_messages.read_wrench_stamped(msg)[:3]
             header = getattr(msg, "header", None)
             if header is not None and len(self.offsets) < 1000:
                 self.offsets.append(seconds(header.stamp) - now)
@@ -242,7 +246,7 @@ def _ft_check(s: _Stream, tool_mass: float | None) -> Check:
         return Check("F/T at rest", False, "no wrench received")
     mass = tool_inertial().mass if tool_mass is None else float(tool_mass)
     weight = mass * GRAVITY
-    force = float(np.linalg.norm(ros_messages.read_wrench_stamped(s.last)[:3]))
+    force = float(np.linalg.norm(s.force_sum / s.count))  # the mean: the sensor's noise averages
     if abs(force - weight) <= FT_ACCURACY:
         return Check("F/T at rest", True, f"|f| {force:.1f} N = the tool's weight {weight:.1f} N")
     if force <= FT_ACCURACY:
