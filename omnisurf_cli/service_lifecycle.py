@@ -104,6 +104,9 @@ def sim_target(
     )
 
 
+NO_FT = frozenset({"F/T at rest"})  # the tare zeroes and checks the sensor before contact
+
+
 def ros_target(
     robot: str | None,
     listen: list[str],
@@ -130,6 +133,7 @@ def ros_target(
     from controller.tracker import SurfaceTracker
     from transport.ros_gateway.config import RosRobotConfig
     from transport.ros_gateway.loop import RosControlLoop
+    from transport.ros_gateway.preflight import failures, format_table, run_preflight
     from transport.ros_gateway.robot import RosRobot
     from transport.wire.errors import TransportError
     from transport.wire.keys import check_name, relay_alive
@@ -184,6 +188,21 @@ def ros_target(
                 typer.echo(f"omnisurf controller: not ready: {why}", err=True)
             if stop.is_set():
                 return False
+        # The same checks as `omnisurf preflight` (but the F/T at rest, which the tare does with
+        # the tool in the air): no command until they all pass.
+        while failed := failures(
+            checks := run_preflight(
+                session, profile, robot, listen=1.0, relay_required=not no_relay, skip=NO_FT
+            )
+        ):
+            typer.echo(
+                "omnisurf controller: preflight failed (no command until it passes):\n"
+                + format_table(failed),
+                err=True,
+            )
+            if stop.wait(2.0):
+                return False
+        typer.echo(f"omnisurf controller: preflight passed ({len(checks)} checks)", err=True)
         return True
 
     def attach(service: Any) -> None:

@@ -95,6 +95,7 @@ def run_preflight(
     relay_required: bool = True,
     zero_ft: bool = False,
     tool_mass: float | None = None,
+    skip: frozenset[str] = frozenset(),
     progress: Callable[[str], None] | None = None,
 ) -> list[Check]:
     """Runs every check (see the module) and returns them in order; never commands the robot.
@@ -107,6 +108,7 @@ def run_preflight(
         relay_required: the relay must be present.
         zero_ft: zero the F/T sensor (its Trigger service, no motion) before reading it at rest.
         tool_mass: the tool's mass [kg]; None: the packaged description's.
+        skip: items left out (the controller's own start leaves "F/T at rest" to its tare).
         progress: called with a line before each phase (for a terminal).
     """
     say = progress or (lambda _line: None)
@@ -152,7 +154,7 @@ def run_preflight(
             lt.close()
     say("looking for the safety relay ...")
     checks.append(_relay_check(session, robot, relay_required))
-    return checks
+    return [c for c in checks if c.item not in skip]
 
 
 def call_trigger(session: Any, key: str, timeout: float = 2.0) -> tuple[bool, str]:
