@@ -107,6 +107,11 @@ def sim_target(
 NO_FT = frozenset({"F/T at rest"})  # the tare zeroes and checks the sensor before contact
 
 
+# Free space a recording needs at start: about 12 minutes at the ~20 MB a minute of 500 Hz
+# ticks; a disk that fills later is a fault event and the session goes on unrecorded.
+MIN_FREE_BYTES = 256 << 20
+
+
 def ros_target(
     robot: str | None,
     listen: list[str],
@@ -332,6 +337,14 @@ def _open_recording(
     # lazy: the MCAP writer only when recording
     from transport.service.recording import ServiceRecording, recording_path
 
+    free = _free_bytes(directory)
+    if free < MIN_FREE_BYTES:
+        typer.echo(
+            f"error: {directory} has {free >> 20} MiB free: recording needs at least "
+            f"{MIN_FREE_BYTES >> 20} MiB (free some space, --record-dir elsewhere, or --no-record)",
+            err=True,
+        )
+        raise typer.Exit(2)
     try:
         path = recording_path(directory, robot, target)
         recording = ServiceRecording(
@@ -349,6 +362,16 @@ def _open_recording(
         raise typer.Exit(2) from None
     typer.echo(f"recording to {path}", err=True)
     return recording
+
+
+def _free_bytes(directory: Path) -> int:
+    """Free bytes on the file system that holds ``directory`` (or would, once created)."""
+    import shutil
+
+    place = Path(directory).absolute()
+    while not place.exists() and place != place.parent:
+        place = place.parent
+    return shutil.disk_usage(place).free
 
 
 def _close_recording(recording: Any) -> None:

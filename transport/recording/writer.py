@@ -15,9 +15,10 @@ open chunk: ``mcap.stream_reader.StreamReader`` recovers every complete one.
 from __future__ import annotations
 
 import collections
+import contextlib
 import threading
 import time
-from collections.abc import Collection, Mapping
+from collections.abc import Callable, Collection, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -100,6 +101,9 @@ class SessionRecorder:
         self._drop_lock = threading.Lock()
         self._closed = False
         self._error: BaseException | None = None
+        # Called once, from the writer thread, with why, at the first write error (a full disk,
+        # a file-size limit): the session goes on unrecorded from there, and must say so.
+        self.on_error: Callable[[str], None] | None = None
         self._file = self.path.open("wb")
         self._writer = Writer(
             self._file, chunk_size=chunk_size, compression=_COMPRESSION[compression]
@@ -218,13 +222,20 @@ class SessionRecorder:
             try:
                 self._write(item)
             except BaseException as exc:  # I/O: the file is broken from here on
-                self._error = exc
+                self._failed_with(exc)
         if self._busy and self._error is None:
             try:
                 self._file.flush()  # completed chunks reach the OS: a kill keeps them
             except BaseException as exc:
-                self._error = exc
+                self._failed_with(exc)
         self._busy = False
+
+    def _failed_with(self, exc: BaseException) -> None:
+        self._error = exc
+        if self.on_error is not None:
+            # the callback's own failure must not stop the writer thread
+            with contextlib.suppress(Exception):
+                self.on_error(f"{self.path}: {exc}")
 
     def _write(self, item: tuple[Any, ...]) -> None:
         kind = item[0]

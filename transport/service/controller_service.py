@@ -135,6 +135,10 @@ class ControllerService:
             robot_health = loop.robot
         self.robot_health = robot_health
         self.recording = recording
+        if recording is not None:
+            recording.recorder.on_error = lambda why: self.emit(
+                f"fault: recording stopped: {why}; the controller goes on unrecorded", "fault"
+            )
         ctx = ServiceContext(
             loop,
             self.robot,
