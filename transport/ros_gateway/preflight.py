@@ -33,7 +33,8 @@ import numpy as np
 from controller.description import ARM_JOINTS, tool_inertial
 from transport.ros_gateway.config import ROBOT_RUNNING, SAFETY_NORMAL
 from transport.ros_gateway.latched import LatchedTopic
-from transport.wire import codec, keys, qos, ros_messages
+from transport.ros_gateway.trigger import call_trigger
+from transport.wire import codec, keys, ros_messages
 from transport.wire import msgtypes as t
 from transport.wire.bridge_routes import PUBLISHER, SUBSCRIBER, discover_routes, type_mismatches
 from transport.wire.geometry import seconds
@@ -155,26 +156,6 @@ def run_preflight(
     say("looking for the safety relay ...")
     checks.append(_relay_check(session, robot, relay_required))
     return [c for c in checks if c.item not in skip]
-
-
-def call_trigger(session: Any, key: str, timeout: float = 2.0) -> tuple[bool, str]:
-    """Calls a std_srvs/Trigger service through the bridge (a Zenoh query); blocks up to
-    ``timeout`` [s]. Returns (success, message)."""
-    request = codec.encode(ros_messages.trigger_request())
-    try:
-        replies = list(
-            session.get(key, payload=request, timeout=timeout, **qos.ROBOT_SERVICE.put_options())
-        )
-    except Exception as exc:  # session closing, Zenoh error
-        return False, f"{key} query failed: {exc}"
-    for reply in replies:
-        if reply.ok is None:
-            continue
-        msg, reason = codec.decode_safe(reply.ok.payload, t.TRIGGER_RESPONSE)
-        if msg is None:
-            return False, f"{key} reply refused: {reason}"
-        return ros_messages.read_trigger_response(msg)
-    return False, f"{key}: no reply within {timeout:.1f} s"
 
 
 def _route_checks(session: Any, profile: RobotProfile) -> list[Check]:

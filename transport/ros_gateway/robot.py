@@ -54,6 +54,7 @@ from transport.ros_gateway.config import RosRobotConfig
 from transport.ros_gateway.latched import LatchedTopic
 from transport.ros_gateway.liveliness import RelayWatch, RouteCheck, RouteWatch
 from transport.ros_gateway.staleness import Latest, StaleRule
+from transport.ros_gateway.trigger import call_trigger
 from transport.service.robot_health import FaultReport, RobotFault, RobotHealth
 from transport.wire import codec, keys, qos, ros_messages
 from transport.wire import msgtypes as t
@@ -348,26 +349,7 @@ class RosRobot:
     def zero_ftsensor(self, timeout: float = 2.0) -> tuple[bool, str]:
         """Calls ``io_and_status_controller/zero_ftsensor`` (std_srvs/Trigger) as a Zenoh
         query; blocks up to ``timeout`` [s]. Returns (success, message)."""
-        request = codec.encode(ros_messages.trigger_request())
-        try:
-            replies = list(
-                self.session.get(
-                    self.keys["zero_ftsensor"],
-                    payload=request,
-                    timeout=timeout,
-                    **qos.ROBOT_SERVICE.put_options(),
-                )
-            )
-        except Exception as exc:
-            return False, f"zero_ftsensor query failed: {exc}"
-        for reply in replies:
-            if reply.ok is None:
-                continue
-            msg, reason = codec.decode_safe(reply.ok.payload, t.TRIGGER_RESPONSE)
-            if msg is None:
-                return False, f"zero_ftsensor reply refused: {reason}"
-            return ros_messages.read_trigger_response(msg)
-        return False, f"zero_ftsensor: no reply within {timeout:.1f} s"
+        return call_trigger(self.session, self.keys["zero_ftsensor"], timeout)
 
     def wait_ready(self, timeout: float, period: float = 0.02) -> bool:
         """Reads and writes zero commands every ``period`` [s] until ``ready`` (or ``timeout``
