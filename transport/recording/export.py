@@ -24,7 +24,7 @@ from typing import Any
 
 from mcap.reader import NonSeekingReader, make_reader
 
-from transport.recording.reader import check_recording
+from transport.recording.reader import check_recording, open_recording
 
 Progress = Callable[[int, int], None]
 """``progress(done, total)``: messages exported so far and in the file (0 when unknown)."""
@@ -94,7 +94,7 @@ def iter_decoded(path: str | Path) -> Iterator[tuple[str, str, int, Any]]:
     check_recording(path)
 
     factories = [DecoderFactory()]
-    with Path(path).open("rb") as f:
+    with open_recording(path) as f:
         try:
             reader: Any = make_reader(f, decoder_factories=factories)
             if reader.get_summary() is None:
@@ -121,7 +121,7 @@ def iter_decoded(path: str | Path) -> Iterator[tuple[str, str, int, Any]]:
 def message_total(path: str | Path) -> int:
     """Messages in the file's statistics (0 when it has none)."""
     try:
-        with Path(path).open("rb") as f:
+        with open_recording(path) as f:
             summary = make_reader(f).get_summary()
         stats = None if summary is None else summary.statistics
         return 0 if stats is None else stats.message_count

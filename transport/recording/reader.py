@@ -8,6 +8,7 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
+import zstandard
 from mcap.reader import NonSeekingReader, make_reader
 from mcap.stream_reader import StreamReader
 
@@ -16,6 +17,7 @@ from transport.wire.errors import TransportError
 MAGIC = b"\x89MCAP0\r\n"
 _HEADER_OPCODE = 0x01
 _CHUNK_OPCODE = 0x06
+_CHUNK_INDEX_OPCODE = 0x08
 REPAIR_HINT = "run `omnisurf recording repair` on it to recover what it holds"
 MAX_CHUNK = 64 << 20  # a chunk's declared uncompressed size, at most [bytes] (ours are 64 KiB)
 MAX_RECORD = 256 << 20  # any other record (an attachment, metadata), at most [bytes]
@@ -51,23 +53,37 @@ def check_recording(path: str | Path) -> None:
 
 
 def _check_records(f: Any, path: str | Path) -> None:
-    """Walks the records' headers (opcode, length), reading only a chunk's sizes."""
+    """Walks the records' headers (opcode, length), reading only a chunk's sizes and where each
+    chunk index points: a seeking reader then only ever opens a chunk checked here."""
     f.seek(len(MAGIC))
     end = f.seek(0, 2)
     at = len(MAGIC)
+    chunks: set[int] = set()
+    indexed: list[int] = []
     while at + 9 <= end:
         f.seek(at)
         opcode, length = struct.unpack("<BQ", f.read(9))
         if opcode == _CHUNK_OPCODE:
             _check_chunk(f, path, at, length)
+            chunks.add(at)
         elif length > MAX_RECORD:
             raise RecordingError(
                 f"{path}: a record at byte {at} claims {length} bytes: allowed at most "
                 f"{MAX_RECORD} ({MAX_RECORD >> 20} MiB) per record"
             )
+        elif opcode == _CHUNK_INDEX_OPCODE and length >= 24:
+            head = f.read(24)
+            if len(head) == 24:  # else cut short: the readers stop there
+                indexed.append(struct.unpack_from("<Q", head, 16)[0])
         at += 9 + length
         if at + len(MAGIC) == end:
-            return  # the closing magic
+            break  # the closing magic
+    for offset in indexed:
+        if offset not in chunks:
+            raise RecordingError(
+                f"{path}: the summary indexes a chunk at byte {offset}, where none is; "
+                f"{REPAIR_HINT}"
+            )
 
 
 def _check_chunk(f: Any, path: str | Path, at: int, length: int) -> None:
@@ -76,7 +92,8 @@ def _check_chunk(f: Any, path: str | Path, at: int, length: int) -> None:
         return  # cut short: the readers stop there
     (uncompressed,) = struct.unpack_from("<Q", head, 16)
     (name_len,) = struct.unpack_from("<I", head, 28)
-    compression = f.read(min(name_len, 16)).decode(errors="replace")
+    name = f.read(min(name_len, 16))
+    compression = name.decode(errors="replace")
     if uncompressed > MAX_CHUNK:
         raise RecordingError(
             f"{path}: a chunk at byte {at} claims {uncompressed} bytes uncompressed: allowed at "
@@ -88,12 +105,63 @@ def _check_chunk(f: Any, path: str | Path, at: int, length: int) -> None:
             f"{MAX_CHUNK >> 20} MiB: allowed lz4 chunks of at most {MAX_CHUNK // LZ4_MAX_RATIO} "
             "bytes (zstd chunks are bounded by their declared size)"
         )
+    if compression == "zstd" and name_len == 4:
+        # zstd allocates what its frame header says, whatever the chunk declared.
+        f.read(8)  # the records' length
+        frame = f.read(18)  # a zstd frame header is at most 18 bytes
+        try:
+            size = zstandard.frame_content_size(frame)
+        except zstandard.ZstdError as exc:
+            raise RecordingError(
+                f"{path}: the chunk at byte {at} holds no zstd frame ({exc}); {REPAIR_HINT}"
+            ) from None
+        if size > min(uncompressed, MAX_CHUNK):
+            raise RecordingError(
+                f"{path}: the chunk at byte {at} decompresses to {size} bytes, more than the "
+                f"{uncompressed} it declares (allowed at most {MAX_CHUNK}); {REPAIR_HINT}"
+            )
+
+
+class _Bounded:
+    """A file as the ``mcap`` readers see it: a read longer than any record the checks allow is
+    refused before anything is allocated for it (a damaged length field would otherwise make
+    ``read`` reserve that many bytes), and none reaches past the end of the file."""
+
+    def __init__(self, f: Any, path: str | Path) -> None:
+        self._f, self._path = f, path
+        self._end = f.seek(0, 2)
+        f.seek(0)
+
+    def read(self, n: int = -1) -> bytes:
+        left = self._end - self._f.tell()
+        if n is None or n < 0:
+            n = left
+        if n > MAX_RECORD + 64:
+            raise RecordingError(
+                f"{self._path}: a read of {n} bytes: allowed at most {MAX_RECORD} per record "
+                f"(a damaged length field); {REPAIR_HINT}"
+            )
+        return self._f.read(max(0, min(n, left)))
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._f, name)
+
+    def __enter__(self) -> _Bounded:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._f.close()
+
+
+def open_recording(path: str | Path) -> Any:
+    """The file, bounded for the ``mcap`` readers (``_Bounded``); the caller closes it."""
+    return _Bounded(Path(path).open("rb"), path)
 
 
 def has_footer(path: str | Path) -> bool:
     """Whether the file ends with its summary and footer (False: the writer was killed)."""
     try:
-        with Path(path).open("rb") as f:
+        with open_recording(path) as f:
             return make_reader(f).get_summary() is not None
     except Exception:
         return False
@@ -147,7 +215,7 @@ def iter_messages(
         RecordingError: not an MCAP file.
     """
     check_recording(path)
-    with Path(path).open("rb") as f:
+    with open_recording(path) as f:
         try:
             reader: Any = make_reader(f)
             summary = reader.get_summary()
@@ -168,14 +236,16 @@ def iter_messages(
                 yield channel.topic, schema.name if schema else "", message.log_time, message.data
         except MemoryError:
             raise
-        except Exception:
+        except RecordingError:
+            raise
+        except Exception as exc:
             if isinstance(reader, NonSeekingReader):
                 return  # the truncated tail of a killed recording
-            raise
+            raise RecordingError(f"{path}: damaged recording ({exc}); {REPAIR_HINT}") from exc
 
 
 def _from_summary(path: Path) -> dict[str, Any]:
-    with path.open("rb") as f:
+    with open_recording(path) as f:
         reader = make_reader(f)
         header = reader.get_header()
         summary = reader.get_summary()
@@ -216,7 +286,7 @@ def _from_stream(path: Path) -> dict[str, Any]:
     metadata: dict[str, dict[str, str]] = {}
     attachments: list[str] = []
     start, end, total = 0, 0, 0
-    with path.open("rb") as f:
+    with open_recording(path) as f:
         try:
             for record in StreamReader(f).records:
                 if isinstance(record, Message):

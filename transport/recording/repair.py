@@ -14,7 +14,7 @@ from mcap.records import Attachment, Channel, DataEnd, Footer, Message, Metadata
 from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
 
-from transport.recording.reader import RecordingError, check_recording
+from transport.recording.reader import RecordingError, check_recording, open_recording
 
 
 def repair_recording(src: str | Path, dst: str | Path, force: bool = False) -> dict[str, Any]:
@@ -65,7 +65,7 @@ def _copy(src: Path, out: Any) -> dict[str, Any]:
     schema_ids: dict[int, int] = {}
     channel_ids: dict[int, int] = {}
     profile = "ros2"
-    with src.open("rb") as f:
+    with open_recording(src) as f:
         writer = Writer(out, compression=CompressionType.ZSTD, chunk_size=64 * 1024)
         started = False
         records = StreamReader(f).records
