@@ -10,9 +10,20 @@ import numpy as np
 from sim.errors import SurfaceError
 from sim.surfaces.pose import _EPS
 
+MAX_MESH_BYTES = 256 << 20  # a mesh file at most [bytes] (a 10 k-triangle binary STL is 0.5 MB)
+
+
+def _checked_size(path: Path) -> None:
+    size = path.stat().st_size
+    if size > MAX_MESH_BYTES:
+        raise SurfaceError(
+            f"MeshSurface.path = '{path}': {size} bytes, allowed at most {MAX_MESH_BYTES}"
+        )
+
 
 def _read_stl(path: Path) -> tuple[np.ndarray, np.ndarray]:
     """Triangles of an ASCII or binary STL as (corners (3F, 3), faces (F, 3)), unwelded."""
+    _checked_size(path)
     raw = path.read_bytes()
     head = raw[:1024].lower()
     ascii_like = head.lstrip().startswith(b"solid") and b"facet" in head and b"vertex" in head
@@ -28,14 +39,15 @@ def _read_stl(path: Path) -> tuple[np.ndarray, np.ndarray]:
     if not ascii_like:
         raise SurfaceError(f"MeshSurface.path = '{path}' is neither an ASCII nor a binary STL")
     rows: list[list[float]] = []
-    for line in raw.decode("ascii", errors="replace").splitlines():
+    for number, line in enumerate(raw.decode("ascii", errors="replace").splitlines(), start=1):
         words = line.split()
         if words and words[0].lower() == "vertex":
             try:
                 rows.append([float(w) for w in words[1:4]])
             except ValueError:
                 raise SurfaceError(
-                    f"MeshSurface.path = '{path}': bad STL line {line.strip()!r}"
+                    f"MeshSurface.path = '{path}': STL line {number}: allowed 'vertex' and "
+                    "three numbers"
                 ) from None
     if not rows or len(rows) % 3:
         raise SurfaceError(
@@ -66,6 +78,7 @@ def _weld(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarr
 
 def _read_obj(path: Path) -> tuple[np.ndarray, np.ndarray]:
     """Vertices and triangulated faces (fans of polygons) of a Wavefront OBJ."""
+    _checked_size(path)
     vertices: list[list[float]] = []
     faces: list[list[int]] = []
     for number, line in enumerate(path.read_text(errors="replace").splitlines(), start=1):
@@ -81,7 +94,8 @@ def _read_obj(path: Path) -> tuple[np.ndarray, np.ndarray]:
                 faces.extend([idx[0], idx[k], idx[k + 1]] for k in range(1, len(idx) - 1))
         except ValueError:
             raise SurfaceError(
-                f"MeshSurface.path = '{path}': bad OBJ line {number}: {line.strip()!r}"
+                f"MeshSurface.path = '{path}': OBJ line {number}: allowed 'v' and numbers, or "
+                "'f' and vertex indices"
             ) from None
     if not vertices or not faces:
         raise SurfaceError(f"MeshSurface.path = '{path}': OBJ has no vertices or no faces")
