@@ -41,7 +41,9 @@ class ServiceTarget:
         close: closes the robot (the world's process, the bridge subscriptions), then the session.
         tare: tare the sensor at start when neither --tare nor --no-tare is given.
         scenario_name: the scenario's name, for the recording ("" on the real robot).
-        scenario_toml: the scenario's TOML text ("" on the real robot).
+        scenario_toml: the scenario's TOML text ("" on the real robot), as recorded.
+        description_toml: the scenario's TOML text as consoles get it (mesh paths cut to their
+            file names: ``transport.wire.surface_schema.shared_scenario_toml``).
         banner: words of the start line after the target, e.g. ``namespace 'ns', ``.
         wait_ready: waits for the robot; False: ``stop`` was set meanwhile.
         attach: connects the robot's and the loop's callbacks to the built service.
@@ -56,6 +58,7 @@ class ServiceTarget:
     tare: bool
     scenario_name: str = ""
     scenario_toml: str = ""
+    description_toml: str = ""
     banner: str = ""
     wait_ready: Callable[[threading.Event], bool] = _ready
     attach: Callable[[Any], None] = _no_hooks
@@ -76,6 +79,7 @@ def sim_target(
     from sim.service_target import DEFAULT_SCENARIO, build_sim_target
     from transport.wire.errors import TransportError
     from transport.wire.keys import check_name
+    from transport.wire.surface_schema import shared_scenario_toml
 
     try:
         check_name("robot name", robot)
@@ -101,6 +105,7 @@ def sim_target(
         tare=True,
         scenario_name=sim.scenario.name,
         scenario_toml=sim.scenario_toml,
+        description_toml=shared_scenario_toml(sim.scenario_toml),
     )
 
 
@@ -293,7 +298,7 @@ def serve(
             target.session,
             robot,
             mjcf=target.mjcf,
-            scenario_toml=target.scenario_toml,
+            scenario_toml=target.description_toml,
             target=target.name,
             state_decimation=max(1, round(500.0 / state_rate)),
             recording=recording,

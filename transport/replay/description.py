@@ -25,6 +25,7 @@ from transport.replay.routes import check_not_command
 from transport.wire import codec, controller_messages, keys, qos
 from transport.wire import msgtypes as t
 from transport.wire.params_toml import params_to_toml
+from transport.wire.surface_schema import shared_scenario_toml
 
 log = logging.getLogger(__name__)
 
@@ -135,7 +136,7 @@ class DescriptionServer:
             stamp=self.clock(),
             robot=self.robot,
             mjcf=d.mjcf,
-            scenario_toml=d.scenario_toml,
+            scenario_toml=shared_scenario_toml(d.scenario_toml) if d.scenario_toml else "",
             params_toml=d.params_toml,
         )
         try:

@@ -16,11 +16,16 @@ over the mean plane; ``mesh`` a triangle mesh file in its own coordinates, scale
 
 from __future__ import annotations
 
+import tomllib
 from collections.abc import Mapping, Sequence
+from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
 import numpy as np
+import tomli_w
+
+from transport.wire.toml_bounds import toml_problem
 
 ZERO_RPY = (0.0, 0.0, 0.0)
 
@@ -63,3 +68,21 @@ def rpy_matrix(rpy: Sequence[float] | np.ndarray) -> np.ndarray:
             [-sp, cp * sr, cp * cr],
         ]
     )
+
+
+def shared_scenario_toml(source: str) -> str:
+    """A scenario's source as it is shared with consoles: mesh paths cut to their file names
+    (the controller's host's directories are none of a console's business; a console does not
+    draw meshes). The recording keeps the full source, which alone reproduces the run. A text
+    that does not read as TOML within the bounds of ``toml_bounds`` gives ""."""
+    if toml_problem(source):
+        return ""
+    try:
+        table = tomllib.loads(source)
+    except tomllib.TOMLDecodeError:
+        return ""
+    for surface in table.get("world", {}).get("surfaces", []):
+        if isinstance(surface, dict) and isinstance(surface.get("path"), str):
+            surface["path"] = Path(surface["path"]).name
+    header = [line for line in source.splitlines() if line.startswith("# ")][:8]
+    return "\n".join(header) + "\n" + tomli_w.dumps(table)

@@ -34,6 +34,7 @@ from transport.replay.player import Replayer  # noqa: E402
 from transport.service.recording import ServiceRecording  # noqa: E402
 from transport.wire import topics
 from transport.wire.session import free_tcp_endpoint, open_session  # noqa: E402
+from transport.wire.surface_schema import shared_scenario_toml  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[3]
 ROBOT = "replaydesc"
@@ -84,7 +85,7 @@ def test_replay_answers_the_description_query_with_the_recorded_robot_and_world(
         assert description.robot == ROBOT
         assert description.mjcf == MJCF_PATH.read_text()
         assert len(mjcf.parse_bodies(description.mjcf)) >= 10  # base, arm links, tool
-        assert description.scenario_toml == sc.source
+        assert description.scenario_toml == shared_scenario_toml(sc.source)
         shapes, notes = surfaces.parse_scenario(description.scenario_toml)
         assert len(shapes) >= 1 and notes == []
         import tomllib
@@ -140,7 +141,7 @@ def test_omnisurf_replay_serves_the_description_and_names_the_fallback(
             description = link.fetch_description(timeout=0.5)
         assert description is not None, "omnisurf replay answered no description"
         assert description.mjcf == MJCF_PATH.read_text()
-        assert description.scenario_toml == headless[1].source
+        assert description.scenario_toml == shared_scenario_toml(headless[1].source)
     finally:
         link.close()
         proc.send_signal(signal.SIGINT)

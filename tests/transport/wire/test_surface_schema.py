@@ -42,3 +42,17 @@ def test_rpy_is_fixed_axis_roll_then_pitch_then_yaw() -> None:
     Rz = rpy_matrix((0, 0, y))
     assert np.allclose(rpy_matrix((r, p, y)), Rz @ Ry @ Rx, atol=1e-15)
     assert np.allclose(rpy_matrix((0, 0, math.pi / 2)) @ [1, 0, 0], [0, 1, 0])
+
+
+def test_consoles_get_mesh_file_names_not_the_controllers_directories() -> None:
+    from transport.wire.surface_schema import shared_scenario_toml
+
+    source = (
+        '# panel.toml\n[[world.surfaces]]\nkind = "mesh"\npos = [1.0, 0.0, 0.5]\n'
+        'path = "/home/operator/secret/project/panel.stl"\n'
+    )
+    shared = shared_scenario_toml(source)
+    assert "/home/operator" not in shared and 'path = "panel.stl"' in shared
+    assert shared.startswith("# panel.toml\n")
+    assert shared_scenario_toml("x = " + "[" * 600 + "]" * 600) == ""
+    assert shared_scenario_toml("[broken") == ""
