@@ -8,6 +8,7 @@ import math
 import tomllib
 import types
 import typing
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -26,6 +27,22 @@ WEIGHT_PRESETS = {"operator_base": W_OPERATOR_BASE, "shared_base": W_SHARED_BASE
 
 
 MAX_PARAMS_BYTES = 1 << 20  # a parameter file is a few hundred bytes
+
+# Safety limits: set at start (a parameter file, a scenario), never while the controller runs,
+# so that no message can loosen the deadman, the force limit or the speed bounds; and the
+# control period, which is the robot's.
+START_ONLY = (
+    "dt",
+    "operator_timeout",
+    "contact.force_limit",
+    "tool_max_speed",
+    "base.max_velocity",
+)
+
+
+def start_only_keys(keys: Iterable[str]) -> list[str]:
+    """The dotted keys among ``keys`` that only a start may set (``START_ONLY``)."""
+    return [k for k in keys if any(k == p or k.startswith(p + ".") for p in START_ONLY)]
 
 
 @dataclass(frozen=True, slots=True)

@@ -17,7 +17,7 @@ from typing import Any
 from controller.errors import ParameterError
 from controller.loop import ControlLoop
 from controller.modes import Mode, Request
-from controller.params import ControllerParams, with_overrides
+from controller.params import ControllerParams, start_only_keys, with_overrides
 from transport.service import operator_requests
 from transport.service.lease import Lease
 from transport.service.operator_gate import OperatorGate
@@ -195,8 +195,11 @@ class CommandHandlers:
             overrides = operator_messages.msg_to_overrides(msg)
         except CodecError as exc:
             return str(exc)
-        if any(k == "dt" or k.startswith("dt.") for k in overrides):
-            return "dt cannot change while the controller runs (the robot's period is fixed)"
+        if locked := start_only_keys(overrides):
+            return (
+                f"{', '.join(locked)}: set at start only (a safety limit or the robot's period: "
+                "the controller's --config or its scenario), never while it runs"
+            )
         with self._params_lock:
             try:
                 params = with_overrides(self._params, overrides)

@@ -134,6 +134,25 @@ def test_parameter_changes_are_all_or_nothing(rig: Rig) -> None:
     assert rig.target.loop.tracker.params.admittance.damping == 70.0
 
 
+def test_safety_limits_cannot_change_while_the_controller_runs(rig: Rig) -> None:
+    c = rig.console
+    assert c.lease("acquire").accepted
+    before = c.description().params_toml
+    for change in (
+        {"operator_timeout": 5.0},
+        {"contact.force_limit": 200.0},
+        {"tool_max_speed": 0.5},
+        {"base.max_velocity": [1.5, 1.5, 3.0]},
+        {"admittance.damping": 70.0, "operator_timeout": 0.3},  # all or nothing
+    ):
+        reply = c.params(change)
+        assert not reply.accepted, change
+        assert "set at start only" in reply.reason, reply.reason
+        assert all(k in reply.reason for k in change if k != "admittance.damping"), reply.reason
+    assert c.description().params_toml == before
+    assert rig.target.loop.tracker.params == ControllerParams()
+
+
 def test_random_bytes_on_the_operator_key_are_counted(rig: Rig) -> None:
     c = rig.console
     rng = np.random.default_rng(7)
