@@ -84,7 +84,9 @@ class ConsoleApp:
         self.controls.trajectory = self.trajectory
         self.tuning = TuningPanel(self.server, self.link)
         operator_controls = [self.controls, self.trajectory, self.tuning]
-        self.replay = ReplayPanel(self.server, self.link, operator_controls)
+        self.replay = ReplayPanel(
+            self.server, self.link, operator_controls, never_disabled=[self.controls.estop]
+        )
         self.plot = ConsolePlots(self.server)
         self.view = SceneView(self.server)
         self.dexterity = DexterityView(self.server)

@@ -231,6 +231,7 @@ class ControllerLink:
             t.MODE_REPLY,
             qos.MODE,
             timeout,
+            always=request == "estop",  # nothing may keep a stop from being sent
         )
         if reply.message is not None:
             self.last_rtt = reply.rtt
@@ -310,10 +311,12 @@ class ControllerLink:
         reply_type: str,
         stream: qos.StreamQos,
         timeout: float,
+        always: bool = False,
     ) -> Reply:
         if self._session is None:
             return Reply(False, "not connected", None, 0.0)
-        if self.commands_off and key.startswith(keys.commands(self.robot)[: -len("**")]):
+        off = self.commands_off and not always
+        if off and key.startswith(keys.commands(self.robot)[: -len("**")]):
             return Reply(False, self.commands_off, None, 0.0)
         start = time.monotonic()
         options: dict[str, Any] = {"payload": payload, **stream.put_options()}

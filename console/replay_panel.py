@@ -4,10 +4,12 @@ console sees.
 A replay announces itself on ``omnisurf/<robot>/replay/status`` (docs/protocol.md). While its
 status is fresh the panel shows a REPLAY marker at the top of the GUI, play/pause, the speed, a
 seek slider and the position, and commands are off: every operator control (the handles of the
-objects given, E-stop included) is disabled, and the link refuses to put or query anything on
-``cmd/**`` (``ControllerLink.commands_off``). The panel asks the replayer for its status once
-when it opens, before the console's first loop, so a console joined to a running replay never
-sends a command; a replay that starts later is seen at its first status (within 0.2 s).
+objects given) is disabled, and the link refuses to put or query anything on ``cmd/**``
+(``ControllerLink.commands_off``), but the E-STOP: no message may disable a stop, so it stays
+enabled and is sent (a replay status can come from any peer, even beside a live robot). The
+panel asks the replayer for its status once when it opens, before the console's first loop, so a
+console joined to a running replay never sends a command; a replay that starts later is seen at
+its first status (within 0.2 s).
 
 While the replay is paused (or ended) no state arrives: the link's connection reads
 ``replay paused`` (``replay ended``) instead of ``lost``. When the position jumps (a seek, a play
@@ -49,13 +51,19 @@ class ReplayPanel:
         link: the console's link (its session carries the replay keys too).
         operator_controls: objects whose viser handles (attributes, and lists or dicts of them)
             are disabled while a replay is shown, e.g. the ``Controls`` and the tuning panel.
+        never_disabled: handles left enabled whatever is shown (the E-STOP).
     """
 
     def __init__(
-        self, server: viser.ViserServer, link: ControllerLink, operator_controls: Iterable[Any]
+        self,
+        server: viser.ViserServer,
+        link: ControllerLink,
+        operator_controls: Iterable[Any],
+        never_disabled: Iterable[Any] = (),
     ) -> None:
         self.link = link
         self.operator_controls = list(operator_controls)
+        self._never = [id(h) for h in never_disabled]
         self.status: Any = None  # newest ReplayStatus
         self.active = False
         self._arrival: float | None = None
@@ -187,7 +195,11 @@ class ReplayPanel:
         self.folder.visible = active
         if active:
             self.link.commands_off = COMMANDS_OFF
-            self._disabled = [h for h in _handles(self.operator_controls) if not h.disabled]
+            self._disabled = [
+                h
+                for h in _handles(self.operator_controls)
+                if not h.disabled and id(h) not in self._never
+            ]
             for handle in self._disabled:
                 handle.disabled = True
         else:

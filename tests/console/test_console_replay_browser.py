@@ -177,9 +177,11 @@ def test_console_shows_a_replay_plays_and_pauses_it_and_sends_no_command(
         assert scene.names("/robot/", "BoxMessage") and scene.names("/robot/", "CylinderMessage")
         _wait_page(page, "the panel", lambda: bool(scene.names("/surfaces/", "MeshMessage")))
         page.get_by_text("Connection: replay paused", exact=False).first.wait_for(timeout=10_000)
-        for name in ("E-STOP", "Take control", "Approach", "Enable (hold)"):
+        for name in ("Take control", "Approach", "Enable (hold)"):
             button = page.get_by_role("button", name=name)
             assert button.is_disabled(), f"{name} is enabled during a replay"
+        # No message may disable a stop: a replay status can come from any peer.
+        assert page.get_by_role("button", name="E-STOP").is_enabled()
 
         # Try anyway: clicks and a held Enable must not produce a command.
         page.get_by_role("button", name="Take control").click(force=True)

@@ -36,3 +36,21 @@ def test_commands_stay_off_until_the_replay_check_and_come_back_without_a_replay
     finally:
         panel.close()
         link.close()
+
+
+def test_an_estop_is_sent_even_while_a_replay_turns_commands_off(server):
+    """No message may keep a stop from being sent: with commands off (a replay status, from any
+    peer), approach is refused locally but an estop goes out (here it times out: no controller
+    listens, which is the proof it was sent)."""
+    link = ControllerLink(ROBOT, [free_tcp_endpoint()])
+    panel = ReplayPanel(server, link, [])
+    link.open()
+    try:
+        link.commands_off = "a replay is shown"
+        refused = link.mode("approach")
+        assert not refused.ok and refused.reason == "a replay is shown"
+        sent = link.mode("estop", timeout=0.3)
+        assert not sent.ok and sent.reason != "a replay is shown"
+    finally:
+        panel.close()
+        link.close()
