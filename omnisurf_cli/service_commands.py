@@ -97,6 +97,12 @@ def controller(
         "robot, the target and the start time.",
     ),
     no_record: bool = typer.Option(False, "--no-record", help="Do not record the session."),
+    insecure: bool = typer.Option(
+        False,
+        "--insecure",
+        help="Allow a non-loopback --listen/--connect without a --zenoh-config (TLS and "
+        "authentication): anyone on the network could then take the lease.",
+    ),
     tare: bool | None = typer.Option(
         None,
         "--tare/--no-tare",
@@ -123,6 +129,7 @@ def controller(
     import logging
 
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    _refuse_plain_network(listen + connect, zenoh_config, insecure)
     options = {
         k: str(v)
         for k, v in locals().items()
@@ -180,3 +187,42 @@ _OPTIONS = (
     "state_rate",
     "record_dir",
 )
+
+
+def _refuse_plain_network(endpoints: list[str], zenoh_config: Path | None, insecure: bool) -> None:
+    """Exit 2 for an endpoint off loopback without a Zenoh config file (which sets TLS and
+    authentication: docs/deployment.md), unless --insecure (then a warning)."""
+    if zenoh_config is not None:
+        return
+    exposed = [e for e in endpoints if not _loopback(e)]
+    if not exposed:
+        return
+    if insecure:
+        typer.echo(
+            f"warning: --insecure: {', '.join(exposed)} is plain TCP without authentication: "
+            "anyone who reaches it can take the lease and move the robot",
+            err=True,
+        )
+        return
+    typer.echo(
+        f"error: {', '.join(exposed)} is reachable off this machine without TLS or "
+        "authentication: give --zenoh-config (omnisurf deploy-config writes one; "
+        "docs/deployment.md), use a loopback address, or --insecure on a closed bench network",
+        err=True,
+    )
+    raise typer.Exit(2)
+
+
+def _loopback(endpoint: str) -> bool:
+    """An endpoint on this machine only: 127.0.0.0/8, ::1 or localhost."""
+    # lazy: the standard library's address parser, only for this check
+    import ipaddress
+
+    _, _, address = endpoint.partition("/")
+    host = address.rsplit(":", 1)[0].strip("[]")
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False  # a host name: assume it is reachable from elsewhere

@@ -371,6 +371,7 @@ def _open_recording(
 
 def _free_bytes(directory: Path) -> int:
     """Free bytes on the file system that holds ``directory`` (or would, once created)."""
+    # lazy: only when recording
     import shutil
 
     place = Path(directory).absolute()

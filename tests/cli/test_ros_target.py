@@ -105,3 +105,17 @@ def test_the_ros_target_waits_for_the_robot_without_loading_mujoco(tmp_path: Pat
         assert proc.stdout is not None and proc.stderr is not None
         proc.stdout.close()
         proc.stderr.close()
+
+
+def test_a_controller_open_to_the_network_without_tls_and_authentication_is_refused() -> None:
+    import subprocess
+    import sys
+
+    for endpoint in ("tcp/0.0.0.0:7599", "tcp/192.0.2.7:7599", "tcp/robot-hub.lan:7447"):
+        done = subprocess.run(
+            [sys.executable, "-m", "omnisurf_cli.main", "controller", "--listen", endpoint,
+             "--no-record"],
+            capture_output=True, text=True, timeout=120,
+        )  # fmt: skip
+        assert done.returncode == 2, (endpoint, done.stderr[-1000:])
+        assert "without TLS or authentication" in done.stderr and "--zenoh-config" in done.stderr
