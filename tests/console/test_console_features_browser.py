@@ -38,12 +38,12 @@ def test_console_shows_dexterity_round_trip_coverage_and_trace() -> None:
             page = browser.new_page(viewport={"width": 1200, "height": 1400})
             page.goto(f"http://127.0.0.1:{port}/")
             page.get_by_role("button", name="E-STOP").wait_for(timeout=20_000)
-            page.get_by_text("connected", exact=False).first.wait_for(timeout=10_000)
+            page.get_by_text("connected", exact=False).first.wait_for(timeout=30_000)
             assert page.get_by_text("Trace on the surface", exact=False).count() >= 1
 
             # Round trip: the probe runs while connected, whether or not this console holds
             # the lease.
-            page.get_by_text(re.compile(r"Round trip:\s*[0-9.]+ ms")).wait_for(timeout=10_000)
+            page.get_by_text(re.compile(r"Round trip:\s*[0-9.]+ ms")).wait_for(timeout=30_000)
 
             page.get_by_role("button", name="Take control").click(force=True)
             w.wait("the lease", lambda: bool(w.status and w.status.lease_holder), timeout=10.0)
@@ -62,26 +62,28 @@ def test_console_shows_dexterity_round_trip_coverage_and_trace() -> None:
             # Slide the tool along the pipe with Enable held: work accumulates.
             assert "nothing worked yet" in _status_text(page)
             tool_x = page.get_by_role("slider").nth(0)
-            tool_x.focus()
-            for _ in range(6):
-                page.keyboard.press("ArrowRight")
-            # The slider's value reaches the console at viser's GUI update rate: wait for it.
-            page.wait_for_function(
-                "el => parseFloat(el.getAttribute('aria-valuenow')) > 0",
-                arg=tool_x.element_handle(),
-                timeout=15_000,
-            )
             enable = page.get_by_role("button", name="Enable (hold)")
-            enable.scroll_into_view_if_needed()
             # Hold Enable until the tool slides; on a loaded machine a press can land while the
             # page is still laying out, so an unanswered hold is released and pressed again.
-            for _attempt in range(6):
+            # A release puts the sliders back to zero: each attempt sets the tool's slider first.
+            for attempt in range(6):
+                tool_x.focus()
+                for _ in range(10):  # 0.05 m/s: a margin over the 0.02 m/s looked for
+                    page.keyboard.press("ArrowRight")
+                # The slider's value reaches the console at viser's GUI update rate: wait for it.
+                page.wait_for_function(
+                    "el => parseFloat(el.getAttribute('aria-valuenow')) > 0",
+                    arg=tool_x.element_handle(),
+                    timeout=15_000,
+                )
+                enable.scroll_into_view_if_needed()
                 box = enable.bounding_box()
                 assert box is not None
                 page.mouse.move(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
                 page.mouse.down()
                 try:
-                    if w.poll(lambda: abs(w.state.tool_twist.linear.x) > 0.02, timeout=8.0):
+                    if w.poll(lambda: abs(w.state.tool_twist.linear.x) > 0.02, timeout=10.0):
+                        print(f"the tool slid at hold {attempt + 1}")
                         page.get_by_text(re.compile(r"uniformity CV \d+ %")).first.wait_for(
                             timeout=20_000
                         )
