@@ -209,7 +209,8 @@ def secure_viser_server(
 
     Args:
         host: address to bind.
-        port: port to bind (viser takes the next free one if it is busy).
+        port: port to bind; a busy one is refused (viser would move to the next free one, and
+            the operator would open the wrong page or none).
         credential: token required on every websocket upgrade; required beyond loopback.
         allowed_origins: further accepted origins (e.g. the machine's LAN name).
         **viser_kwargs: passed to ``viser.ViserServer`` (e.g. ``label``).
@@ -219,6 +220,7 @@ def secure_viser_server(
 
     Raises:
         ValueError: bound beyond loopback without a credential.
+        OSError: the port is busy.
         RuntimeError: the hook did not take (an unsupported viser version).
     """
     check_bind(host, credential)
@@ -230,6 +232,13 @@ def secure_viser_server(
             server = viser.ViserServer(host=host, port=port, **viser_kwargs)
         finally:
             ws_server.serve = real_serve  # type: ignore[misc]
+    if port and server.get_port() != port:
+        taken = server.get_port()
+        server.stop()
+        raise OSError(
+            f"port {port} on {host} is busy (viser would have moved to {taken}): allowed a free "
+            "port, e.g. --port with another number"
+        )
     if not policy.installed:
         server.stop()
         raise RuntimeError(

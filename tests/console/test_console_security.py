@@ -214,3 +214,20 @@ def test_credential_is_required_on_the_websocket(browser: object) -> None:
         page.close()
     finally:
         _stop(proc)
+
+
+def test_a_busy_port_is_refused_instead_of_moving_to_the_next() -> None:
+    import socket
+
+    blocker = socket.create_server(("127.0.0.1", 0))
+    port = blocker.getsockname()[1]
+    try:
+        with pytest.raises(OSError, match=f"port {port} on 127.0.0.1 is busy"):
+            secure_viser_server("127.0.0.1", port, label="test")
+        done = subprocess.run(
+            [sys.executable, "-m", "omnisurf_cli.main", "console", "--port", str(port)],
+            cwd=ROOT, capture_output=True, text=True, timeout=120,
+        )  # fmt: skip
+        assert done.returncode == 2 and f"port {port} on 127.0.0.1 is busy" in done.stderr
+    finally:
+        blocker.close()
