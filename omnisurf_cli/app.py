@@ -27,6 +27,23 @@ SCENARIO_OPTION = typer.Option(
 )
 
 
+def _robot_profile_option(scope: str) -> Any:
+    return typer.Option(
+        None,
+        "--robot-profile",
+        exists=True,
+        dir_okay=False,
+        help=f"{scope}The robot profile TOML: topics and types, namespace, joint prefix, limits "
+        "(default: the shipped RB-Kairos + UR5e one).",
+    )
+
+
+# ``--robot-profile FILE`` of every command on the real robot's path (the controller's applies to
+# its ros target only).
+ROBOT_PROFILE_OPTION = _robot_profile_option("")
+ROS_ROBOT_PROFILE_OPTION = _robot_profile_option("--target ros: ")
+
+
 class FieldDefault:
     """An option's default read from a config dataclass, so the dataclass states it once.
 

@@ -6,19 +6,13 @@ from pathlib import Path
 
 import typer
 
-from omnisurf_cli.app import app
+from omnisurf_cli.app import ROBOT_PROFILE_OPTION, app
 
 
 @app.command("deploy-config")
 def deploy_config(
     out: Path = typer.Option(..., "--out", file_okay=False, help="Directory to write into."),
-    robot_profile: Path | None = typer.Option(
-        None,
-        "--robot-profile",
-        exists=True,
-        dir_okay=False,
-        help="The robot profile TOML (default: the shipped RB-Kairos + UR5e one).",
-    ),
+    robot_profile: Path | None = ROBOT_PROFILE_OPTION,
     hub: str = typer.Option(
         "robot-hub.lan:7447",
         "--hub",

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import typer
 
-from omnisurf_cli.app import SCENARIO_OPTION, app
+from omnisurf_cli.app import ROBOT_PROFILE_OPTION, SCENARIO_OPTION, app
 
 
 @app.command("sim-gateway")
@@ -17,14 +17,7 @@ def sim_gateway(
         [], "--listen", help="Zenoh endpoint to listen on (default tcp/127.0.0.1:7448)."
     ),
     connect: list[str] = typer.Option([], "--connect", help="Zenoh endpoint to connect to."),
-    robot_profile: Path | None = typer.Option(
-        None,
-        "--robot-profile",
-        exists=True,
-        dir_okay=False,
-        help="The robot profile TOML: topics and types, namespace, joint prefix, wrench sign, "
-        "base timeout (default: the shipped RB-Kairos + UR5e one).",
-    ),
+    robot_profile: Path | None = ROBOT_PROFILE_OPTION,
     arm_watchdog: float | None = typer.Option(
         None,
         "--arm-watchdog",

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import typer
 
-from omnisurf_cli.app import app
+from omnisurf_cli.app import ROBOT_PROFILE_OPTION, app
 
 
 @app.command("preflight")
@@ -14,13 +14,7 @@ def preflight(
     connect: list[str] = typer.Option(
         [], "--connect", help="Zenoh endpoint of the robot's bridge or router."
     ),
-    robot_profile: Path | None = typer.Option(
-        None,
-        "--robot-profile",
-        exists=True,
-        dir_okay=False,
-        help="Robot profile TOML (default: the shipped RB-Kairos + UR5e profile).",
-    ),
+    robot_profile: Path | None = ROBOT_PROFILE_OPTION,
     robot: str | None = typer.Option(
         None,
         "--robot",

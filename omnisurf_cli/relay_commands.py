@@ -7,7 +7,7 @@ from typing import Any
 
 import typer
 
-from omnisurf_cli.app import app
+from omnisurf_cli.app import ROBOT_PROFILE_OPTION, app
 
 SWITCH_INTERVAL = 0.0005  # [s]: a woken watchdog waits at most this for the GIL (default 5 ms)
 
@@ -20,13 +20,7 @@ def relay(
     listen: list[str] = typer.Option(
         [], "--listen", help="Zenoh endpoint to listen on (for the controller), repeatable."
     ),
-    robot_profile: Path | None = typer.Option(
-        None,
-        "--robot-profile",
-        exists=True,
-        dir_okay=False,
-        help="Robot profile TOML (default: the shipped rbkairos_ur5e.toml).",
-    ),
+    robot_profile: Path | None = ROBOT_PROFILE_OPTION,
     robot: str | None = typer.Option(
         None,
         "--robot",

@@ -8,7 +8,7 @@ from typing import Any
 
 import typer
 
-from omnisurf_cli.app import SCENARIO_OPTION, FieldDefault, app
+from omnisurf_cli.app import ROS_ROBOT_PROFILE_OPTION, SCENARIO_OPTION, FieldDefault, app
 from omnisurf_cli.service_lifecycle import ros_target, serve, sim_target
 
 
@@ -56,14 +56,7 @@ def controller(
     config: Path | None = typer.Option(
         None, "--config", exists=True, dir_okay=False, help="Controller parameters TOML."
     ),
-    robot_profile: Path | None = typer.Option(
-        None,
-        "--robot-profile",
-        exists=True,
-        dir_okay=False,
-        help="--target ros: the robot profile TOML: topics and types, bridge namespace, joint "
-        "prefix, wrench sign, speed-scaling unit (default: the shipped RB-Kairos + UR5e one).",
-    ),
+    robot_profile: Path | None = ROS_ROBOT_PROFILE_OPTION,
     no_relay: bool = typer.Option(
         False,
         "--no-relay",

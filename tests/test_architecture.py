@@ -13,6 +13,8 @@ from pathlib import Path
 
 import pytest
 
+from tests.loaded_modules import loaded_by
+
 REPO = Path(__file__).resolve().parents[1]
 PACKAGES = ("controller", "transport", "sim", "analysis", "console", "omnisurf_cli", "bench")
 LINT_IMPORTS = Path(sys.executable).with_name("lint-imports")
@@ -68,17 +70,8 @@ def test_a_planted_back_edge_breaks_its_contract(
 
 
 def test_the_console_process_loads_no_controller_sim_mujoco_or_pinocchio() -> None:
-    code = (
-        "import sys, console.app\n"
-        "bad = sorted(m for m in sys.modules if m.split('.')[0] in "
-        "('controller', 'sim', 'analysis', 'mujoco', 'pinocchio'))\n"
-        "print(' '.join(bad))\n"
-    )
-    done = subprocess.run(
-        [sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, timeout=300
-    )
-    assert done.returncode == 0, done.stderr[-2000:]
-    assert done.stdout.strip() == "", f"the console loaded: {done.stdout.strip()}"
+    bad = loaded_by("console.app", ("controller", "sim", "analysis", "mujoco", "pinocchio"))
+    assert bad == [], f"the console loaded: {' '.join(bad)}"
 
 
 def _library_files() -> list[Path]:

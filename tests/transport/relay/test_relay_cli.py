@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 
+from tests.loaded_modules import loaded_by
 from tests.transport.relay.rig import REPO, running_rig, wait_for
 from transport.wire.robot_profile import DEFAULT_PROFILE, load_profile
 
@@ -65,17 +66,11 @@ def test_a_stamped_base_profile_gets_twist_stamped_whatever_the_controller_sends
 
 
 def test_importing_the_relay_loads_no_controller_sim_analysis_mujoco_or_pinocchio() -> None:
-    code = (
-        "import sys, transport.relay, omnisurf_cli.relay_commands\n"
-        "bad = sorted(m for m in sys.modules if m.split('.')[0] in "
-        "('controller', 'sim', 'analysis', 'console', 'mujoco', 'pinocchio'))\n"
-        "print(' '.join(bad))\n"
+    bad = loaded_by(
+        "transport.relay, omnisurf_cli.relay_commands",
+        ("controller", "sim", "analysis", "console", "mujoco", "pinocchio"),
     )
-    done = subprocess.run(
-        [sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, timeout=300
-    )
-    assert done.returncode == 0, done.stderr[-2000:]
-    assert done.stdout.strip() == "", f"the relay loaded: {done.stdout.strip()}"
+    assert bad == [], f"the relay loaded: {' '.join(bad)}"
 
 
 def test_a_planted_import_of_the_controller_breaks_the_relays_contract(tmp_path: Path) -> None:
