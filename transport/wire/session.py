@@ -46,6 +46,7 @@ def session_config(
     multicast_scouting: bool | None = None,
     gossip: bool | None = None,
     timestamping: bool | None = None,
+    shared_memory: bool | None = None,
 ) -> zenoh.Config:
     """The Zenoh configuration ``open_session`` uses.
 
@@ -59,6 +60,11 @@ def session_config(
         gossip: ``scouting/gossip/enabled``; None: the file's value, else off.
         timestamping: ``timestamping/enabled`` (a publisher with a cache for late joiners, as
             the bridge's latched routes, needs it); None: the file's value, else Zenoh's default.
+        shared_memory: ``transport/shared_memory/enabled``; None: the file's value, else off.
+            Zenoh's default (on) creates a ``/dev/shm/<n>.zenoh`` segment per session that only
+            a clean exit removes: a killed process (``kill -9``, an OOM kill, a container stop)
+            leaves it behind. The project's messages are small and go over loopback TCP at
+            ~0.1 ms, so nothing is gained from it (docs/protocol.md, "Sessions").
 
     Raises:
         SessionError: bad mode, endpoint syntax or config file.
@@ -67,6 +73,7 @@ def session_config(
         mode = mode or "peer"
         multicast_scouting = bool(multicast_scouting)
         gossip = bool(gossip)
+        shared_memory = bool(shared_memory)
     if mode is not None and mode not in MODES:
         raise SessionError(f"mode {mode!r}: allowed {', '.join(MODES)}")
     listen_eps = _check_endpoints("listen", listen)
@@ -88,6 +95,8 @@ def session_config(
         settings.append(("scouting/gossip/enabled", bool(gossip)))
     if timestamping is not None:
         settings.append(("timestamping/enabled", bool(timestamping)))
+    if shared_memory is not None:
+        settings.append(("transport/shared_memory/enabled", bool(shared_memory)))
     for key, value in settings:
         try:
             config.insert_json5(key, json.dumps(value))
@@ -105,6 +114,7 @@ def open_session(
     multicast_scouting: bool | None = None,
     gossip: bool | None = None,
     timestamping: bool | None = None,
+    shared_memory: bool | None = None,
 ) -> zenoh.Session:
     """Opens a Zenoh session (arguments as ``session_config``).
 
@@ -124,6 +134,7 @@ def open_session(
         multicast_scouting=multicast_scouting,
         gossip=gossip,
         timestamping=timestamping,
+        shared_memory=shared_memory,
     )
     try:
         return zenoh.open(config)
