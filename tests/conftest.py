@@ -9,52 +9,19 @@ processes that are alive (another run on the machine), so they are left alone.
 
 from __future__ import annotations
 
-import os
-from pathlib import Path
-
 import pytest
 
-SHM = Path("/dev/shm")
+from tests import shm
+
 _before: set[str] = set()
 
 
-def _segments() -> set[str]:
-    try:
-        return {p.name for p in SHM.iterdir() if p.is_file()}
-    except OSError:
-        return set()
-
-
-def _mapped() -> set[str]:
-    """Names of ``/dev/shm`` files some live process maps or holds open."""
-    names: set[str] = set()
-    for proc in Path("/proc").iterdir():
-        if not proc.name.isdigit():
-            continue
-        try:
-            maps = (proc / "maps").read_text()
-        except OSError:
-            continue
-        for line in maps.splitlines():
-            at = line.find("/dev/shm/")
-            if at >= 0:
-                names.add(line[at + len("/dev/shm/") :].split(" ")[0])
-        try:
-            for fd in (proc / "fd").iterdir():
-                target = os.readlink(fd)
-                if target.startswith("/dev/shm/"):
-                    names.add(target[len("/dev/shm/") :])
-        except OSError:
-            continue
-    return names
-
-
 def pytest_sessionstart(session: pytest.Session) -> None:
-    _before.update(_segments())
+    _before.update(shm.segments())
 
 
 def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
-    leaked = sorted(_segments() - _before - _mapped())
+    leaked = sorted(shm.leaked_since(_before))
     if not leaked:
         return
     reporter = session.config.pluginmanager.get_plugin("terminalreporter")
@@ -62,5 +29,5 @@ def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
     if reporter is not None:
         reporter.write_line(text, red=True)
     for name in leaked:
-        (SHM / name).unlink(missing_ok=True)
+        (shm.SHM / name).unlink(missing_ok=True)
     session.exitstatus = pytest.ExitCode.TESTS_FAILED

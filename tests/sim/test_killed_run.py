@@ -10,6 +10,8 @@ import sys
 import time
 from pathlib import Path
 
+from tests import shm
+
 REPO = Path(__file__).resolve().parents[2]
 
 
@@ -25,12 +27,8 @@ def _group_members(pgid: int) -> list[int]:
     return out
 
 
-def _shm_names() -> set[str]:
-    return {p.name for p in Path("/dev/shm").iterdir()}
-
-
 def test_a_killed_process_group_of_a_run_leaves_nothing_behind(tmp_path: Path) -> None:
-    before = _shm_names()
+    before = shm.segments()
     run = subprocess.Popen(
         [
             sys.executable,
@@ -60,5 +58,5 @@ def test_a_killed_process_group_of_a_run_leaves_nothing_behind(tmp_path: Path) -
     while _group_members(run.pid) and time.monotonic() < deadline:
         time.sleep(0.05)
     assert _group_members(run.pid) == []
-    left = {n for n in _shm_names() - before if not n.endswith(".zenoh")}
+    left = shm.leaked_since(before)
     assert left == set(), f"left behind in /dev/shm: {left}"

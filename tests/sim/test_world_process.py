@@ -15,6 +15,7 @@ from sim.robot import SimRobot
 from sim.scenario import load_scenario
 from sim.world import build_world
 from sim.world_process import DelayedCommands, WorldProcess
+from tests import shm
 
 SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
 
@@ -66,13 +67,13 @@ def test_close_stops_the_child_and_frees_the_mailbox():
     stamp = world.read().stamp
     world.write(Command.zero())
     assert world.t == pytest.approx(stamp + 0.002)
-    before = _shm_names()
+    before = shm.segments()
     assert MAILBOX in Path(f"/proc/{world._proc.pid}/maps").read_text()
     world.close()
     world.close()  # idempotent
     assert world._proc.returncode == 0
     assert world._mem.closed
-    assert _shm_names() <= before  # the mailbox never had a name in /dev/shm
+    assert shm.segments() <= before  # the mailbox never had a name in /dev/shm
 
 
 def test_the_blocking_handover_gives_the_same_readings_as_spinning():
@@ -121,10 +122,6 @@ time.sleep(60)
 MAILBOX = "/memfd:omnisurf-world"  # how the mailbox shows in /proc/<pid>/maps
 
 
-def _shm_names() -> set[str]:
-    return {p.name for p in Path("/dev/shm").iterdir()}
-
-
 def _world_child(pid: int) -> tuple[int, list[str]] | None:
     """The world process among pid's children: its pid and command line (None: not yet)."""
     for stat in Path("/proc").glob("[0-9]*/stat"):
@@ -148,7 +145,7 @@ def test_a_killed_parent_leaves_neither_the_world_process_nor_its_mailbox(wait: 
     import time
 
     repo = Path(__file__).resolve().parents[2]
-    before = _shm_names()
+    before = shm.segments()
     holder = subprocess.Popen(
         [sys.executable, "-c", _HOLDER, wait, when], cwd=repo, stdout=subprocess.PIPE, text=True
     )
@@ -190,7 +187,7 @@ def test_a_killed_parent_leaves_neither_the_world_process_nor_its_mailbox(wait: 
     if outlived:
         os.kill(child, signal.SIGKILL)  # leave nothing spinning behind a failed test
     assert not outlived, "the world process outlived its parent"
-    left = {n for n in _shm_names() - before if not n.endswith(".zenoh")}
+    left = shm.leaked_since(before)
     assert left == set(), f"left behind in /dev/shm: {left}"
 
 
