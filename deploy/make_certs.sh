@@ -2,13 +2,17 @@
 # Generates the omnisurf Zenoh TLS material into DIR (never commit DIR):
 #   ca.pem / ca.key                   the deployment's own certificate authority
 #   router.pem / router.key           the hub router's server certificate
-#   controller|console|bridge|relay .pem/.key   per-node client certificates (mutual TLS,
-#                                     access control by certificate common name)
+#   <node>.pem / <node>.key           a client certificate per node of NODES, CN = the node
+#                                     (mutual TLS: the router's access control matches it)
 #
 # Usage: deploy/make_certs.sh DIR [ROUTER_NAME ...]
 #   ROUTER_NAME: extra DNS names or IP addresses the router is reached by (the name in the
 #   clients' tls/<name>:7447 endpoint must be one of them); localhost and 127.0.0.1 always are.
-# Environment: DAYS (validity, default 825), NODES (default "controller console bridge relay").
+# Environment: DAYS (validity, default 825), NODES (default "controller console bridge relay";
+#   with `omnisurf deploy-config --console op1 --console op2` each console is its own node:
+#   NODES="controller bridge relay console-op1 console-op2"). A run keeps DIR's CA and
+#   reissues the router's certificate and those of NODES: add one console later with
+#   NODES="console-op3" and the same ROUTER_NAMEs again.
 set -euo pipefail
 
 if [[ $# -lt 1 ]]; then
@@ -20,6 +24,13 @@ shift
 days=${DAYS:-825}
 nodes=${NODES:-controller console bridge relay}
 openssl=${OPENSSL:-openssl}
+
+for node in $nodes; do
+    if [[ ! $node =~ ^[a-z0-9][a-z0-9-]*$ || $node == router ]]; then
+        echo "$0: node '$node' in NODES: allowed a-z, 0-9 and '-' (not router)" >&2
+        exit 2
+    fi
+done
 
 mkdir -p "$dir"
 umask 077

@@ -8,19 +8,21 @@ message's key (``a/**`` includes ``a/b``; a wildcard never matches a chunk that 
 ``@``, so ``@/*/@ros2_lv/**`` and ``<key>/@adv/**`` are named as they are). A publisher must
 also see the subscribers (``declare_subscriber`` on egress), or it goes silent after one sample.
 
-Subjects (user names, or certificate common names with mutual TLS):
+Roles, one policy each (``ROLES``); a role's nodes are its subjects (``Site.nodes``), each
+matched by its user name and, with mutual TLS, its certificate's common name:
 
 - ``bridge``: zenoh-bridge-ros2dds. Publishes the profile's robot topics (the latched ones with
   their ``@adv`` cache and publisher-detection tokens), receives the command topics, serves the
   F/T zeroing service, declares its route tokens ``@/<zid>/@ros2_lv/...``.
-- ``relay``: the safety relay, the ONLY subject that may put on the arm's and the base's
+- ``relay``: the safety relay, the ONLY role that may put on the arm's and the base's
   command keys. It receives ``omnisurf/<robot>/relay/{arm,base}``, announces
   ``relay/alive``, publishes ``relay/events`` and watches the controller's ``alive`` token.
 - ``controller``: puts on the relay's command keys and its own keys (state, status, events,
   replay status), serves ``cmd/**``, ``description`` and ``replay/control``; reads the robot's
   topics, the latched ones' history (``<key>/@adv/**``), the bridge's route tokens, the relay's
   token and events and the consoles' tokens; calls the F/T zeroing service.
-- ``console``: as before: puts and queries on ``omnisurf/*/cmd/**`` only, reads ``omnisurf/**``.
+- ``console``: every operator console (``console``, or ``console-<name>`` each): puts and
+  queries on ``omnisurf/*/cmd/**`` only, reads ``omnisurf/**``.
 """
 
 from __future__ import annotations
@@ -30,7 +32,7 @@ from dataclasses import dataclass
 from transport.wire import bridge_routes, keys
 from transport.wire.robot_profile import RobotProfile
 
-SUBJECTS = ("controller", "console", "bridge", "relay")
+ROLES = ("controller", "console", "bridge", "relay")
 PUT = ("put", "delete")
 
 
@@ -39,7 +41,7 @@ class Rule:
     """One access-control rule.
 
     Attributes:
-        id: its id (``<subject>_<what>``).
+        id: its id (``<role>_<what>``).
         flows: ``ingress`` and/or ``egress``.
         messages: the Zenoh message kinds it allows.
         key_exprs: the keys it allows them on.
@@ -53,8 +55,8 @@ class Rule:
     comment: str = ""
 
     @property
-    def subject(self) -> str:
-        """The subject whose policy lists this rule."""
+    def role(self) -> str:
+        """The role whose policy lists this rule."""
         return self.id.split("_", 1)[0]
 
 
@@ -229,8 +231,8 @@ def rules(profile: RobotProfile) -> list[Rule]:
 
 
 def policies(all_rules: list[Rule]) -> dict[str, list[str]]:
-    """Subject -> the ids of its rules, in ``SUBJECTS`` order."""
-    out: dict[str, list[str]] = {s: [] for s in SUBJECTS}
+    """Role -> the ids of its rules, in ``ROLES`` order."""
+    out: dict[str, list[str]] = {role: [] for role in ROLES}
     for rule in all_rules:
-        out[rule.subject].append(rule.id)
+        out[rule.role].append(rule.id)
     return out

@@ -3,9 +3,9 @@
 ``render(profile, site)`` gives every file: the hub router's (TLS, usrpwd, access control from
 ``transport.deploy.acl``), zenoh-bridge-ros2dds's (the profile's namespace, allow-lists of
 exactly its topics and service, priorities of the feedback, the latched topics' cache) and one
-client file per other node (controller, relay, console). Every value is written in a fixed
-order, so the same profile always gives the same bytes (the shipped ``deploy/*.json5`` are
-checked to be this output).
+client file per other node (controller, relay, each console). Every value is written in a
+fixed order, so the same profile and site always give the same bytes (the shipped
+``deploy/*.json5`` are checked to be this output).
 """
 
 from __future__ import annotations
@@ -13,51 +13,24 @@ from __future__ import annotations
 import json
 import re
 from collections.abc import Sequence
-from dataclasses import dataclass
 
-from transport.deploy.acl import SUBJECTS, Rule, policies, rules
-from transport.deploy.files import DeployError
+from transport.deploy.acl import Rule, policies, rules
+from transport.deploy.site import Site
 from transport.wire.robot_profile import RobotProfile
 
-CLIENTS = ("controller", "relay", "console")
-FILES = ("router.json5", "bridge.json5", *(f"{c}.json5" for c in CLIENTS))
-_HUB = re.compile(r"(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9.-]+):[0-9]{1,5}")
-_ENDPOINT = re.compile(r"tls/(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9.-]+):[0-9]{1,5}")
+CLIENTS = Site().clients  # without named consoles: controller, relay, console
+FILES = Site().files
 FEEDBACK_PRIORITY = 1  # Zenoh's REAL_TIME: the 500 Hz loop's feedback overtakes everything else
 
 
-@dataclass(frozen=True, slots=True)
-class Site:
-    """Where the deployment runs (the templates' defaults; change them per site).
-
-    Attributes:
-        hub: ``host:port`` the clients connect to (``tls/<hub>``); the host must be one of the
-            router certificate's names.
-        listen: the router's listen endpoint.
-        cert_dir: the directory ``deploy/make_certs.sh`` filled, on every host.
-    """
-
-    hub: str = "robot-hub.lan:7447"
-    listen: str = "tls/0.0.0.0:7447"
-    cert_dir: str = "/etc/omnisurf/zenoh"
-
-    def __post_init__(self) -> None:
-        if not _HUB.fullmatch(self.hub):
-            raise DeployError(f"hub {self.hub!r}: allowed host:port, e.g. robot-hub.lan:7447")
-        if not _ENDPOINT.fullmatch(self.listen):
-            raise DeployError(f"listen {self.listen!r}: allowed tls/<address>:<port>")
-        if not self.cert_dir.startswith("/") or any(c in self.cert_dir for c in '"\\\n'):
-            raise DeployError(f"cert_dir {self.cert_dir!r}: allowed an absolute path")
-
-
 def render(profile: RobotProfile, site: Site | None = None) -> dict[str, str]:
-    """File name -> its text, for every file of ``FILES``."""
+    """File name -> its text, for every file of ``site.files``."""
     site = site or Site()
     out = {
         "router.json5": router_config(profile, site),
         "bridge.json5": bridge_config(profile, site),
     }
-    for node in CLIENTS:
+    for node in site.clients:
         out[f"{node}.json5"] = client_config(node, profile, site)
     return out
 
@@ -99,19 +72,36 @@ def _wrap(text: str, width: int = 94) -> list[str]:
     return [*out, line] if line else out
 
 
+def _client_tls(node: str, site: Site) -> str:
+    d = site.cert_dir
+    key, cert = _q(f"{d}/{node}.key"), _q(f"{d}/{node}.pem")
+    if not site.mtls:
+        return f"""        // Mutual TLS (enable_mtls: true on the router too):
+        // enable_mtls: true,
+        // connect_private_key: {key},
+        // connect_certificate: {cert},
+"""
+    # A client shows its certificate only with enable_mtls on its own side too
+    # (zenoh-link-tls, TlsClientConfig::new).
+    return f"""        // Mutual TLS: this node's own certificate (CN {_q(node)}), which the router
+        // requires and its access control matches together with the user name.
+        enable_mtls: true,
+        connect_private_key: {key},
+        connect_certificate: {cert},
+"""
+
+
 def _tls_auth(node: str, site: Site) -> str:
     d = site.cert_dir
     return f"""  transport: {{
+    // No /dev/shm segment, which a killed process would leave behind (docs/protocol.md).
+    shared_memory: {{ enabled: false }},
     link: {{
       tls: {{
         // The deployment CA from deploy/make_certs.sh: the router's certificate must be
         // issued by it and name the host of the connect endpoint.
         root_ca_certificate: {_q(f"{d}/ca.pem")},
-        // Mutual TLS (enable_mtls: true on the router too):
-        // enable_mtls: true,
-        // connect_private_key: {_q(f"{d}/{node}.key")},
-        // connect_certificate: {_q(f"{d}/{node}.pem")},
-      }},
+{_client_tls(node, site)}      }},
     }},
     auth: {{
       usrpwd: {{
@@ -145,12 +135,6 @@ _CLIENT_HEADERS = {
         'Connects only to the hub router over TLS and logs in as user "relay": the only',
         "subject the router lets put on the arm's and the base's command topics.",
     ],
-    "console": [
-        "omnisurf console: an operator console on the LAN "
-        "(omnisurf console --zenoh-config deploy/console.json5).",
-        'Connects only to the hub router over TLS and logs in as user "console"; it may put',
-        "and query on omnisurf/*/cmd/** only.",
-    ],
 }
 _CLIENT_NOTE = [
     "Listens on nothing, so no other node can reach it around the router's access control.",
@@ -160,12 +144,29 @@ _CLIENT_NOTE = [
 ]
 
 
+def _console_header(node: str) -> list[str]:
+    lines = [
+        "omnisurf console: an operator console on the LAN "
+        f"(omnisurf console --zenoh-config deploy/{node}.json5).",
+        f'Connects only to the hub router over TLS and logs in as user "{node}"; it may put',
+        "and query on omnisurf/*/cmd/** only.",
+    ]
+    if node != "console":
+        lines += [
+            "This console's own user (and certificate): removing its line from the router's",
+            "users.txt revokes this console alone (docs/deployment.md).",
+        ]
+    return lines
+
+
 def client_config(node: str, profile: RobotProfile, site: Site | None = None) -> str:
-    """The config file of a client node: ``controller``, ``relay`` or ``console``."""
-    if node not in CLIENTS:
-        raise ValueError(f"node {node!r}: allowed {', '.join(CLIENTS)}")
+    """The config file of a client node: one of ``site.clients`` (controller, relay, each
+    console)."""
     site = site or Site()
-    head = _header([*_CLIENT_HEADERS[node], *_CLIENT_NOTE], profile)
+    if node not in site.clients:
+        raise ValueError(f"node {node!r}: allowed {', '.join(site.clients)}")
+    lines = _CLIENT_HEADERS.get(node) or _console_header(node)
+    head = _header([*lines, *_CLIENT_NOTE], profile)
     return f"{head}{{\n{_client_base(node, site)}}}\n"
 
 
@@ -236,6 +237,51 @@ def _rule_text(rule: Rule) -> str:
     return "".join(lines)
 
 
+def _router_mtls(site: Site) -> str:
+    if site.mtls:
+        return """\
+        // Mutual TLS: every client shows its own certificate of this CA
+        // (deploy/make_certs.sh, CN = its node name), or its TLS handshake fails.
+        enable_mtls: true,
+"""
+    return """\
+        // Mutual TLS (clients also show a certificate of this CA): set true here and on
+        // every client, with connect_private_key / connect_certificate there.
+        enable_mtls: false,
+"""
+
+
+def _subjects_text(site: Site) -> str:
+    """One subject per node (a role's policy lists its nodes): by user name, and with mutual
+    TLS by certificate common name too.
+
+    A subject matches the cartesian product of its lists (every username with every
+    cert_common_name: zenoh's DEFAULT_CONFIG.json5, access_control.subjects, and
+    zenoh/src/net/routing/interceptor/access_control.rs, new_transport_unicast), so one
+    subject of several consoles would accept one console's certificate with another's login.
+    """
+    nodes = [n for ns in site.nodes.values() for n in ns]
+    if not site.mtls:
+        lines = "".join(f"      {{ id: {_q(n)}, usernames: [{_q(n)}] }},\n" for n in nodes)
+        return (
+            '      // With mutual TLS, cert_common_names: ["relay"] etc. identify the same nodes.\n'
+            + lines
+        )
+    out = [
+        "      // Each node by its certificate's common name AND its user name, one subject\n",
+        "      // each: the lists of one subject pair every name with every other.\n",
+    ]
+    for n in nodes:
+        one = f"      {{ id: {_q(n)}, cert_common_names: [{_q(n)}], usernames: [{_q(n)}] }},\n"
+        if len(one) > 101:
+            one = (
+                f"      {{ id: {_q(n)}, usernames: [{_q(n)}],\n"
+                f"        cert_common_names: [{_q(n)}] }},\n"
+            )
+        out.append(one)
+    return "".join(out)
+
+
 def router_config(profile: RobotProfile, site: Site | None = None) -> str:
     """The hub router's config file: TLS, usrpwd and the access control."""
     site = site or Site()
@@ -251,34 +297,34 @@ def router_config(profile: RobotProfile, site: Site | None = None) -> str:
         ],
         profile,
     )
-    subjects = "".join(f"      {{ id: {_q(s)}, usernames: [{_q(s)}] }},\n" for s in SUBJECTS)
     pol = []
-    for subject, ids in policies(all_rules).items():
+    for role, ids in policies(all_rules).items():
         pol.append(
-            f"      {{\n        id: {_q(subject)},\n        subjects: [{_q(subject)}],\n"
+            f"      {{\n        id: {_q(role)},\n        subjects: {_list(site.nodes[role], 8)},\n"
             f"        rules: {_list(ids, 8)},\n      }},\n"
         )
-    users = ", ".join(SUBJECTS)
+    every_node = [n for nodes in site.nodes.values() for n in nodes]
+    users = "".join(
+        f"        // {line}\n"
+        for line in _wrap(f'One "user:password" line per user: {", ".join(every_node)}.', 88)
+    )
     return f"""{head}{{
   mode: "router",
   listen: {{ endpoints: [{_q(site.listen)}] }},
   connect: {{ endpoints: [] }},
   scouting: {{ multicast: {{ enabled: false }}, gossip: {{ enabled: false }} }},
   transport: {{
+    shared_memory: {{ enabled: false }},
     link: {{
       tls: {{
         listen_private_key: {_q(f"{d}/router.key")},
         listen_certificate: {_q(f"{d}/router.pem")},
         root_ca_certificate: {_q(f"{d}/ca.pem")},
-        // Mutual TLS (clients also show a certificate of this CA): set true here and on
-        // every client, with connect_private_key / connect_certificate there.
-        enable_mtls: false,
-      }},
+{_router_mtls(site)}      }},
     }},
     auth: {{
       usrpwd: {{
-        // One "user:password" line per user: {users}.
-        dictionary_file: {_q(f"{d}/users.txt")},
+{users}        dictionary_file: {_q(f"{d}/users.txt")},
       }},
     }},
   }},
@@ -288,8 +334,7 @@ def router_config(profile: RobotProfile, site: Site | None = None) -> str:
     rules: [
 {"".join(_rule_text(r) for r in all_rules)}    ],
     subjects: [
-      // With mutual TLS, cert_common_names: ["relay"] etc. identify the same nodes.
-{subjects}    ],
+{_subjects_text(site)}    ],
     policies: [
 {"".join(pol)}    ],
   }},

@@ -1,5 +1,6 @@
 """``omnisurf deploy-config``: the shipped deploy/*.json5 are its output for the shipped profile,
-the files follow the profile, and writing is atomic and refuses to overwrite a different file.
+the files follow the profile, each named console gets its own file and user, --mtls gives every
+client its own certificate, and writing is atomic and refuses to overwrite a different file.
 (The access control itself is exercised in real Zenoh sessions by
 tests/transport/service/test_deployment.py.)"""
 
@@ -16,8 +17,9 @@ from typer.testing import CliRunner
 
 from omnisurf_cli.main import app
 from transport.deploy import (
+    CONSOLE_NAMES,
     FILES,
-    SUBJECTS,
+    ROLES,
     DeployError,
     ProfileKeys,
     Site,
@@ -125,7 +127,7 @@ def test_only_the_relay_may_put_on_the_command_keys() -> None:
     all_rules = rules(profile)
     assert len({r.id for r in all_rules}) == len(all_rules)
     putters = {
-        r.subject
+        r.role
         for r in all_rules
         if "ingress" in r.flows
         and "put" in r.messages
@@ -135,10 +137,132 @@ def test_only_the_relay_may_put_on_the_command_keys() -> None:
     assert putters == {"relay"}
     relay_keys = {keys.relay_arm(pk.robot), keys.relay_base(pk.robot)}
     relay_putters = {
-        r.subject
+        r.role
         for r in all_rules
         if "ingress" in r.flows and "put" in r.messages and relay_keys & set(r.key_exprs)
     }
     assert relay_putters == {"controller"}
-    assert list(policies(all_rules)) == list(SUBJECTS)
+    assert list(policies(all_rules)) == list(ROLES)
     assert all(ids for ids in policies(all_rules).values())
+
+
+def _get(text: str, key: str) -> object:
+    """``key`` (``a/b/c``) of a JSON5 config text, as Zenoh reads it."""
+    return json.loads(zenoh.Config.from_json5(text).get_json(key))
+
+
+def test_each_named_console_gets_its_own_file_and_user(tmp_path: Path) -> None:
+    out = tmp_path / "d"
+    code, text = _run("--out", str(out), "--console", "op1", "--console", "op2")
+    assert code == 0, text
+    names = [
+        "router.json5",
+        "bridge.json5",
+        "controller.json5",
+        "relay.json5",
+        "console-op1.json5",
+        "console-op2.json5",
+    ]
+    assert text.split() == [w for name in names for w in ("written", str(out / name))]
+    assert sorted(p.name for p in out.iterdir()) == sorted(names)  # no shared console.json5
+    for node in ("console-op1", "console-op2"):
+        client = (out / f"{node}.json5").read_text()
+        assert _get(client, "transport/auth/usrpwd") == {
+            "user": node,
+            "password": f"CHANGE-ME-{node}",
+            "dictionary_file": None,
+        }
+        assert f"deploy/{node}.json5" in client
+    router = (out / "router.json5").read_text()
+    subjects = _get(router, "access_control/subjects")
+    assert isinstance(subjects, list)
+    by_id = {s["id"]: s["usernames"] for s in subjects}
+    assert by_id == {
+        "controller": ["controller"],
+        "console-op1": ["console-op1"],
+        "console-op2": ["console-op2"],
+        "bridge": ["bridge"],
+        "relay": ["relay"],
+    }
+    assert all(s["cert_common_names"] is None for s in subjects)  # no mutual TLS asked
+    pols = _get(router, "access_control/policies")
+    assert isinstance(pols, list)
+    assert {p["id"]: p["subjects"] for p in pols} == {
+        "controller": ["controller"],
+        "console": ["console-op1", "console-op2"],
+        "bridge": ["bridge"],
+        "relay": ["relay"],
+    }
+    assert "controller, console-op1, console-op2, bridge, relay" in router  # users.txt hint
+
+
+def test_without_consoles_one_shared_console_user() -> None:
+    files = render(load_profile())
+    assert list(files) == list(FILES)
+    assert _get(files["console.json5"], "transport/auth/usrpwd/user") == "console"
+    pols = _get(files["router.json5"], "access_control/policies")
+    assert isinstance(pols, list)
+    assert [p["subjects"] for p in pols if p["id"] == "console"] == [["console"]]
+
+
+@pytest.mark.parametrize(
+    ("names", "refused"),
+    [
+        (["Op1"], "'Op1'"),
+        (["op 1"], "'op 1'"),
+        (["op/1"], "'op/1'"),
+        (["op:1"], "'op:1'"),
+        ([""], "''"),
+        (["-op"], "'-op'"),
+        (["op-"], "'op-'"),
+        (["a" * 17], f"'{'a' * 17}'"),
+        (["op1", "op2", "op1"], "'op1' given twice"),
+    ],
+)
+def test_bad_console_names_exit_2_naming_them(
+    tmp_path: Path, names: list[str], refused: str
+) -> None:
+    args = [w for name in names for w in ("--console", name)]
+    code, text = _run("--out", str(tmp_path / "never"), *args)
+    assert code == 2, text
+    assert f"console {refused}" in text
+    if "twice" not in refused:
+        assert f"allowed {CONSOLE_NAMES}" in text
+    assert not (tmp_path / "never").exists()
+    assert _run("--out", str(tmp_path / "ok"), "--console", "a" * 16, "--console", "op-2")[0] == 0
+
+
+def test_mtls_gives_every_client_its_own_certificate() -> None:
+    site = Site(cert_dir="/srv/z", consoles=("op1", "op2"), mtls=True)
+    files = render(load_profile(), site)
+    assert _get(files["router.json5"], "transport/link/tls/enable_mtls") is True
+    for node in ("controller", "relay", "bridge", "console-op1", "console-op2"):
+        text = files[f"{node}.json5"]
+        tls = _get(text, "transport/link/tls")
+        assert isinstance(tls, dict)
+        assert (tls["enable_mtls"], tls["connect_private_key"], tls["connect_certificate"]) == (
+            True,
+            f"/srv/z/{node}.key",
+            f"/srv/z/{node}.pem",
+        ), node
+        assert _get(text, "transport/auth/usrpwd/user") == node  # and its own login
+    subjects = _get(files["router.json5"], "access_control/subjects")
+    assert isinstance(subjects, list)
+    # One subject per node, pairing its certificate's common name with its user name.
+    assert [(s["id"], s["cert_common_names"], s["usernames"]) for s in subjects] == [
+        (n, [n], [n]) for n in ("controller", "console-op1", "console-op2", "bridge", "relay")
+    ]
+    # Without --mtls the clients show no certificate and the router asks for none.
+    plain = render(load_profile())
+    assert _get(plain["router.json5"], "transport/link/tls/enable_mtls") is False
+    assert _get(plain["console.json5"], "transport/link/tls/connect_certificate") is None
+
+
+def test_mtls_from_the_command_line(tmp_path: Path) -> None:
+    code, text = _run("--out", str(tmp_path), "--mtls")
+    assert code == 0, text
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(FILES)
+    console = (tmp_path / "console.json5").read_text()
+    assert _get(console, "transport/link/tls/connect_certificate") == (
+        "/etc/omnisurf/zenoh/console.pem"
+    )
