@@ -238,12 +238,16 @@ def replay_command(
         help="Zenoh endpoint to listen on, repeatable (default, with no --connect: "
         "tcp/127.0.0.1:7447, where a console connects by default).",
     ),
-    robot: str = typer.Option("sim", "--robot", help="Robot name of the keys omnisurf/<NAME>/."),
+    robot: str = typer.Option(
+        "sim",
+        "--robot",
+        help="Robot name of the replay's keys omnisurf_replay/<NAME>/ (refused while a live "
+        "controller of NAME is on the network).",
+    ),
     robot_feedback: bool = typer.Option(
         False,
         "--robot-feedback",
-        help="Also publish /joint_states and the wrench on the bridge keys (a controller on the "
-        "network would take them for its robot's).",
+        help="Also publish /joint_states and the wrench, under omnisurf_replay/<NAME>/ros/.",
     ),
     wait: float = typer.Option(
         5.0, "--wait", min=0.0, help="Wait up to S seconds for a subscriber of the state key."
@@ -255,13 +259,15 @@ def replay_command(
 ) -> None:
     """Republishes a recorded session on Zenoh at its timing.
 
-    The state and the events, as a controller would publish them; never the
-    commands. Play, pause, speed and seek over Zenoh
-    (omnisurf/<NAME>/replay/control), the position on
-    omnisurf/<NAME>/replay/status: the console shows a replay panel.
+    The state and the events, as a controller would publish them, under the
+    replay's own keys omnisurf_replay/<NAME>/ (never a live robot's, never the
+    commands); `omnisurf console --replay --robot NAME` joins it. Refused while
+    a live controller of NAME is on the network. Play, pause, speed and seek
+    over Zenoh (omnisurf_replay/<NAME>/replay/control), the position on
+    omnisurf_replay/<NAME>/replay/status.
 
-    It answers omnisurf/<NAME>/description with the recorded robot, scenario
-    and parameters, so the console draws the robot and the surfaces.
+    It answers omnisurf_replay/<NAME>/description with the recorded robot,
+    scenario and parameters, so the console draws the robot and the surfaces.
     """
     # lazy: keeps `omnisurf --help` from loading Zenoh and the MCAP reader
     import signal
@@ -271,6 +277,7 @@ def replay_command(
     from transport.recording.reader import killed_note
     from transport.replay.control import ReplayControlServer
     from transport.replay.description import DescriptionServer, recorded_description
+    from transport.replay.live_guard import refuse_beside_live_robot
     from transport.replay.player import Replayer
     from transport.replay.stats import format_stats
     from transport.wire.errors import TransportError
@@ -285,6 +292,7 @@ def replay_command(
         raise typer.Exit(2) from None
     server = description = None
     try:
+        refuse_beside_live_robot(session, robot)
         replayer = Replayer(
             file,
             session,

@@ -17,12 +17,15 @@ matched by its user name and, with mutual TLS, its certificate's common name:
 - ``relay``: the safety relay, the ONLY role that may put on the arm's and the base's
   command keys. It receives ``omnisurf/<robot>/relay/{arm,base}``, announces
   ``relay/alive``, publishes ``relay/events`` and watches the controller's ``alive`` token.
-- ``controller``: puts on the relay's command keys and its own keys (state, status, events,
-  replay status), serves ``cmd/**``, ``description`` and ``replay/control``; reads the robot's
-  topics, the latched ones' history (``<key>/@adv/**``), the bridge's route tokens, the relay's
-  token and events and the consoles' tokens; calls the F/T zeroing service.
+- ``controller``: puts on the relay's command keys and its own keys (state, status, events),
+  serves ``cmd/**`` and ``description``; reads the robot's topics, the latched ones' history
+  (``<key>/@adv/**``), the bridge's route tokens, the relay's token and events and the
+  consoles' tokens; calls the F/T zeroing service. ``omnisurf replay`` runs as this role under
+  the replay's own root ``omnisurf_replay/<robot>/`` (state, events, ``ros/**``, its status,
+  description and control) and looks for the live controller's token before it starts.
 - ``console``: every operator console (``console``, or ``console-<name>`` each): puts and
-  queries on ``omnisurf/*/cmd/**`` only, reads ``omnisurf/**``.
+  queries on ``omnisurf/*/cmd/**`` only (and a replay's ``replay/control``), reads
+  ``omnisurf/**`` and ``omnisurf_replay/**``.
 """
 
 from __future__ import annotations
@@ -121,21 +124,33 @@ def rules(profile: RobotProfile) -> list[Rule]:
     r = keys.robot_prefix(pk.robot)
     relay_in = (keys.relay_arm(pk.robot), keys.relay_base(pk.robot))
     routes = bridge_routes.ALL_ROUTES
+    # ``omnisurf replay`` runs on the controller PC as the controller's user, under the replay's
+    # own root (keys.REPLAY_ROOT): its state, events, status and robot feedback there only.
+    rr = keys.REPLAY_ROOT
     own_puts = (
         keys.state(pk.robot),
         keys.status(pk.robot),
         keys.events(pk.robot),
+        keys.state(pk.robot, rr),
+        keys.events(pk.robot, rr),
         keys.replay_status(pk.robot),
+        f"{keys.robot_prefix(pk.robot, rr)}/ros/**",
     )
-    served = (keys.commands(pk.robot), keys.description(pk.robot), keys.replay_control(pk.robot))
+    served = (
+        keys.commands(pk.robot),
+        keys.description(pk.robot),
+        keys.description(pk.robot, rr),
+        keys.replay_control(pk.robot),
+    )
     watched = (
         keys.relay_events(pk.robot),
         keys.relay_alive(pk.robot),
         keys.consoles_alive(pk.robot),
+        keys.alive(pk.robot),  # a replay refuses to start beside its live controller
     )
-    # Knowing that a node subscribes is harmless and a console subscribes to omnisurf/**: each
-    # omnisurf publisher sees every omnisurf subscriber.
-    interest = (f"{keys.ROOT}/**",)
+    # Knowing that a node subscribes is harmless and a console subscribes to omnisurf/** (or a
+    # replay's omnisurf_replay/**): each publisher sees every subscriber.
+    interest = (f"{keys.ROOT}/**", f"{rr}/**")
     # fmt: off
     return [
         # --- the robot's command topics: the relay puts, the bridge receives ---
@@ -214,18 +229,21 @@ def rules(profile: RobotProfile) -> list[Rule]:
              "... and watches the relay and the consoles."),
         Rule("controller_watch_out", ("egress",), (*PUT, "liveliness_token", "reply"), watched),
         # --- consoles, as before: commands on omnisurf/*/cmd/** only, read everything ---
-        Rule("console_cmd_in", ("ingress",), (*PUT, "query"), (f"{keys.ROOT}/*/cmd/**",),
-             "A console sends commands (puts and queries) on omnisurf/*/cmd/** only ..."),
+        Rule("console_cmd_in", ("ingress",), (*PUT, "query"),
+             (f"{keys.ROOT}/*/cmd/**", f"{keys.REPLAY_ROOT}/*/replay/control"),
+             "A console sends commands (puts and queries) on omnisurf/*/cmd/** only (and a "
+             "replay's control) ..."),
         Rule("console_cmd_out", ("egress",), ("declare_subscriber", "declare_queryable", "reply"),
-             (f"{keys.ROOT}/*/cmd/**",)),
+             (f"{keys.ROOT}/*/cmd/**", f"{keys.REPLAY_ROOT}/*/replay/control")),
         Rule("console_alive", ("ingress",), ("liveliness_token",),
              (f"{keys.ROOT}/*/console/*/alive",), "... announces itself ..."),
         Rule("console_read_in", ("ingress",),
              ("declare_subscriber", "query", "declare_liveliness_subscriber", "liveliness_query"),
-             (f"{keys.ROOT}/**",), "... subscribes to (and queries) everything of omnisurf ..."),
+             (f"{keys.ROOT}/**", f"{keys.REPLAY_ROOT}/**"),
+             "... subscribes to (and queries) everything of omnisurf and its replays ..."),
         Rule("console_read_out", ("egress",),
-             (*PUT, "reply", "declare_queryable", "liveliness_token"), (f"{keys.ROOT}/**",),
-             "... and receives it."),
+             (*PUT, "reply", "declare_queryable", "liveliness_token"),
+             (f"{keys.ROOT}/**", f"{keys.REPLAY_ROOT}/**"), "... and receives it."),
     ]
     # fmt: on
 

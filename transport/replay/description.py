@@ -117,7 +117,7 @@ class DescriptionServer:
         description: RecordedDescription,
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
-        self.key = keys.description(robot)
+        self.key = keys.description(robot, keys.REPLAY_ROOT)
         check_not_command(self.key, robot)
         self.robot = robot
         self.description = description

@@ -2,21 +2,23 @@
 recorded timing.
 
 Each recorded message is published as recorded (its CDR bytes, encoding
-``codec.encoding_of(type)``) on the live key of its stream, at ``(log_time - start) / speed``
-after the replay began, so a console connected to the replayer sees the session as if live:
+``codec.encoding_of(type)``) at ``(log_time - start) / speed`` after the replay began, under the
+replay's own root (``keys.REPLAY_ROOT``), so a console joined to the replay (``omnisurf console
+--replay``) sees the session as if live, and nothing on a live robot's keys takes it for one:
 
-    /omnisurf/state    -> omnisurf/<robot>/state   (qos.STATE)
-    /omnisurf/events   -> omnisurf/<robot>/events  (qos.EVENTS)
+    /omnisurf/state    -> omnisurf_replay/<robot>/state   (qos.STATE)
+    /omnisurf/events   -> omnisurf_replay/<robot>/events  (qos.EVENTS)
 
-With ``robot_feedback`` also the robot's feedback, on the keys of zenoh-bridge-ros2dds (off by
-default: a controller on the same network would take it for its robot's):
+With ``robot_feedback`` also the robot's feedback, under ``ros/`` of the same root (never on the
+bridge's keys, where a controller would take it for its robot's):
 
-    /joint_states                           -> joint_states                           (qos.BRIDGE)
-    /force_torque_sensor_broadcaster/wrench -> force_torque_sensor_broadcaster/wrench (qos.BRIDGE)
+    /joint_states                           -> omnisurf_replay/<robot>/ros/joint_states
+    /force_torque_sensor_broadcaster/wrench -> omnisurf_replay/<robot>/ros/force_torque_...
 
 Commands are never published: ``/omnisurf/cmd/*`` (the operator's) and the robot commands
-(``/robot/robotnik_base_control/cmd_vel``, the arm's) are skipped, and every key is checked
-against ``keys.commands(robot)`` and the bridge's command keys before it is declared.
+(``/robot/robotnik_base_control/cmd_vel``, the arm's) are skipped, and every key is checked to
+lie under the replay's root and off every command key before it is declared
+(``transport.replay.routes``).
 """
 
 from __future__ import annotations
@@ -71,10 +73,10 @@ class Replayer:
     Args:
         path: the MCAP recording.
         session: an open Zenoh session (``transport.wire.session.open_session``).
-        robot: the robot name of the live keys ``omnisurf/<robot>/...``.
+        robot: the robot name of the replay's keys ``omnisurf_replay/<robot>/...``.
         speed: time scale (2.0: twice as fast), in [0.05, 20].
         start_s: start this many seconds into the recording [s].
-        robot_feedback: also publish ``/joint_states`` and the wrench on the bridge keys.
+        robot_feedback: also publish ``/joint_states`` and the wrench (under ``ros/``).
         paused: start paused (the first state is published, then nothing until ``play``).
         hold: at the end, stay (paused at the end) until a seek or ``stop`` instead of returning.
 

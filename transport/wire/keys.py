@@ -14,6 +14,11 @@ Project keys live under ``omnisurf/<robot>/``::
     description    controller -> console  RobotDescription   queryable
     alive          controller             liveliness token
     console/<id>/alive  console           liveliness token
+
+A replay (``omnisurf replay``) publishes under ``omnisurf_replay/<robot>/`` only (``root =
+REPLAY_ROOT``), never under a live robot's keys::
+
+    state, events, description    as above, from the recording
     replay/control console -> replayer    ReplayControl      query, reply ReplayReply
     replay/status  replayer -> console    ReplayStatus       put, 5 Hz while replaying
 
@@ -31,6 +36,11 @@ from transport.wire import topics
 from transport.wire.errors import KeyExprError
 
 ROOT = "omnisurf"
+# A replay (``omnisurf replay``) publishes under its own root, so that nothing it sends can be
+# taken for a live robot's state, status or events, and no console joins it unless asked
+# (``omnisurf console --replay``).
+REPLAY_ROOT = "omnisurf_replay"
+ROOTS = (ROOT, REPLAY_ROOT)
 _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}")
 _ROS_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 
@@ -49,108 +59,119 @@ def check_name(kind: str, name: str) -> str:
     return name
 
 
-def robot_prefix(robot: str) -> str:
-    """``omnisurf/<robot>``."""
-    return f"{ROOT}/{check_name('robot name', robot)}"
+def robot_prefix(robot: str, root: str = ROOT) -> str:
+    """``omnisurf/<robot>``, or a replay's ``omnisurf_replay/<robot>`` (``root=REPLAY_ROOT``)."""
+    if root not in ROOTS:
+        raise KeyExprError(f"key root {root!r}: allowed {', '.join(ROOTS)}")
+    return f"{root}/{check_name('robot name', robot)}"
 
 
-def operator(robot: str) -> str:
+def operator(robot: str, root: str = ROOT) -> str:
     """Operator joystick commands: ``omnisurf/<robot>/cmd/operator``."""
-    return f"{robot_prefix(robot)}/cmd/operator"
+    return f"{robot_prefix(robot, root)}/cmd/operator"
 
 
-def mode(robot: str) -> str:
+def mode(robot: str, root: str = ROOT) -> str:
     """Mode requests, E-stop and tare (queryable): ``omnisurf/<robot>/cmd/mode``."""
-    return f"{robot_prefix(robot)}/cmd/mode"
+    return f"{robot_prefix(robot, root)}/cmd/mode"
 
 
-def trajectory(robot: str) -> str:
+def trajectory(robot: str, root: str = ROOT) -> str:
     """Automatic-mode trajectory: ``omnisurf/<robot>/cmd/trajectory``."""
-    return f"{robot_prefix(robot)}/cmd/trajectory"
+    return f"{robot_prefix(robot, root)}/cmd/trajectory"
 
 
-def params(robot: str) -> str:
+def params(robot: str, root: str = ROOT) -> str:
     """Parameter changes (queryable): ``omnisurf/<robot>/cmd/params``."""
-    return f"{robot_prefix(robot)}/cmd/params"
+    return f"{robot_prefix(robot, root)}/cmd/params"
 
 
-def lease(robot: str) -> str:
+def lease(robot: str, root: str = ROOT) -> str:
     """Operator lease (queryable): ``omnisurf/<robot>/cmd/lease``."""
-    return f"{robot_prefix(robot)}/cmd/lease"
+    return f"{robot_prefix(robot, root)}/cmd/lease"
 
 
-def commands(robot: str) -> str:
+def commands(robot: str, root: str = ROOT) -> str:
     """Every command key of a robot: ``omnisurf/<robot>/cmd/**`` (for access control)."""
-    return f"{robot_prefix(robot)}/cmd/**"
+    return f"{robot_prefix(robot, root)}/cmd/**"
 
 
-def state(robot: str) -> str:
+def state(robot: str, root: str = ROOT) -> str:
     """Per-tick controller state: ``omnisurf/<robot>/state``."""
-    return f"{robot_prefix(robot)}/state"
+    return f"{robot_prefix(robot, root)}/state"
 
 
-def status(robot: str) -> str:
+def status(robot: str, root: str = ROOT) -> str:
     """10 Hz controller status: ``omnisurf/<robot>/status``."""
-    return f"{robot_prefix(robot)}/status"
+    return f"{robot_prefix(robot, root)}/status"
 
 
-def events(robot: str) -> str:
+def events(robot: str, root: str = ROOT) -> str:
     """Controller events: ``omnisurf/<robot>/events``."""
-    return f"{robot_prefix(robot)}/events"
+    return f"{robot_prefix(robot, root)}/events"
 
 
-def description(robot: str) -> str:
+def description(robot: str, root: str = ROOT) -> str:
     """Robot description, scenario and parameters (queryable): ``omnisurf/<robot>/description``."""
-    return f"{robot_prefix(robot)}/description"
+    return f"{robot_prefix(robot, root)}/description"
 
 
-def alive(robot: str) -> str:
+def alive(robot: str, root: str = ROOT) -> str:
     """The controller's liveliness token: ``omnisurf/<robot>/alive``."""
-    return f"{robot_prefix(robot)}/alive"
+    return f"{robot_prefix(robot, root)}/alive"
 
 
-def console_alive(robot: str, console_id: str) -> str:
+def console_alive(robot: str, console_id: str, root: str = ROOT) -> str:
     """A console's liveliness token: ``omnisurf/<robot>/console/<console_id>/alive``."""
-    return f"{robot_prefix(robot)}/console/{check_name('console id', console_id)}/alive"
+    return f"{robot_prefix(robot, root)}/console/{check_name('console id', console_id)}/alive"
 
 
-def consoles_alive(robot: str) -> str:
+def consoles_alive(robot: str, root: str = ROOT) -> str:
     """Every console's liveliness token of a robot: ``omnisurf/<robot>/console/*/alive``."""
-    return f"{robot_prefix(robot)}/console/*/alive"
+    return f"{robot_prefix(robot, root)}/console/*/alive"
 
 
 def replay_control(robot: str) -> str:
     """Play, pause, speed and seek of a running replay (queryable, not a robot command):
-    ``omnisurf/<robot>/replay/control``."""
-    return f"{robot_prefix(robot)}/replay/control"
+    ``omnisurf_replay/<robot>/replay/control``."""
+    return f"{robot_prefix(robot, REPLAY_ROOT)}/replay/control"
 
 
 def replay_status(robot: str) -> str:
-    """A running replay's position, speed and file: ``omnisurf/<robot>/replay/status``."""
-    return f"{robot_prefix(robot)}/replay/status"
+    """A running replay's position, speed and file: ``omnisurf_replay/<robot>/replay/status``."""
+    return f"{robot_prefix(robot, REPLAY_ROOT)}/replay/status"
 
 
-def relay_arm(robot: str) -> str:
+def replay_ros(robot: str, ros_key: str) -> str:
+    """A replayed ROS topic of the robot (``--robot-feedback``), under the replay's root, never
+    on the bridge's key: ``omnisurf_replay/<robot>/ros/<ros_key>``, e.g. ``.../ros/joint_states``
+    (``ros_key`` as ``ros_topic_key`` gives it)."""
+    if not ros_key or any(c in ros_key for c in "*$?#") or ros_key.startswith("/"):
+        raise KeyExprError(f"ROS key {ros_key!r}: allowed a bridge key such as joint_states")
+    return f"{robot_prefix(robot, REPLAY_ROOT)}/ros/{ros_key}"
+
+
+def relay_arm(robot: str, root: str = ROOT) -> str:
     """The controller's arm joint speeds to the safety relay (Float64MultiArray, 6 [rad/s]):
     ``omnisurf/<robot>/relay/arm``. Only the relay publishes on the arm's bridge key."""
-    return f"{robot_prefix(robot)}/relay/arm"
+    return f"{robot_prefix(robot, root)}/relay/arm"
 
 
-def relay_base(robot: str) -> str:
+def relay_base(robot: str, root: str = ROOT) -> str:
     """The controller's base twist to the safety relay (the profile's base command type):
     ``omnisurf/<robot>/relay/base``. Only the relay publishes on the base's bridge key."""
-    return f"{robot_prefix(robot)}/relay/base"
+    return f"{robot_prefix(robot, root)}/relay/base"
 
 
-def relay_alive(robot: str) -> str:
+def relay_alive(robot: str, root: str = ROOT) -> str:
     """The safety relay's liveliness token: ``omnisurf/<robot>/relay/alive``."""
-    return f"{robot_prefix(robot)}/relay/alive"
+    return f"{robot_prefix(robot, root)}/relay/alive"
 
 
-def relay_events(robot: str) -> str:
+def relay_events(robot: str, root: str = ROOT) -> str:
     """The safety relay's status and its reasons for stopping (ControllerEvent text):
     ``omnisurf/<robot>/relay/events``."""
-    return f"{robot_prefix(robot)}/relay/events"
+    return f"{robot_prefix(robot, root)}/relay/events"
 
 
 def all_status() -> str:

@@ -131,8 +131,11 @@ def test_only_the_relay_may_put_on_the_command_keys() -> None:
         for r in all_rules
         if "ingress" in r.flows
         and "put" in r.messages
-        and any(k in (pk.arm, pk.base) or k.endswith("**") for k in r.key_exprs)
-        and not all(k.startswith(f"{keys.ROOT}/") for k in r.key_exprs)
+        and any(
+            zenoh.KeyExpr(k).intersects(zenoh.KeyExpr(robot_key))
+            for k in r.key_exprs
+            for robot_key in (pk.arm, pk.base)
+        )
     }
     assert putters == {"relay"}
     relay_keys = {keys.relay_arm(pk.robot), keys.relay_base(pk.robot)}

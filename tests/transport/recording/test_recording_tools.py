@@ -101,8 +101,9 @@ def test_export_csv_rows_and_values(session_mcap: Path, tmp_path: Path) -> None:
 
 def test_routes_never_reach_command_keys() -> None:
     table = routes(ROBOT, robot_feedback=True)
-    assert table["/omnisurf/state"].key == keys.state(ROBOT)
-    assert table["/omnisurf/events"].key == keys.events(ROBOT)
+    assert table["/omnisurf/state"].key == keys.state(ROBOT, keys.REPLAY_ROOT)
+    assert table["/omnisurf/events"].key == keys.events(ROBOT, keys.REPLAY_ROOT)
+    assert table["/joint_states"].key == f"omnisurf_replay/{ROBOT}/ros/joint_states"
     assert "/omnisurf/cmd/operator" not in table
     assert "/robot/robotnik_base_control/cmd_vel" not in table
     assert set(routes(ROBOT)) == {"/omnisurf/state", "/omnisurf/events"}
@@ -112,6 +113,12 @@ def test_routes_never_reach_command_keys() -> None:
         "omnisurf/*/cmd/**",
         "**",
         *command_keys(ROBOT),
+        keys.state(ROBOT),  # a live robot's keys, outside the replay's root
+        keys.events(ROBOT),
+        "joint_states",
+        keys.mode(ROBOT, keys.REPLAY_ROOT),
+        f"omnisurf_replay/{ROBOT}/**",
+        "omnisurf_replay/other/state",
     ):
         with pytest.raises(ReplayError):
             check_not_command(key, ROBOT)
@@ -138,7 +145,7 @@ def _replay_and_listen(path: Path, speed: float) -> tuple[list[tuple[float, int]
             seen.add(str(sample.key_expr))  # type: ignore[attr-defined]
 
     subs = [
-        session.declare_subscriber(keys.state(ROBOT), on_state),
+        session.declare_subscriber(keys.state(ROBOT, keys.REPLAY_ROOT), on_state),
         session.declare_subscriber("**", on_any),
     ]
     try:
@@ -179,8 +186,10 @@ def test_replay_timing_count_and_speed(session_mcap: Path) -> None:
 
     arrivals, seen, stderr = _replay_and_listen(session_mcap, 1.0)
     assert [s for _, s in arrivals] == recorded  # every state, in order, with its stamp
-    assert seen == {keys.state(ROBOT), keys.events(ROBOT), keys.replay_status(ROBOT),
-                    "joint_states", "force_torque_sensor_broadcaster/wrench"}  # fmt: skip
+    root = keys.REPLAY_ROOT  # nothing on a live robot's keys or the bridge's
+    assert seen == {keys.state(ROBOT, root), keys.events(ROBOT, root), keys.replay_status(ROBOT),
+                    f"{root}/{ROBOT}/ros/joint_states",
+                    f"{root}/{ROBOT}/ros/force_torque_sensor_broadcaster/wrench"}  # fmt: skip
     err = _timing_error_ms(arrivals, 1.0)
     gaps = np.diff([a for a, _ in arrivals]) * 1e3 - np.diff(recorded) / 1e6
     span_1 = arrivals[-1][0] - arrivals[0][0]

@@ -73,7 +73,7 @@ class Rig:
         self.statuses: list[Any] = []
         self.keys_seen: set[str] = set()
         self.subs = [
-            self.session.declare_subscriber(keys.state(ROBOT), self._on_state),
+            self.session.declare_subscriber(keys.state(ROBOT, keys.REPLAY_ROOT), self._on_state),
             self.session.declare_subscriber(keys.replay_status(ROBOT), self._on_status),
             self.session.declare_subscriber("**", self._on_any),
         ]
@@ -141,16 +141,18 @@ def test_pause_stops_the_states_and_play_resumes_where_it_paused(rig: Rig) -> No
     assert reply.status.paused and not reply.status.ended
     paused_at = reply.status.position
     rig.wait("a paused status", lambda: bool(rig.statuses) and rig.statuses[-1].paused)
-    time.sleep(0.1)  # a sample already in flight when the pause was answered
-    k = rig.count()
+    # Nothing past the pause arrives (samples in flight when it was answered may: they are of
+    # before it). The wait only gives a wrong sample the chance to show: a busy machine makes
+    # it pass sooner, never fail.
     time.sleep(0.6)  # at speed 0.5 that would be 150 states
-    assert rig.count() == k
     assert max(p for _, p in rig.states_since(0)) <= paused_at + 0.004
 
+    def after_pause() -> list[float]:
+        return sorted(p for _, p in rig.states_since(0) if p > paused_at + 0.004)
+
     assert rig.client.send("play").ok
-    rig.wait("states again", lambda: rig.count() >= k + 20)
-    first = rig.states_since(k)[0][1]
-    assert paused_at - 0.004 <= first <= paused_at + 0.01  # continues, no jump
+    rig.wait("states again", lambda: len(after_pause()) >= 20)
+    assert after_pause()[0] <= paused_at + 0.014  # continues at the next state, no jump
 
 
 def test_seek_jumps_the_position_playing_and_paused(rig: Rig) -> None:
@@ -209,7 +211,8 @@ def test_status_names_the_file_and_bad_requests_are_refused(rig: Rig, session_mc
     rig.wait("states", lambda: rig.count() > 10)
     with rig.lock:
         seen = set(rig.keys_seen)
-    assert seen <= {keys.state(ROBOT), keys.events(ROBOT), keys.replay_status(ROBOT)}
+    root = keys.REPLAY_ROOT
+    assert seen <= {keys.state(ROBOT, root), keys.events(ROBOT, root), keys.replay_status(ROBOT)}
 
 
 def test_hold_pauses_at_the_end_and_play_starts_over(session_mcap: Path) -> None:
