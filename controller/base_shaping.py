@@ -5,7 +5,10 @@
    scale the whole command by v_zLim/|ż|, which keeps the operator's direction;
 3. (15): acceleration and deceleration limit, s_t = max(min(r_t, s_{t−1} + aΔt), s_{t−1} − aΔt).
 
-Each step reports whether it acted.
+Each step reports whether it acted. The deadman's stop (stale or released input,
+``controller.deadman``) replaces step 3's comfort limit ``a_lim`` by the fixed stop deceleration,
+applied even when step 3 is switched off, so the stop's duration is the same whatever the
+comfort settings.
 """
 
 from __future__ import annotations
@@ -107,13 +110,17 @@ def shape_base_command(
     params: BaseShapingParams,
     dt: float,
     near_surface: bool = True,
+    stop: tuple[float, float, float] | None = None,
 ) -> ShapedBase:
     """Applies steps 1-3 to the operator's base command (3,), given the last shaped one (3,).
 
     ``near_surface`` False (free space: idle, retract) skips step 2, which only matters in contact.
+    ``stop``: the deadman's stop decelerations (m/s², m/s², rad/s²) to use in step 3 instead of
+    ``acceleration_limit``, whether or not ``limit_acceleration`` is on (the command is then
+    zero); the result stays within ``max_velocity`` even if the last command did not.
     Written on plain floats: it runs every tick and numpy's per-call cost dominates at size 3.
     """
-    v_max, a_lim = params.max_velocity, params.acceleration_limit
+    v_max = params.max_velocity
     c = command.tolist()
     v = [clamp(c[i], -v_max[i], v_max[i]) for i in range(3)]
     saturated = v != c
@@ -124,10 +131,13 @@ def shape_base_command(
         scale = params.normal_speed_limit / abs(z_dot)
         v = [x * scale for x in v]
     limited = False
-    if params.limit_acceleration:
+    a = stop if stop is not None else params.acceleration_limit
+    if stop is not None or params.limit_acceleration:
         prev = previous.tolist()
         target = v
-        v = [clamp(target[i], prev[i] - a_lim[i] * dt, prev[i] + a_lim[i] * dt) for i in range(3)]
+        v = [clamp(target[i], prev[i] - a[i] * dt, prev[i] + a[i] * dt) for i in range(3)]
+        if stop is not None:  # from a last command beyond a bound since lowered: not slower
+            v = [clamp(v[i], -v_max[i], v_max[i]) for i in range(3)]
         limited = v != target
     return ShapedBase(
         velocity=np.array(v),

@@ -3,6 +3,9 @@
 The weighted damped least-squares solve (``controller.redundancy``, eqs. 3-5 and 10-12) with the
 joint-limit weights (6) and the base command in the null space, then the arm's rates scaled to
 their limits, and the arm's manipulability read off the same solve.
+
+With the base blocked (the deadman's stop) the base's weights are eq. (11)'s whatever W says, so
+the base moves only as its command does and never on the primary task's behalf (eq. 12).
 """
 
 from __future__ import annotations
@@ -16,7 +19,13 @@ from controller.flags import Flag
 from controller.joint_limits import inner_bounds, limit_weights, speed_scale
 from controller.manipulability import manipulability_gradient
 from controller.params import ControllerParams
-from controller.redundancy import RedundancyProblem, build_problem, free_columns, solve
+from controller.redundancy import (
+    W_OPERATOR_BASE,
+    RedundancyProblem,
+    build_problem,
+    free_columns,
+    solve,
+)
 from controller.robot_io import Feedback
 
 _ZERO6 = np.zeros(6)
@@ -40,6 +49,10 @@ class JointRateSolver:
         self._w = np.asarray(params.weights, dtype=float)
         self._free = free_columns(self._w)
         self._unit_free = bool(np.all(self._w[self._free] == 1.0))
+        self._w_blocked = self._w.copy()
+        self._w_blocked[:3] = np.maximum(self._w[:3], W_OPERATOR_BASE[:3])
+        self._free_blocked = free_columns(self._w_blocked)
+        self._unit_free_blocked = bool(np.all(self._w_blocked[self._free_blocked] == 1.0))
         limits = robot.limits
         self._inner_bounds = inner_bounds(limits.lower, limits.upper, params.joint_limits)
 
@@ -51,10 +64,16 @@ class JointRateSolver:
         rd: np.ndarray,
         base_cmd: np.ndarray,
         flags: list[Flag],
+        base_blocked: bool = False,
     ) -> JointRates:
         """Joint rates for the task twist ``rd`` (6,), tool frame, and the base command (3,),
-        appending the flags of the limits that acted; see ``JointRates``."""
+        appending the flags of the limits that acted; see ``JointRates``. ``base_blocked``: the
+        base follows ``base_cmd`` alone (scaled by α), whatever the weights."""
         p, limits = self.params, self.robot.limits
+        if base_blocked:
+            w, free_0, unit_free = self._w_blocked, self._free_blocked, self._unit_free_blocked
+        else:
+            w, free_0, unit_free = self._w, self._free, self._unit_free
         factors, _ = limit_weights(
             feedback.q_arm,
             qd_arm_previous,
@@ -63,8 +82,7 @@ class JointRateSolver:
             p.joint_limits,
             self._inner_bounds,
         )
-        w = self._w
-        free: slice | np.ndarray | None = self._free
+        free: slice | np.ndarray | None = free_0
         if factors is not None:
             w = w.copy()
             w[3:] *= factors
@@ -78,7 +96,7 @@ class JointRateSolver:
         else:
             sd = np.concatenate((base_cmd, _ZERO6))
             J_task, rd_task = J_tool, rd
-        unit = free is self._free and self._unit_free
+        unit = free is free_0 and unit_free
         # The arm's Gram eigendecomposition may have come with the reading's kinematics: the
         # one the solve needs when the base is blocked (free = the arm) at unit weights.
         arm_only = isinstance(free, slice) and unit and J_task is J_tool

@@ -6,15 +6,21 @@ raised. Faults and their reactions:
 - force above ``force_limit`` (any mode) → protective retract, then ``STOPPED`` (latched);
 - contact lost for longer than ``contact_loss_timeout`` → event, then re-approach or hold;
 - E-stop → ``STOPPED`` at once (latched until reset);
-- stale operator input and near-singularity are flags of the tracker, not modes: the tool and base
-  commands ramp to zero / the arm blocks while the base stays the operator's.
+- the operator lost (no operator input for ``operator_lost_after``, counted from the last sample
+  or from the last mode change a request made, whichever is later) → an approach is given up
+  (``IDLE``), a contact (teleop, auto, hold) is left (``RETRACT``); the retract runs on;
+- stale operator input (shorter than that) and near-singularity are flags of the tracker, not
+  modes: the tool and base commands stop at the deadman's deceleration and an approach pauses
+  (``controller.deadman``) / the arm blocks while the base stays the operator's.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 from enum import StrEnum
 
+from controller.description import FT_FORCE_RANGE
 from controller.errors import ParameterError
 
 
@@ -60,7 +66,10 @@ class ContactParams:
     loss_force: below this pressing force the contact counts as lost [N].
     contact_loss_timeout: a loss longer than this raises the contact-lost reaction [s].
     loss_reaction: "reapproach" or "hold".
-    force_limit: pressing force that triggers a protective retract [N].
+    force_limit: pressing force that triggers a protective retract [N]; at most the F/T
+        sensor's range (``description.FT_FORCE_RANGE``), beyond which a reading means nothing.
+        The default keeps the sensor's 4 N accuracy below the range, so that a sensor reading
+        at its end still trips it.
     approach_speed: along the tool axis [m/s].
     approach_max_distance: approach gives up after this travel [m].
     retract_speed: [m/s].
@@ -72,7 +81,7 @@ class ContactParams:
     loss_force: float = 1.0
     contact_loss_timeout: float = 0.3
     loss_reaction: str = "reapproach"
-    force_limit: float = 60.0
+    force_limit: float = 45.0
     approach_speed: float = 0.02
     approach_max_distance: float = 0.3
     retract_speed: float = 0.05
@@ -99,9 +108,10 @@ class ContactParams:
             raise ParameterError(
                 f"contact.loss_reaction = {self.loss_reaction!r}: allowed 'reapproach', 'hold'"
             )
-        if not self.contact_force < self.force_limit <= 200.0:
+        if not self.contact_force < self.force_limit <= FT_FORCE_RANGE:
             raise ParameterError(
-                f"contact.force_limit = {self.force_limit} N: allowed (contact_force, 200]"
+                f"contact.force_limit = {self.force_limit} N: allowed (contact_force ="
+                f" {self.contact_force}, {FT_FORCE_RANGE}] (the UR5e's F/T sensor's range)"
             )
         for name in ("approach_speed", "retract_speed"):
             v = getattr(self, name)
@@ -123,6 +133,8 @@ class ModeState:
     loss_since: time the pressing force fell below loss_force [s], or None.
     contact_since: time the pressing force rose above contact_force while approaching, or None.
     contact_losses: count of contact-lost reactions so far.
+    requested: time a request of the operator last changed the mode [s] (−inf: none yet); a
+        sign of the operator's presence, as the operator's samples are.
     """
 
     mode: Mode = Mode.IDLE
@@ -132,6 +144,7 @@ class ModeState:
     loss_since: float | None = None
     contact_since: float | None = None
     contact_losses: int = 0
+    requested: float = -math.inf
 
 
 def advance(
@@ -142,6 +155,8 @@ def advance(
     axial_step: float,
     trajectory_done: bool,
     params: ContactParams,
+    operator_stamp: float = -math.inf,
+    operator_lost_after: float = math.inf,
 ) -> tuple[ModeState, tuple[str, ...]]:
     """One tick of the state machine.
 
@@ -153,6 +168,10 @@ def advance(
         axial_step: |tool travel along its axis| during the last tick [m].
         trajectory_done: the automatic trajectory reached its end.
         params: thresholds and speeds.
+        operator_stamp: stamp of the operator's last sample, on the clock of ``t`` [s].
+        operator_lost_after: silence after which the operator counts as lost [s]; counted from
+            the later of ``operator_stamp`` and the last mode change a request made, so that an
+            approach asked for before the operator holds the deadman waits that long for it.
 
     Returns:
         (next state, events as human-readable strings).
@@ -161,6 +180,8 @@ def advance(
     s = state
     for request in requests:
         s = _on_request(s, request, events)
+    if s.mode is not state.mode:
+        s = replace(s, requested=t)
 
     mode = s.mode
     if press_force > params.force_limit and mode not in (Mode.STOPPED, Mode.RETRACT):
@@ -169,6 +190,22 @@ def advance(
             " protective retract"
         )
         return replace(s, mode=Mode.RETRACT, fault=Fault.FORCE_LIMIT, travelled=0.0), tuple(events)
+
+    silent = t - max(operator_stamp, s.requested)
+    if silent > operator_lost_after and mode in _LEFT_WHEN_LOST:
+        if mode is Mode.APPROACH:
+            events.append(
+                f"approach given up: operator lost (no input for over {operator_lost_after:g} s);"
+                " idle"
+            )
+            s = replace(s, mode=Mode.IDLE, contact_since=None)
+        else:
+            events.append(
+                f"operator lost (no input for over {operator_lost_after:g} s) in mode {mode};"
+                " retract"
+            )
+            s = replace(s, mode=Mode.RETRACT, travelled=0.0, loss_since=None)
+        return s, tuple(events)
 
     if mode is Mode.APPROACH:
         s = replace(s, travelled=s.travelled + axial_step)
@@ -216,6 +253,10 @@ def advance(
                 events.append(f"retracted after fault {s.fault}; stopped until reset")
                 s = replace(s, mode=Mode.STOPPED)
     return s, tuple(events)
+
+
+# What the operator's loss ends: the approach (given up) and every mode at the surface (left).
+_LEFT_WHEN_LOST = frozenset({Mode.APPROACH, Mode.TELEOP, Mode.AUTO, Mode.HOLD})
 
 
 def _on_request(s: ModeState, request: Request, events: list[str]) -> ModeState:

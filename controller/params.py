@@ -8,7 +8,7 @@ import math
 import tomllib
 import types
 import typing
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -17,6 +17,8 @@ from controller.admittance import AdmittanceParams
 from controller.alignment import AlignmentParams
 from controller.base_shaping import BaseShapingParams
 from controller.bias_observer import BiasObserverParams
+from controller.deadman import StopParams, stop_time_problems
+from controller.description import FT_FORCE_RANGE
 from controller.dexterity import DexterityParams
 from controller.errors import ParameterError
 from controller.joint_limits import JointLimitParams
@@ -29,20 +31,37 @@ WEIGHT_PRESETS = {"operator_base": W_OPERATOR_BASE, "shared_base": W_SHARED_BASE
 MAX_PARAMS_BYTES = 1 << 20  # a parameter file is a few hundred bytes
 
 # Safety limits: set at start (a parameter file, a scenario), never while the controller runs,
-# so that no message can loosen the deadman, the force limit or the speed bounds; and the
-# control period, which is the robot's.
+# so that no message can loosen the deadman, its stop, the force limit or a speed bound; and the
+# control period, which is the robot's. The deadman's stop time (``controller.deadman``) is
+# checked on these alone, so no running change can break it.
 START_ONLY = (
     "dt",
+    # the deadman and its stop
     "operator_timeout",
+    "operator_lost_after",
+    "stop.deceleration",
+    "stop.yaw_deceleration",
+    # the force limit
     "contact.force_limit",
+    # every maximum speed
     "tool_max_speed",
     "base.max_velocity",
+    "contact.approach_speed",
+    "contact.retract_speed",
+    "admittance.max_speed",
+    "alignment.max_rate",
 )
 
 
-def start_only_keys(keys: Iterable[str]) -> list[str]:
-    """The dotted keys among ``keys`` that only a start may set (``START_ONLY``)."""
-    return [k for k in keys if any(k == p or k.startswith(p + ".") for p in START_ONLY)]
+def start_only_keys(keys: Iterable[str] | Mapping[str, Any]) -> list[str]:
+    """The dotted keys among ``keys`` that only a start may set (``START_ONLY``).
+
+    Given the overrides themselves (a mapping), a table value counts with its sub-keys:
+    ``{"contact": {"force_limit": 200.0}}`` names ``contact.force_limit``, as
+    ``with_overrides`` would apply it.
+    """
+    names = _flatten(dict(keys)) if isinstance(keys, Mapping) else keys
+    return [k for k in names if any(k == p or k.startswith(p + ".") for p in START_ONLY)]
 
 
 @dataclass(frozen=True, slots=True)
@@ -61,8 +80,13 @@ class ControllerParams:
             is raised [-].
         tool_max_speed: bound on the tangential tool speed [m/s].
         tool_acceleration: tangential acceleration limit of the tool command [m/s²]; mode
-            switches and stale-input ramps go through it, so the command never jumps.
-        operator_timeout: operator input older than this is stale (deadman) [s].
+            switches and the operator's changes go through it, so the command never jumps. The
+            deadman's stop does not: it decelerates at ``stop.deceleration``.
+        operator_timeout: operator input older than this is stale (deadman) [s]: the base and
+            the tool stop at the ``stop`` decelerations, an approach and a trajectory pause.
+        operator_lost_after: operator input older than this, and no request since, means the
+            operator is gone [s]: an approach is given up (idle), a contact is left (retract);
+            ``controller.modes``. Longer than ``operator_timeout``.
         odometry_gain: K_p of eq. (7) on the tangential position error measured from odometry
             [1/s]; 0 turns the feedback off.
         odometry_velocity_feedback: feed the measured base velocity error forward into the
@@ -76,6 +100,8 @@ class ControllerParams:
             direction, optional assist); ``controller.dexterity``.
         bias_observer: the in-contact observer of the F/T sensor's lateral force drift;
             ``controller.bias_observer``.
+        stop: the deadman's stop decelerations; ``controller.deadman``, which bounds the stop
+            time (every maximum speed over its deceleration, ``deadman.STOP_WITHIN``).
     """
 
     dt: float = 0.002
@@ -88,6 +114,7 @@ class ControllerParams:
     tool_max_speed: float = 0.15
     tool_acceleration: float = 0.5
     operator_timeout: float = 0.2
+    operator_lost_after: float = 1.0
     odometry_gain: float = 2.0
     odometry_velocity_feedback: bool = False
     force_cutoff_hz: float = 30.0
@@ -100,14 +127,15 @@ class ControllerParams:
     contact: ContactParams = field(default_factory=ContactParams)
     dexterity: DexterityParams = field(default_factory=DexterityParams)
     bias_observer: BiasObserverParams = field(default_factory=BiasObserverParams)
+    stop: StopParams = field(default_factory=StopParams)
 
     def __post_init__(self) -> None:
         if not 0.0005 <= self.dt <= 0.05:
             raise ParameterError(f"dt = {self.dt} s: allowed [0.0005, 0.05]")
-        if not 0.0 < self.force_setpoint <= 50.0:
+        if not 0.0 < self.force_setpoint <= FT_FORCE_RANGE:
             raise ParameterError(
-                f"force_setpoint = {self.force_setpoint} N: allowed (0, 50] (a positive magnitude;"
-                " the UR5e's sensor range is 50 N)"
+                f"force_setpoint = {self.force_setpoint} N: allowed (0, {FT_FORCE_RANGE}] (a"
+                f" positive magnitude; the UR5e's sensor range is {FT_FORCE_RANGE} N)"
             )
         if self.force_setpoint >= self.contact.force_limit:
             raise ParameterError(
@@ -146,13 +174,28 @@ class ControllerParams:
             v = getattr(self, name)
             if not (math.isfinite(v) and lo <= v <= hi):
                 raise ParameterError(f"{name} = {v}: allowed [{lo}, {hi}]")
+        if not (
+            math.isfinite(self.operator_lost_after)
+            and self.operator_timeout < self.operator_lost_after <= 10.0
+        ):
+            raise ParameterError(
+                f"operator_lost_after = {self.operator_lost_after} s: allowed (operator_timeout ="
+                f" {self.operator_timeout}, 10]"
+            )
+        if problems := stop_time_problems(
+            self.stop, self.base.max_velocity, self.tool_max_speed, self.dt
+        ):
+            raise ParameterError("; ".join(problems))
 
 
 def with_overrides(params: Any, overrides: dict[str, Any], _prefix: str = "") -> Any:
     """A copy of a (nested) parameter dataclass with dotted keys changed and validated.
 
     ``with_overrides(p, {"admittance.mass": 1.0, "weights": "shared_base"})``. Unknown keys and
-    values of the wrong type are refused with a ParameterError naming the key.
+    values of the wrong type are refused with a ParameterError naming the key. A table given
+    for a section (``{"base": {"normal_speed_limit": 0.01}}``) changes only the keys it names,
+    as their dotted keys would: the rest of the section stays as it is, never its defaults (a
+    running change could otherwise put back a speed bound set at start).
     """
     nested: dict[str, dict[str, Any]] = {}
     direct: dict[str, Any] = {}
@@ -166,6 +209,8 @@ def with_overrides(params: Any, overrides: dict[str, Any], _prefix: str = "") ->
             )
         if rest:
             nested.setdefault(head, {})[rest] = value
+        elif isinstance(value, dict) and dataclasses.is_dataclass(getattr(params, head)):
+            nested.setdefault(head, {}).update(_flatten(value))
         else:
             direct[head] = _coerce(f"{_prefix}{head}", value, hints[head])
     for head, sub in nested.items():

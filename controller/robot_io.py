@@ -70,12 +70,17 @@ class OperatorInput:
         base_velocity: base twist (v_x, v_y [m/s], ω [rad/s]) in base_link, (3,).
         stamp: when the operator's device sampled it, on the loop's monotonic clock [s].
         seq: sequence number, increasing; older or repeated numbers are refused.
+        enabled: the deadman (enable) switch is held. False: the operator let go, and the law
+            stops the tool and the base at the deadman's deceleration and pauses an approach or
+            a trajectory, as it does on stale input (``controller.deadman``), whatever the
+            velocities say; the sample still counts as the operator's presence.
     """
 
     tool_velocity: np.ndarray
     base_velocity: np.ndarray
     stamp: float
     seq: int
+    enabled: bool = True
 
     @staticmethod
     def neutral(stamp: float = -1e9, seq: int = -1) -> OperatorInput:

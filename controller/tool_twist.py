@@ -4,6 +4,9 @@ z is force-controlled (the admittance, ``controller.admittance``); x, y position
 operator's or a trajectory's velocity, ramped, with the odometry feedback of eq. 7,
 ``controller.hybrid_task``); φx, φy follow the contact torques (eq. 8, ``controller.alignment``)
 plus the curvature feed-forward (``controller.curvature``); φz is held.
+
+While the operator's input is halted (stale or the deadman released, ``controller.deadman``)
+the approach pauses and x, y come to zero at the deadman's deceleration.
 """
 
 from __future__ import annotations
@@ -39,12 +42,18 @@ class ToolTwist:
         self._torque_lowpass = torque_lowpass
         self._forget = 1.0 - params.dt / params.alignment.curvature_memory_s
 
-    def normal_axis(self, state: TrackerState, mode: Mode, press: float) -> tuple[float, float]:
-        """Tool z: the approach and retract speeds, in contact the admittance (9) on the
-        pressing force. Returns (admittance velocity, commanded z speed) [m/s]."""
+    def normal_axis(
+        self, state: TrackerState, mode: Mode, press: float, halted: bool
+    ) -> tuple[float, float]:
+        """Tool z: the approach speed (none while the operator's input is ``halted``: the
+        approach is hold-to-run), the retract speed, in contact the admittance (9) on the
+        pressing force. Returns (admittance velocity, commanded z speed) [m/s].
+
+        The approach pauses at once, as it starts: its speed (at most 0.2 m/s) is a step either
+        way, and ``contact.approach_speed`` is set at start only."""
         p = self.params
         if mode is Mode.APPROACH:
-            return 0.0, p.contact.approach_speed
+            return 0.0, 0.0 if halted else p.contact.approach_speed
         if mode is Mode.RETRACT:
             return 0.0, -p.contact.retract_speed
         if mode not in IN_CONTACT:
@@ -62,27 +71,46 @@ class ToolTwist:
         self,
         state: TrackerState,
         mode: Mode,
-        stale: bool,
+        halted: bool,
         op: OperatorInput,
         traj_time: float,
         traj_rate: float,
     ) -> tuple[np.ndarray, float, float, float]:
-        """Tool x, y in contact: the trajectory's velocity in automatic mode (its time slowed to
-        a pause while the operator's input is stale), else the operator's; out of contact or
-        stale, none. Ramped to it within the tool's acceleration and speed. Returns (velocity
-        (2,) [m/s], trajectory time, trajectory rate, trajectory progress)."""
+        """Tool x, y in contact: the trajectory's velocity in automatic mode, else the
+        operator's, ramped to within the tool's acceleration and speed; out of contact, none.
+
+        While the operator's input is ``halted`` the command decelerates to zero at
+        ``stop.deceleration`` whatever the mode (the deadman's stop, bounded in time), and a
+        trajectory pauses with it: its time runs at the rate the stopping tool still covers
+        its path, so that it resumes where the tool stopped. Returns (velocity (2,) [m/s],
+        trajectory time, trajectory rate, trajectory progress)."""
         p, dt = self.params, self.params.dt
         traj = state.trajectory
+        auto = mode is Mode.AUTO and traj is not None
+        if halted:
+            tool_xy = ramp_vector(state.tool_xy, _ZERO2, p.stop.deceleration * dt, p.tool_max_speed)
+            if not auto:
+                return tool_xy, traj_time, traj_rate, 0.0
+            assert traj is not None
+            sample = traj.sample(min(traj_time, traj.duration))
+            speed = math.hypot(*sample.velocity.tolist())
+            (x, y) = tool_xy.tolist()
+            if x == 0.0 and y == 0.0:
+                traj_rate = 0.0
+            elif speed > 0.0:
+                traj_rate = min(traj_rate, math.hypot(x, y) / speed)
+            traj_time += traj_rate * dt
+            return tool_xy, traj_time, traj_rate, sample.progress
         xy_target, progress = _ZERO2, 0.0
         if mode in IN_CONTACT:
-            if mode is Mode.AUTO and traj is not None:
-                target_rate = 0.0 if stale else 1.0
-                traj_rate += clamp(target_rate - traj_rate, -dt / 0.3, dt / 0.3)
+            if auto:
+                assert traj is not None
+                traj_rate += clamp(1.0 - traj_rate, -dt / 0.3, dt / 0.3)
                 sample = traj.sample(min(traj_time, traj.duration))
                 xy_target = sample.velocity * traj_rate
                 progress = sample.progress
                 traj_time += traj_rate * dt
-            elif not stale:
+            else:
                 xy_target = op.tool_velocity
         tool_xy = ramp_vector(state.tool_xy, xy_target, p.tool_acceleration * dt, p.tool_max_speed)
         return tool_xy, traj_time, traj_rate, progress

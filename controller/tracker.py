@@ -5,6 +5,12 @@ mode machine advances; the hybrid task fills the tool-frame twist (x, y from the
 trajectory, z from the admittance, φ_x, φ_y from the torque alignment, φ_z held); the operator's
 base command is shaped; the weighted damped least-squares solve turns both into joint rates,
 with the base command in the null space.
+
+Motion is hold-to-run: while the operator's input is halted (stale, or the deadman released) the
+tool's tangential command and the base stop at the deadman's deceleration, an approach or a
+trajectory pauses, and the base only moves as the stopping command says (``controller.deadman``);
+once the operator is lost the mode machine gives an approach up or leaves the contact
+(``controller.modes``).
 """
 
 from __future__ import annotations
@@ -82,7 +88,10 @@ class SurfaceTracker:
         stale = feedback.stamp - op.stamp > self.params.operator_timeout
         if stale:
             flags.append(Flag.STALE_INPUT)
-        modes, traj_time, traj_rate = self._advance_modes(state, requests, press, feedback, events)
+        halted = stale or not op.enabled  # the deadman: stop, pause, hold the base
+        modes, traj_time, traj_rate = self._advance_modes(
+            state, requests, press, feedback, op, events
+        )
         if modes.fault is not Fault.NONE and modes.mode is not Mode.STOPPED:
             flags.append(Flag.FORCE_LIMIT)
         mode = modes.mode
@@ -92,9 +101,9 @@ class SurfaceTracker:
         # The hybrid force/position task, tool frame: [x, y, z, φx, φy, φz] (φz held).
         in_contact = mode in IN_CONTACT
         tt = self._twist
-        z_dot, v_z = tt.normal_axis(state, mode, press)
+        z_dot, v_z = tt.normal_axis(state, mode, press, halted)
         tool_xy, traj_time, traj_rate, progress = tt.tangential(
-            state, mode, stale, op, traj_time, traj_rate
+            state, mode, halted, op, traj_time, traj_rate
         )
         v_x, v_y = float(tool_xy[0]), float(tool_xy[1])
         measured = tt.measured(feedback, cfg) if in_contact and self._measure else None
@@ -106,11 +115,13 @@ class SurfaceTracker:
 
         # The base: the operator's command shaped (13)-(15), carried by the null space (10).
         dex, dex_due = self._dexterity(state, cfg)
-        shaped = self._base_command(state, mode, stale, op, dex, cfg, flags)
+        shaped = self._base_command(state, mode, halted, op, dex, cfg, flags)
         rd, p_ref = tt.with_odometry(
             state, feedback, cfg, in_contact, twist, tool_xy, shaped.velocity
         )
-        rates = self._joint_rates.solve(feedback, cfg, state.qd_arm, rd, shaped.velocity, flags)
+        rates = self._joint_rates.solve(
+            feedback, cfg, state.qd_arm, rd, shaped.velocity, flags, base_blocked=halted
+        )
         qd, qd_arm = rates[0], rates[1]
         if modes.loss_since is not None:
             flags.append(Flag.CONTACT_LOST)
@@ -152,17 +163,26 @@ class SurfaceTracker:
         requests: tuple[Request, ...],
         press: float,
         feedback: Feedback,
+        op: OperatorInput,
         events: list[str],
     ) -> tuple[ModeState, float, float]:
-        """The mode machine's tick, then the automatic mode's entry: refused (back to teleop)
-        with no trajectory set, else the trajectory starts over. Returns (modes, trajectory
-        time, trajectory rate)."""
+        """The mode machine's tick (with the operator's last sample, for its loss), then the
+        automatic mode's entry: refused (back to teleop) with no trajectory set, else the
+        trajectory starts over. Returns (modes, trajectory time, trajectory rate)."""
         p = self.params
         traj = state.trajectory
         traj_done = traj is not None and state.traj_time >= traj.duration
         axial_step = abs(state.axial_speed) * p.dt
         modes, mode_events = advance(
-            state.modes, requests, press, feedback.stamp, axial_step, traj_done, p.contact
+            state.modes,
+            requests,
+            press,
+            feedback.stamp,
+            axial_step,
+            traj_done,
+            p.contact,
+            op.stamp,
+            p.operator_lost_after,
         )
         events.extend(mode_events)
         traj_time, traj_rate = state.traj_time, state.traj_rate
@@ -196,23 +216,27 @@ class SurfaceTracker:
         self,
         state: TrackerState,
         mode: Mode,
-        stale: bool,
+        halted: bool,
         op: OperatorInput,
         dex: Dexterity,
         cfg: Configuration,
         flags: list[Flag],
     ) -> ShapedBase:
-        """The operator's base command (none while stale), in contact with the dexterity
-        assistant's help, shaped (13)-(15) against the tool's normal."""
+        """The operator's base command, in contact with the dexterity assistant's help, shaped
+        (13)-(15) against the tool's normal; while ``halted`` none, reached at the deadman's
+        stop deceleration."""
         p = self.params
-        target = _ZERO3 if stale else op.base_velocity
-        if mode in IN_CONTACT and not stale:
-            assisted = assist_base_command(target, dex, p.dexterity)
-            if assisted is not target:
-                flags.append(Flag.DEXTERITY_ASSIST)
-                target = assisted
+        if halted:
+            target, stop = _ZERO3, p.stop.base
+        else:
+            target, stop = op.base_velocity, None
+            if mode in IN_CONTACT:
+                assisted = assist_base_command(target, dex, p.dexterity)
+                if assisted is not target:
+                    flags.append(Flag.DEXTERITY_ASSIST)
+                    target = assisted
         shaped = shape_base_command(
-            target, state.base_cmd, cfg.J_tool[2, :3], p.base, p.dt, mode in NEAR_SURFACE
+            target, state.base_cmd, cfg.J_tool[2, :3], p.base, p.dt, mode in NEAR_SURFACE, stop
         )
         if shaped.saturated:
             flags.append(Flag.BASE_SATURATED)

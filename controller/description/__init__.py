@@ -33,6 +33,11 @@ PAD_GEOM = "pad"
 PAD_JOINT = "pad_compression"  # the brush's compliance: simulated, locked for kinematics
 FT_FORCE_SENSOR = "ft_force"
 FT_TORQUE_SENSOR = "ft_torque"
+# The UR5e's built-in wrist F/T sensor measures forces up to 50 N per axis (Universal Robots,
+# "UR5e Technical specifications", Force/Torque sensor: force x-y-z, range 50 N, precision
+# 3.5 N, accuracy 4.0 N). A reading beyond it is not a measurement, so no force limit or
+# setpoint may lie beyond it.
+FT_FORCE_RANGE = 50.0  # [N]
 
 NQ = len(BASE_JOINTS) + len(ARM_JOINTS)  # 9
 

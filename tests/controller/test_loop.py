@@ -23,12 +23,32 @@ def robot() -> RobotModel:
     return RobotModel()
 
 
+def holding_the_deadman(loop, world, then=None):
+    """An ``on_tick`` that hands the loop a fresh neutral operator input for its next tick (an
+    approach is hold-to-run), then calls ``then``; submits the first one at once."""
+    seq = [0]
+
+    def submit():
+        seq[0] += 1
+        loop.submit_operator(OperatorInput(np.zeros(2), np.zeros(3), world.t, seq[0]))
+
+    def on_tick(fb, result):
+        submit()
+        if then is not None:
+            then(fb, result)
+
+    submit()
+    return on_tick
+
+
 def test_lockstep_loop_approaches_and_holds_the_setpoint(robot):
     world = SpringPlane(robot, np.array([-1.0, 0.0, 0.0]))
     loop = ControlLoop(SurfaceTracker(ControllerParams(), robot), world, clock=lambda: world.t)
     loop.submit_request(Request.APPROACH)
     modes = []
-    loop.run_lockstep(1500, on_tick=lambda fb, r: modes.append(r.mode))
+    loop.run_lockstep(
+        1500, on_tick=holding_the_deadman(loop, world, lambda fb, r: modes.append(r.mode))
+    )
     assert Mode.APPROACH in modes and modes[-1] is Mode.TELEOP
     assert world.press_force() == pytest.approx(25.0, abs=0.5)
     assert loop.stats.ticks == 1500
@@ -41,7 +61,7 @@ def test_tare_is_refused_in_contact_and_reported_as_an_event(robot):
     events = [e for _ in range(10) for e in loop.tick().events]
     assert any(e.startswith("tare: sensor bias captured over 10 readings") for e in events)
     loop.submit_request(Request.APPROACH)
-    loop.run_lockstep(1500)
+    loop.run_lockstep(1500, on_tick=holding_the_deadman(loop, world))
     loop.submit_tare(samples=10)
     events = [e for _ in range(10) for e in loop.tick().events]
     assert any("tare refused" in e for e in events)

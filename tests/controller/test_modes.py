@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pytest
 
+from controller.description import FT_FORCE_RANGE
 from controller.errors import ParameterError
 from controller.modes import ContactParams, Fault, Mode, ModeState, Request, advance
 
@@ -110,3 +111,55 @@ def test_contact_parameters_are_validated_with_their_names():
         ContactParams(loss_reaction="panic")
     with pytest.raises(ParameterError, match="contact.force_limit"):
         ContactParams(force_limit=3.0)
+
+
+def test_the_force_limit_may_not_exceed_the_ft_sensors_range():
+    assert FT_FORCE_RANGE == 50.0  # the UR5e's wrist sensor
+    assert ContactParams(force_limit=FT_FORCE_RANGE).force_limit == 50.0
+    assert P.force_limit < FT_FORCE_RANGE  # the default keeps a margin below the range
+    with pytest.raises(ParameterError, match=r"contact.force_limit = 50.5 N: allowed .*50.0\]"):
+        ContactParams(force_limit=50.5)
+
+
+def lost(state, *, t, stamp, press=0.0, requests=()):
+    """One tick with the operator's last sample at ``stamp`` and the default 1 s loss."""
+    return advance(state, tuple(requests), press, t, 0.0, False, P, stamp, 1.0)
+
+
+@pytest.mark.parametrize("mode", [Mode.TELEOP, Mode.AUTO, Mode.HOLD])
+def test_the_operator_lost_in_contact_retracts(mode):
+    s = ModeState(mode=mode, contact_mode=Mode.TELEOP)
+    s, ev = lost(s, t=11.0, stamp=10.0, press=25.0)  # exactly 1 s: not yet
+    assert s.mode is mode and ev == ()
+    s, ev = lost(s, t=11.002, stamp=10.0, press=25.0)
+    assert s.mode is Mode.RETRACT and s.fault is Fault.NONE and s.travelled == 0.0
+    assert ev == (f"operator lost (no input for over 1 s) in mode {mode}; retract",)
+    s, ev = lost(s, t=11.004, stamp=10.0)  # the retract runs on without the operator
+    assert s.mode is Mode.RETRACT and ev == ()
+
+
+def test_the_operator_lost_gives_an_approach_up():
+    s = ModeState(mode=Mode.APPROACH, travelled=0.01)
+    s, ev = lost(s, t=11.002, stamp=10.0, press=6.0)
+    assert s.mode is Mode.IDLE and s.contact_since is None
+    assert ev == ("approach given up: operator lost (no input for over 1 s); idle",)
+
+
+def test_an_approach_asked_for_without_the_operator_waits_for_the_operator_from_the_request():
+    """The console's Approach button before the deadman is held: the request is the operator's
+    last sign of life, so the (paused) approach waits operator_lost_after from it."""
+    s, ev = lost(ModeState(), t=50.0, stamp=10.0, requests=[Request.APPROACH])
+    assert s.mode is Mode.APPROACH and s.requested == 50.0 and ev == ("approach",)
+    s, _ = lost(s, t=50.9, stamp=10.0)
+    assert s.mode is Mode.APPROACH
+    s, ev = lost(s, t=51.1, stamp=10.0)
+    assert s.mode is Mode.IDLE and "operator lost" in ev[0]
+
+
+def test_a_fresh_operator_keeps_every_mode():
+    for mode in (Mode.APPROACH, Mode.TELEOP, Mode.AUTO, Mode.HOLD, Mode.IDLE):
+        press = 0.0 if mode is Mode.APPROACH else 25.0
+        s, ev = lost(ModeState(mode=mode), t=100.0, stamp=99.5, press=press)
+        assert s.mode is mode and ev == ()
+    s, _ = lost(ModeState(), t=100.0, stamp=-1e9)  # idle: nothing to leave
+    assert s.mode is Mode.IDLE

@@ -136,7 +136,7 @@ def test_switching_teleop_and_auto_never_jumps_the_tool_command(robot):
     assert np.abs(forces - 25.0).max() < 3.0
 
 
-def test_stale_operator_input_ramps_tool_and_base_to_zero_within_the_limits(robot):
+def test_stale_operator_input_stops_tool_and_base_at_the_deadmans_deceleration(robot):
     params = ControllerParams()
     tracker = SurfaceTracker(params, robot)
     world = make_world(robot)
@@ -156,11 +156,13 @@ def test_stale_operator_input_ramps_tool_and_base_to_zero_within_the_limits(robo
     stale = ["stale_input" in r.diagnostics.flags for _, _, r in log]
     first_stale = stale.index(True)
     assert first_stale == pytest.approx(500 + params.operator_timeout / params.dt, abs=2)
-    assert (
-        np.abs(np.diff(base, axis=0)).max(axis=0)[1]
-        <= params.base.acceleration_limit[1] * params.dt + 1e-12
-    )
-    assert np.abs(base[-1]).max() < 1e-12 and np.abs(tool[-1]).max() < 1e-12
+    steps = np.abs(np.diff(base, axis=0)).max(axis=0)[1]
+    assert steps == pytest.approx(params.stop.deceleration * params.dt)  # not the comfort 0.25
+    tool_steps = np.linalg.norm(np.diff(tool, axis=0), axis=1)
+    assert tool_steps.max() <= params.stop.deceleration * params.dt + 1e-12
+    # 0.1 m/s at 1 m/s²: 0.1 s (50 ticks) after the input went stale, both are zero.
+    stopped = first_stale + int(round(0.1 / (params.stop.deceleration * params.dt))) + 1
+    assert not base[stopped:].any() and not tool[stopped:].any()
     assert np.abs(base[first_stale - 1, 1]) == pytest.approx(0.1)
 
 
