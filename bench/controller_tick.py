@@ -39,9 +39,12 @@ def run(ticks: int = 20_000, warmup: int = 2_000, pin_cpu: bool = False) -> dict
     state = TrackerState()
     requests: tuple[Request, ...] = (Request.APPROACH,)
     seq = 0
-    # Reach contact first (not timed).
+    # Reach contact first (not timed). An approach is hold-to-run: the operator's input (zero
+    # velocities, the deadman held) stays fresh all the way.
     for _ in range(5_000):
-        state, result = tracker.step(state, world.read(), None, requests)
+        seq += 1
+        hold = OperatorInput(np.zeros(2), np.zeros(3), world.t, seq)
+        state, result = tracker.step(state, world.read(), hold, requests)
         requests = ()
         world.write(result.command)
         if result.mode is Mode.TELEOP:
