@@ -7,6 +7,15 @@ OperatorCommand with the slider values and ``enable`` set. Nothing streams while
 When the calls stop (release, tab closed, browser gone), ``watch_release`` puts a single
 ``enable = False`` command (so the controller stops at once instead of waiting for its staleness
 timeout) and snaps the sliders back to 0.
+
+Tabs. Every browser tab of the console shows these controls; one commands (``console.
+command_seat``): the first to press Take control, Enable or a mode button. What the others press
+(lease, modes, Enable) is ignored and their slider moves are put back; the E-STOP works from
+every tab. Take over, on a watching tab, makes it the commander; if the commander holds Enable,
+an ``enable = False`` goes first.
+
+Reset asks the tab that pressed it to confirm, showing what is latched (the controller's fault,
+the robot's), before ``reset`` is sent.
 """
 
 from __future__ import annotations
@@ -19,6 +28,8 @@ from typing import Any
 
 import viser
 
+from console import confirm_dialog
+from console.command_seat import CommandSeat
 from console.flags import FlagHysteresis
 from console.link import ControllerLink
 from console.trajectory_panel import TrajectoryPanel
@@ -52,6 +63,9 @@ class Controls:
         self.estop = gui.add_button("E-STOP", color="red", icon=viser.Icon.ALERT_OCTAGON)
         self.connection = gui.add_markdown("**Connection:** starting")
         self.lease_button = gui.add_button("Take control", color="blue")
+        # Each tab's "this tab commands" line and Take over button, just above Take control.
+        self.seat = CommandSeat(server, order=self.lease_button.order - 0.5)
+        self.seat.on_take_over = self._take_over
         self.mode_folder = gui.add_folder("Mode")
         with self.mode_folder:
             self.tare = gui.add_button("Tare F/T")
@@ -69,15 +83,16 @@ class Controls:
             self.enable = gui.add_button("Enable (hold)", color="green")
         with gui.add_folder("Status"):
             self.status = gui.add_markdown("waiting for the controller")
-        self.estop.on_click(lambda _: self._mode("estop"))
-        self.lease_button.on_click(lambda _: self._toggle_lease())
-        self.tare.on_click(lambda _: self._mode("tare"))
-        self.approach.on_click(lambda _: self._mode("approach"))
-        self.retract.on_click(lambda _: self._mode("retract"))
-        self.stop.on_click(lambda _: self._mode("stop"))
-        self.reset.on_click(lambda _: self._mode("reset"))
-        self.teleop_auto.on_click(lambda _: self._toggle_auto())
-        self.enable.on_hold(lambda _: self._on_hold(), callback_hz=HOLD_HZ)
+        self.estop.on_click(lambda _: self._mode("estop"))  # from every tab, always
+        self.lease_button.on_click(lambda e: self._command(e, self._toggle_lease))
+        self.tare.on_click(lambda e: self._command(e, lambda: self._mode("tare")))
+        self.approach.on_click(lambda e: self._command(e, lambda: self._mode("approach")))
+        self.retract.on_click(lambda e: self._command(e, lambda: self._mode("retract")))
+        self.stop.on_click(lambda e: self._command(e, lambda: self._mode("stop")))
+        self.reset.on_click(lambda e: self._command(e, lambda: self._confirm_reset(e.client)))
+        self.teleop_auto.on_click(lambda e: self._command(e, self._toggle_auto))
+        self.enable.on_hold(lambda e: self._on_hold(e.client_id), callback_hz=HOLD_HZ)
+        self.seat.guard(self.sliders)
 
     @property
     def sliders(self) -> list[Any]:
@@ -85,6 +100,40 @@ class Controls:
         return [self.tool_x, self.tool_y, self.base_x, self.base_y, self.base_yaw]
 
     # --- callbacks (viser's thread pool) ------------------------------------------------------
+
+    def _command(self, event: Any, action: Callable[[], None]) -> None:
+        """Runs ``action`` if the event's tab commands (or claims the free seat)."""
+        if self.seat.claim(event.client_id):
+            action()
+
+    def _take_over(self, client_id: int) -> None:
+        """Hands the seat to ``client_id``; a held Enable is released first (an
+        ``enable = False`` and the sliders to 0), under the hold lock so no hold of the
+        previous commander can follow it."""
+        with self._hold_lock:
+            held = self._last_hold is not None
+            if not self.seat.hand_to(client_id):
+                return
+            if held:
+                self._last_hold = None
+                self.link.send_operator((0.0, 0.0), (0.0, 0.0, 0.0), enable=False)
+        if held:
+            for slider in self.sliders:
+                slider.value = 0.0
+        self.last_result = "take over: motion stopped first" if held else "take over"
+
+    def _confirm_reset(self, client: Any) -> None:
+        """Asks ``client``'s tab to confirm the reset, with what is latched."""
+        if client is None:
+            return
+        text = f"**Latched:** {latched_cause(self.link.state, self.link.status)}"
+        confirm_dialog.ask(
+            client,
+            "Reset the controller?",
+            text + "  \nA reset clears it and the controller goes to idle.",
+            lambda e: self._command(e, lambda: self._mode("reset")),
+            confirm_label="Confirm reset",
+        )
 
     def _mode(self, request: str) -> None:
         reply = self.link.mode(request)
@@ -121,14 +170,17 @@ class Controls:
         self._mode("auto")
         self.trajectory.await_start(seen)
 
-    def _on_hold(self) -> None:
-        with self._hold_lock:
+    def _on_hold(self, client_id: int | None = None) -> None:
+        """One hold tick of ``client_id``'s tab (None: the console's own code)."""
+        with self._hold_lock:  # held while sending: a take-over's stop cannot overtake it
+            if not self.seat.claim(client_id):
+                return
             self._last_hold = time.monotonic()
-        self.link.send_operator(
-            (float(self.tool_x.value), float(self.tool_y.value)),
-            (float(self.base_x.value), float(self.base_y.value), float(self.base_yaw.value)),
-            enable=True,
-        )
+            self.link.send_operator(
+                (float(self.tool_x.value), float(self.tool_y.value)),
+                (float(self.base_x.value), float(self.base_y.value), float(self.base_yaw.value)),
+                enable=True,
+            )
 
     # --- the app's loop -----------------------------------------------------------------------
 
@@ -181,6 +233,18 @@ class Controls:
         if link.events:
             lines.append(f"**Event:** {link.events[-1]}")
         _set(self.status, "  \n".join(lines))
+
+
+def latched_cause(state: Any, status: Any) -> str:
+    """What a reset would clear: the controller's fault and the robot's, as last received."""
+    causes = []
+    if state is not None and state.fault not in ("", "none"):
+        causes.append(f"controller fault {state.fault} (mode {state.mode})")
+    if status is not None and status.robot_fault not in ("", "none"):
+        causes.append(f"robot fault {status.robot_fault} {status.robot_fault_reason}".strip())
+    if causes:
+        return "; ".join(causes)
+    return "nothing" if state is not None or status is not None else "unknown (no controller yet)"
 
 
 def _set(markdown: Any, content: str) -> None:
