@@ -20,13 +20,16 @@ import time
 import viser
 
 from console import gamepad
+from console.command_seat import input_handles
 from console.controls import Controls
 from console.coverage_view import CoverageView
+from console.credential import new_credential
 from console.dexterity_view import DexterityView
+from console.handshake import TOKEN_PARAM, url_host
 from console.link import ControllerLink
 from console.plot import ConsolePlots
 from console.replay_panel import ReplayPanel
-from console.security import secure_viser_server
+from console.security import is_loopback, secure_viser_server, tls_context
 from console.trace_view import TracePlot
 from console.trajectory_panel import TrajectoryPanel
 from console.tuning import TuningPanel
@@ -49,12 +52,16 @@ class ConsoleApp:
         robot: robot name of the keys ``omnisurf/<robot>/``.
         host: address the web server binds (127.0.0.1 by default: viser has no auth).
         port: web server port.
-        credential: token the browser must present (required beyond loopback); see
-            ``console.security``.
-        allowed_origins: further accepted websocket origins, e.g. ``http://robot-pc:8080``.
+        credential: token the browser exchanges for a session (at least 128 bits:
+            ``console.credential``); beyond loopback, one is generated when none is given
+            (``generated_credential``, and ``login_url`` holds it). See ``console.security``.
+        allowed_origins: further accepted websocket origins, e.g. ``https://robot-pc:8080``.
         zenoh_config: a full Zenoh config file (TLS, credentials: docs/deployment.md).
         gamepad: a joystick device to read (``/dev/input/js0``), ``"auto"`` for the first
             ``/dev/input/js*`` if any, None for none.
+        tls_cert: PEM certificate (chain) to serve https and wss with, with ``tls_key``.
+        tls_key: its PEM private key.
+        insecure: allow beyond loopback without TLS (plain HTTP: a warning).
     """
 
     def __init__(
@@ -67,9 +74,24 @@ class ConsoleApp:
         allowed_origins: list[str] | None = None,
         zenoh_config: str | None = None,
         gamepad: str | None = "auto",
+        tls_cert: str | None = None,
+        tls_key: str | None = None,
+        insecure: bool = False,
     ) -> None:
+        if (tls_cert is None) != (tls_key is None):
+            raise ValueError("TLS needs both --tls-cert and --tls-key")
+        tls = tls_context(tls_cert, tls_key) if tls_cert and tls_key else None
+        self.generated_credential = not credential and not is_loopback(host)
+        if self.generated_credential:
+            credential = new_credential()
         self.server: viser.ViserServer = secure_viser_server(
-            host, port, credential, allowed_origins or (), label="omnisurf console"
+            host,
+            port,
+            credential,
+            allowed_origins or (),
+            tls=tls,
+            insecure=insecure,
+            label="omnisurf console",
         )
         self.link = ControllerLink(robot, connect, config_file=zenoh_config)
         self.server.gui.configure_theme(control_width="large")
@@ -84,6 +106,8 @@ class ConsoleApp:
         self.controls.trajectory = self.trajectory
         self.tuning = TuningPanel(self.server, self.link)
         operator_controls = [self.controls, self.trajectory, self.tuning]
+        # A watching tab changes neither the path nor the tuning (console.command_seat).
+        self.controls.seat.guard(input_handles([self.trajectory, self.tuning]))
         self.replay = ReplayPanel(
             self.server, self.link, operator_controls, never_disabled=[self.controls.estop]
         )
@@ -94,7 +118,11 @@ class ConsoleApp:
         self.trace = TracePlot(self.server)
         self.controls.status_lines.append(lambda: self.coverage.status_line)
         self.gamepad = _open_gamepad(gamepad, self.link)
-        self.url = f"http://{host}:{self.server.get_port()}"
+        scheme = "https" if tls is not None else "http"
+        self.url = f"{scheme}://{url_host(host)}:{self.server.get_port()}"
+        # The page that exchanges the credential for a session cookie (then drops it from the
+        # address bar); None when no credential is needed.
+        self.login_url = f"{self.url}/?{TOKEN_PARAM}={credential}" if credential else None
 
     def run(self, stop: threading.Event) -> None:
         """Opens the link and updates the GUI until ``stop`` is set; closes everything."""

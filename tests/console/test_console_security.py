@@ -1,18 +1,20 @@
-"""The console's hardening (``console.security``): Origin allow-list, credential, no share
-tunnel; checked with Debian's chromium (Playwright), the ``websockets`` client and the CLI."""
+"""The console's hardening (``console.security``): Origin allow-list, credential and session,
+one credential per upgrade, the per-address backoff, the headers, no share tunnel, the refusals
+of the CLI; checked with Debian's chromium (Playwright), the ``websockets`` client and the CLI."""
 
 from __future__ import annotations
 
+import http.client
 import http.server
 import os
 import re
-import signal
 import subprocess
 import sys
 import threading
 import time
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import msgspec.msgpack
 import pytest
@@ -21,12 +23,13 @@ import websockets.exceptions
 from websockets.sync.client import connect as ws_connect
 
 from bench.browser import CHROMIUM, CHROMIUM_ARGS
-from console.security import TOKEN_COOKIE, secure_viser_server
-from transport.wire.session import free_tcp_endpoint
+from console.handshake import SECURITY_HEADERS
+from console.security import secure_viser_server
+from tests.console.console_cli import free_port, run_console, start_console, stop, wait_output
 
 ROOT = Path(__file__).resolve().parents[2]
 SUBPROTOCOL = f"viser-v{viser.__version__}"
-TOKEN = "s3cret-console-token"
+TOKEN = "s3cret-console-token-of-32-chars"  # 32 URL-safe characters: 192 bits
 
 pytestmark = pytest.mark.skipif(
     not os.path.exists(CHROMIUM), reason=f"{CHROMIUM} missing (apt-get install -y chromium)"
@@ -40,61 +43,12 @@ ws.onclose = () => {{ if (document.title !== "open") document.title = "closed"; 
 </script></body></html>"""
 
 
-def _free_port() -> int:
-    return int(free_tcp_endpoint().rsplit(":", 1)[1])
-
-
-def _start_console(
-    port: int, *extra: str, env: dict[str, str] | None = None
-) -> subprocess.Popen[str]:
-    """``omnisurf console`` joined to no controller (the GUI is built without one)."""
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "omnisurf_cli.main",
-            "console",
-            "--port",
-            str(port),
-            "--connect",
-            free_tcp_endpoint(),
-            *extra,
-        ],
-        cwd=ROOT,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-        env={**os.environ, **(env or {})},
-    )
-    assert proc.stdout is not None
-    deadline = time.monotonic() + 20.0
-    while time.monotonic() < deadline:
-        line = proc.stdout.readline()
-        if not line:
-            break
-        if re.search(r"omnisurf console at http://", line):
-            threading.Thread(target=proc.stdout.read, daemon=True).start()  # keep draining
-            return proc
-    proc.kill()
-    pytest.fail("omnisurf console did not print its URL")
-
-
-def _stop(proc: subprocess.Popen[str]) -> None:
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(10.0)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
-
-
 @pytest.fixture(scope="module")
 def console_port() -> Iterator[int]:
-    port = _free_port()
-    proc = _start_console(port)
+    port = free_port()
+    proc = start_console(port)
     yield port
-    _stop(proc)
+    stop(proc)
 
 
 @pytest.fixture(scope="module")
@@ -151,7 +105,7 @@ def test_websocket_origin_allow_list(console_port: int) -> None:
 
 
 def test_share_url_request_opens_no_tunnel() -> None:
-    server = secure_viser_server("127.0.0.1", _free_port(), label="test")
+    server = secure_viser_server("127.0.0.1", free_port(), label="test")
     try:
         policy = server.omnisurf_policy  # type: ignore[attr-defined]
         port = server.get_port()
@@ -170,50 +124,151 @@ def test_share_url_request_opens_no_tunnel() -> None:
         server.stop()
 
 
-def test_beyond_loopback_without_credential_refuses_to_start() -> None:
-    env = {k: v for k, v in os.environ.items() if k != "OMNISURF_CONSOLE_TOKEN"}
-    done = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "omnisurf_cli.main",
-            "console",
-            "--host",
-            "0.0.0.0",
-            "--port",
-            str(_free_port()),
-        ],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        env=env,
-        timeout=30,
-    )
-    assert done.returncode == 2
-    assert "--credential" in done.stderr
+def test_beyond_loopback_without_tls_refuses_to_start() -> None:
+    done = run_console("--host", "0.0.0.0", "--credential", TOKEN)
+    assert done.returncode == 2, done.stderr
+    assert "beyond loopback without TLS" in done.stderr
+    assert "--tls-cert PEM --tls-key PEM" in done.stderr and "--insecure" in done.stderr
+    done = run_console("--host", "0.0.0.0")  # no credential either: TLS is named all the same
+    assert done.returncode == 2 and "--tls-cert" in done.stderr
+
+
+def test_a_credential_under_128_bits_refuses_to_start() -> None:
+    done = run_console("--credential", "Zq" * 10 + "Z")  # 21 URL-safe characters: 126 bits
+    assert done.returncode == 2, done.stderr
+    assert "126 bits, at least 128 are needed" in done.stderr
+    assert "22 or more characters" in done.stderr and "32 or more hex digits" in done.stderr
+    done = run_console("--credential", "ab12" * 7 + "abc")  # 31 hex digits: 124 bits
+    assert done.returncode == 2 and "124 bits, at least 128" in done.stderr
+
+
+def test_insecure_beyond_loopback_warns_and_prints_a_generated_credential_once() -> None:
+    port, output = free_port(), []
+    proc = start_console(port, "--host", "0.0.0.0", "--insecure", output=output)
+    try:
+        text = wait_output(output, "?token=")
+        assert "--insecure: the console on 0.0.0.0 speaks plain HTTP" in text, text
+        found = re.search(rf"open http://0\.0\.0\.0:{port}/\?token=([A-Za-z0-9_-]+) once", text)
+        assert found is not None, text
+        token = found.group(1)
+        assert len(token) >= 22 and text.count(token) == 1
+        url, origin = f"ws://127.0.0.1:{port}", f"http://127.0.0.1:{port}"
+        assert _status_of(f"{url}/?token={token}", origin=origin) == 101
+    finally:
+        stop(proc)
 
 
 def test_credential_is_required_on_the_websocket(browser: object) -> None:
-    port = _free_port()
-    proc = _start_console(port, "--host", "0.0.0.0", env={"OMNISURF_CONSOLE_TOKEN": TOKEN})
+    port = free_port()
+    env = {**os.environ, "OMNISURF_CONSOLE_TOKEN": TOKEN}
+    proc = start_console(port, "--host", "0.0.0.0", "--insecure", env=env)
     try:
         url, origin = f"ws://127.0.0.1:{port}", f"http://127.0.0.1:{port}"
         assert _status_of(url, origin=origin) == 401
         assert _status_of(f"{url}/?token=wrong", origin=origin) == 401
         assert _status_of(f"{url}/?token={TOKEN}", origin="http://evil.example") == 403
         assert _status_of(f"{url}/?token={TOKEN}", origin=origin) == 101
-        cookie = {"Cookie": f"{TOKEN_COOKIE}={TOKEN}"}
-        assert _status_of(url, origin=origin, additional_headers=cookie) == 101
+        # The credential is no cookie any more: only a session id the page exchange gave.
+        raw = {"Cookie": f"omnisurf_session_{port}={TOKEN}"}
+        assert _status_of(url, origin=origin, additional_headers=raw) == 401
+        session = _exchange(port, TOKEN)
+        assert _status_of(url, origin=origin, additional_headers={"Cookie": session}) == 101
 
         page = browser.new_page()  # type: ignore[attr-defined]
         page.goto(f"http://127.0.0.1:{port}/")  # no token: the GUI never arrives
         page.wait_for_timeout(1500)
         assert page.get_by_role("button", name="E-STOP").count() == 0
-        page.goto(f"http://127.0.0.1:{port}/?token={TOKEN}")  # sets the cookie
+        page.goto(f"http://127.0.0.1:{port}/?token={TOKEN}")  # the session cookie, a redirect
         page.get_by_role("button", name="E-STOP").wait_for(timeout=20_000)
+        assert page.url == f"http://127.0.0.1:{port}/"
         page.close()
     finally:
-        _stop(proc)
+        stop(proc)
+
+
+def _exchange(port: int, token: str, host: str = "127.0.0.1") -> str:
+    """Opens ``/?token=``; returns the session cookie (``name=value``) of the 303 answer."""
+    conn = http.client.HTTPConnection(host, port, timeout=10)
+    conn.request("GET", f"/?token={token}")
+    response = conn.getresponse()
+    response.read()
+    conn.close()
+    assert response.status == 303, response.status
+    assert response.getheader("Location") == "/"
+    return response.getheader("Set-Cookie", "").split(";")[0]
+
+
+@pytest.fixture
+def guarded() -> Iterator[tuple[int, Any]]:
+    """A console server on loopback with the credential ``TOKEN``: (port, its policy)."""
+    server = secure_viser_server("127.0.0.1", free_port(), TOKEN, label="test")
+    try:
+        yield server.get_port(), server.omnisurf_policy  # type: ignore[attr-defined]
+    finally:
+        server.stop()
+
+
+def test_two_credentials_in_one_upgrade_are_refused_one_right(guarded: tuple[int, Any]) -> None:
+    port, _ = guarded
+    url, origin = f"ws://127.0.0.1:{port}", f"http://127.0.0.1:{port}"
+    assert _status_of(f"{url}/?token=wrong&token={TOKEN}", origin=origin) == 401
+    assert _status_of(f"{url}/?token={TOKEN}&token=wrong", origin=origin) == 401
+    assert _status_of(f"{url}/?token={TOKEN}&token={TOKEN}", origin=origin) == 401
+    session = _exchange(port, TOKEN)
+    both = {"Cookie": session}
+    assert _status_of(f"{url}/?token={TOKEN}", origin=origin, additional_headers=both) == 401
+    twice = {"Cookie": f"{session}; {session}"}
+    assert _status_of(url, origin=origin, additional_headers=twice) == 401
+    assert _status_of(url, origin=origin, additional_headers=both) == 101  # each alone: accepted
+    assert _status_of(f"{url}/?token={TOKEN}", origin=origin) == 101
+    conn = http.client.HTTPConnection("127.0.0.1", port, timeout=10)  # and on the page exchange
+    conn.request("GET", f"/?token=wrong&token={TOKEN}")
+    assert conn.getresponse().status == 401
+
+
+def test_the_21st_failed_upgrade_from_one_address_in_a_minute_gets_429(
+    guarded: tuple[int, Any],
+) -> None:
+    port, policy = guarded
+    url, origin = f"ws://127.0.0.1:{port}", f"http://127.0.0.1:{port}"
+    for _ in range(5):  # one wrong value, again and again, is one guess
+        assert _status_of(f"{url}/?token=wrong-0", origin=origin) == 401
+    for n in range(1, 20):
+        assert _status_of(f"{url}/?token=wrong-{n}", origin=origin) == 401, n
+    assert policy.backoff.retry_after("127.0.0.1", time.monotonic()) > 0.0
+    try:  # the 21st: refused before any check, the right credential too
+        with ws_connect(f"{url}/?token={TOKEN}", subprotocols=[SUBPROTOCOL], origin=origin):
+            pytest.fail("the 21st upgrade was accepted")
+    except websockets.exceptions.InvalidStatus as exc:
+        assert exc.response.status_code == 429
+        assert 1 <= int(exc.response.headers["Retry-After"]) <= 61
+    assert _status_of(f"{url}/?token=wrong-21", origin=origin) == 429
+    conn = http.client.HTTPConnection("127.0.0.1", port, timeout=10)  # the page exchange too
+    conn.request("GET", f"/?token={TOKEN}")
+    assert conn.getresponse().status == 429
+    # Another address is not held back (the loopback network is all of 127.0.0.0/8).
+    other = {"source_address": ("127.0.0.2", 0)}
+    assert _status_of(f"{url}/?token={TOKEN}", origin=origin, **other) == 101
+
+
+def test_every_response_forbids_framing(guarded: tuple[int, Any]) -> None:
+    port, _ = guarded
+    for path, status in (("/", 200), (f"/?token={TOKEN}", 303), ("/?token=wrong", 401)):
+        conn = http.client.HTTPConnection("127.0.0.1", port, timeout=10)
+        conn.request("GET", path)
+        response = conn.getresponse()
+        response.read()
+        assert response.status == status, path
+        assert response.getheader("X-Frame-Options") == "DENY", path
+        assert response.getheader("Content-Security-Policy") == "frame-ancestors 'none'", path
+        for name, value in SECURITY_HEADERS.items():
+            assert response.getheader(name) == value, (path, name)
+    try:  # a refused upgrade's answer too
+        with ws_connect(f"ws://127.0.0.1:{port}", subprotocols=[SUBPROTOCOL], origin="http://x"):
+            pytest.fail("accepted")
+    except websockets.exceptions.InvalidStatus as exc:
+        assert exc.response.status_code == 403
+        assert exc.response.headers["X-Frame-Options"] == "DENY"
 
 
 def test_a_busy_port_is_refused_instead_of_moving_to_the_next() -> None:
