@@ -133,6 +133,14 @@ def test_beyond_loopback_without_tls_refuses_to_start() -> None:
     assert done.returncode == 2 and "--tls-cert" in done.stderr
 
 
+def test_tls_options_refused_with_the_reason() -> None:
+    done = run_console("--tls-cert", "README.md")
+    assert done.returncode == 2 and "TLS needs both --tls-cert and --tls-key" in done.stderr
+    done = run_console("--tls-cert", "README.md", "--tls-key", "README.md")
+    assert done.returncode == 2, done.stderr
+    assert "TLS certificate README.md with key README.md not loaded" in done.stderr
+
+
 def test_a_credential_under_128_bits_refuses_to_start() -> None:
     done = run_console("--credential", "Zq" * 10 + "Z")  # 21 URL-safe characters: 126 bits
     assert done.returncode == 2, done.stderr
