@@ -13,6 +13,14 @@ Round trip: while connected, a probe every ``PING_PERIOD`` times one query throu
 controller's Python handlers and back: a lease ``renew`` (for a console that holds the lease it
 is the renewal it sends anyway; for one that does not it is refused with no effect). Every
 answered query (mode, lease) adds its round trip to ``rtts``.
+
+The lease (``console.lease_keeper``): the token an accepted ``acquire`` returns goes on every
+command, ``holding`` is true only while the controller agrees, and this console's own secret
+goes with its E-stops, resets and acquires; ``console_id`` is only the name the controller shows.
+
+Long file: one class is the console's whole side of the protocol (its session, every key it
+speaks, one sequence for all its commands, the lease on each); split up, every part would need
+the session, the sequence and the lease again.
 """
 
 from __future__ import annotations
@@ -28,6 +36,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+from console.lease_keeper import SECRET_REQUESTS, LeaseKeeper
 from transport.wire import codec, keys, operator_messages, qos
 from transport.wire import msgtypes as t
 from transport.wire.session import open_session
@@ -91,7 +100,6 @@ class ControllerLink:
         self.events: deque[str] = deque(maxlen=20)
         self.event_count = 0  # events received so far
         self.description: Any = None
-        self.holding = False  # this console believes it holds the lease
         # Why commands are refused, e.g. a replay is shown (console.replay_panel); "" allows.
         self.commands_off = ""
         # Why the state stream is silent on purpose at monotonic time [s], e.g. "replay paused"
@@ -100,6 +108,7 @@ class ControllerLink:
         self.last_rtt: float | None = None  # round trip of the last mode query [s]
         self.rtts: deque[float] = deque(maxlen=RTT_KEPT)  # answered queries' round trips [s]
         self._state_arrival: float | None = None
+        self._lease = LeaseKeeper()  # the lease's token and this console's own secret
         self._seq = 0
         self._seq_lock = threading.Lock()
         self._last_sent = 0.0
@@ -147,6 +156,16 @@ class ControllerLink:
         self._session = None
 
     # --- what the controller says -------------------------------------------------------------
+
+    @property
+    def holding(self) -> bool:
+        """This console holds the lease (its token, of a lease the controller still counts)."""
+        return self._lease.holding
+
+    @property
+    def lease_id(self) -> str:
+        """The public id of the lease this console holds; "" when it holds none."""
+        return self._lease.lease_id
 
     def connection(self, now: float | None = None) -> str:
         """``connected``, ``controller absent`` (no state yet) or ``lost`` (state went silent);
@@ -203,9 +222,16 @@ class ControllerLink:
     # --- commands -----------------------------------------------------------------------------
 
     def lease(self, action: str, timeout: float = QUERY_TIMEOUT) -> Reply:
-        """Asks for (``acquire``), renews or gives back (``release``) the operator lease."""
+        """Asks for (``acquire``), renews or gives back (``release``) the operator lease; an
+        accepted acquire's token is kept (and sent with every command from then on)."""
+        token = self._lease.token
         msg = operator_messages.lease_request_to_msg(
-            action, stamp=time.monotonic(), seq=self._next_seq(), console_id=self.console_id
+            action,
+            stamp=time.monotonic(),
+            seq=self._next_seq(),
+            console_id=self.console_id,
+            lease_token=token,
+            console_secret=self._lease.secret if action == "acquire" else "",
         )
         reply = self._query(
             keys.lease(self.robot),
@@ -216,13 +242,20 @@ class ControllerLink:
             timeout,
         )
         if reply.message is not None:
-            self.holding = reply.message.holder == self.console_id
+            self._lease.on_reply(action, token, reply.ok, reply.message)
         return reply
 
     def mode(self, request: str, timeout: float = QUERY_TIMEOUT) -> Reply:
-        """Sends a ModeRequest (approach, retract, stop, teleop, auto, estop, reset, tare)."""
+        """Sends a ModeRequest (approach, retract, stop, teleop, auto, estop, reset, tare); an
+        estop or reset carries this console's secret (only the presser may reset its stop)."""
+        value = str(getattr(request, "value", request))
         msg = operator_messages.mode_request_to_msg(
-            request, stamp=time.monotonic(), seq=self._next_seq(), console_id=self.console_id
+            request,
+            stamp=time.monotonic(),
+            seq=self._next_seq(),
+            console_id=self.console_id,
+            lease_token=self._lease.token,
+            console_secret=self._lease.secret if value in SECRET_REQUESTS else "",
         )
         reply = self._query(
             keys.mode(self.robot),
@@ -250,6 +283,7 @@ class ControllerLink:
             seq=self._next_seq(),
             enable=enable,
             console_id=self.console_id,
+            lease_token=self._lease.token,
         )
         self._operator_pub.put(codec.encode(msg))
         self._last_sent = time.monotonic()
@@ -285,6 +319,7 @@ class ControllerLink:
             stamp=time.monotonic(),
             seq=self._next_seq(),
             console_id=self.console_id,
+            lease_token=self._lease.token,
             **fields,
         )
         self._session.put(
@@ -296,7 +331,37 @@ class ControllerLink:
         self._last_sent = time.monotonic()
         return True
 
+    def send_parameters(self, overrides: dict[str, Any], timeout: float = QUERY_TIMEOUT) -> Reply:
+        """One ParameterChange query on ``cmd/params`` (dotted keys, plain values); the Reply of
+        its ParameterReply."""
+        msg = operator_messages.parameter_change_to_msg(
+            overrides,
+            stamp=time.monotonic(),
+            seq=self._next_seq(),
+            console_id=self.console_id,
+            lease_token=self._lease.token,
+        )
+        return self._query(
+            keys.params(self.robot),
+            codec.encode(msg),
+            t.PARAMETER_CHANGE,
+            t.PARAMETER_REPLY,
+            qos.PARAMS,
+            timeout,
+        )
+
     # --- internals ----------------------------------------------------------------------------
+
+    def _with_token(self, payload: bytes, request_type: str | None) -> bytes:
+        """A ParameterChange built elsewhere without the token (``console.tuning``) gets it."""
+        token = self._lease.token
+        if request_type != t.PARAMETER_CHANGE or not token:
+            return payload
+        msg, _ = codec.decode_safe(payload, t.PARAMETER_CHANGE)
+        if msg is None or msg.lease_token:
+            return payload
+        msg.lease_token = token
+        return bytes(codec.encode(msg))
 
     def _next_seq(self) -> int:
         with self._seq_lock:
@@ -319,6 +384,7 @@ class ControllerLink:
         if off and key.startswith(keys.commands(self.robot)[: -len("**")]):
             return Reply(False, self.commands_off, None, 0.0)
         start = time.monotonic()
+        payload = self._with_token(payload, request_type)
         options: dict[str, Any] = {"payload": payload, **stream.put_options()}
         if request_type is not None:
             options["encoding"] = codec.encoding_of(request_type)
@@ -354,9 +420,11 @@ class ControllerLink:
 
     def _on_status(self, sample: Any) -> None:
         msg, _ = codec.decode_sample(sample, t.CONTROLLER_STATUS)
-        if msg is not None:
-            self.status = msg
-            self.holding = msg.lease_holder == self.console_id
+        if msg is None:
+            return
+        self.status = msg
+        if lost := self._lease.on_status(msg):
+            self.events.append(f"[warn] {lost}")
 
     def _on_event(self, sample: Any) -> None:
         msg, _ = codec.decode_sample(sample, t.CONTROLLER_EVENT)

@@ -10,6 +10,7 @@ from omnisurf_cli import (  # noqa: F401
     headless_commands,
     preflight_commands,
     relay_commands,
+    reset_commands,
     service_commands,
 )
 from omnisurf_cli.app import app

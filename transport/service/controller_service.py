@@ -21,7 +21,14 @@ waiting for the GIL, not running. docs/performance.md gives the measured per-thr
 tick times.
 
 The liveliness token on ``alive`` is declared last in ``start`` (everything answers once it is
-seen) and undeclared first in ``stop`` after the loop has ended.
+seen) and undeclared first in ``stop`` after the loop has ended. Before anything, ``start`` opens
+the local control socket (``transport.service.local_control``), so a second controller of the
+same robot on this host is refused before it publishes a thing; ``stop`` removes it last.
+
+Resets. A latched stop (an E-stop, a force over the limit, a robot fault) is reset by the
+console that pressed it while it holds the lease, or on this host (``omnisurf reset``), never
+while its cause holds (``transport.service.resets``; the presses: ``transport.service
+.stop_latch``).
 """
 
 from __future__ import annotations
@@ -32,6 +39,7 @@ import secrets
 import threading
 import time
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import zenoh
@@ -43,11 +51,14 @@ from controller.tracker import StepResult
 from transport.service import state_messages
 from transport.service.handlers import CommandHandlers, ServiceContext
 from transport.service.lease import DEFAULT_TIMEOUT, Lease
+from transport.service.local_control import LocalControlServer
 from transport.service.operator_gate import OperatorGate
 from transport.service.recording import ServiceRecording
+from transport.service.resets import Resets
 from transport.service.robot_health import SIM_HEALTH, HealthSource, RobotFault, RobotHealth
 from transport.service.robot_io import Event, Outbox, StatePublisher, StateSnapshot
 from transport.service.status import StatusReporter
+from transport.service.stop_latch import StopLatch
 from transport.wire import codec, keys, qos, topics
 from transport.wire import msgtypes as t
 
@@ -94,6 +105,8 @@ class ControllerService:
             RUNNING (``sim``) or nothing known (``ros``).
         recording: records the session (commands as received, every tick, what is published);
             the caller closes it after ``stop``. None: no recording.
+        local_control: open the local control socket (``omnisurf reset`` on this host).
+        runtime_dir: the socket's directory; None: ``local_control.runtime_dir()``.
     """
 
     def __init__(
@@ -110,6 +123,8 @@ class ControllerService:
         status_period: float = 0.1,
         robot_health: HealthSource | None = None,
         recording: ServiceRecording | None = None,
+        local_control: bool = True,
+        runtime_dir: Path | None = None,
     ) -> None:
         self.loop = loop
         self.session = session
@@ -120,6 +135,7 @@ class ControllerService:
         self.outbox = Outbox()
         self.gate = OperatorGate()
         self.lease = Lease(lease_timeout, self.clock, on_change=lambda s: self.emit(s, "info"))
+        self.stops = StopLatch()
         self.mode = Mode.IDLE  # of the last tick
         self.loop_error: BaseException | None = None
         self.failed = threading.Event()  # the loop thread died
@@ -134,6 +150,19 @@ class ControllerService:
         if robot_health is None and isinstance(loop.robot, HealthSource):
             robot_health = loop.robot
         self.robot_health = robot_health
+        self.resets = Resets(
+            self.robot,
+            self.controller_id,
+            loop,
+            self.lease,
+            self.stops,
+            robot_health,
+            lambda: self._stopping,
+            self.emit,
+        )
+        self.local = (
+            LocalControlServer(self.robot, self.resets, runtime_dir) if local_control else None
+        )
         self.recording = recording
         if recording is not None:
             recording.recorder.on_error = lambda why: self.emit(
@@ -147,7 +176,8 @@ class ControllerService:
             self.emit,
             lambda: self.mode,
             lambda: self._stopping,
-            self._reset_robot_fault,
+            self.stops,
+            self.resets.from_console,
             recording.command if recording is not None else None,
         )
         self.commands = CommandHandlers(ctx, mjcf, scenario_toml)
@@ -166,6 +196,8 @@ class ControllerService:
         """Declares every key, starts the threads, then the liveliness token."""
         if self._started:
             raise RuntimeError("ControllerService.start: already started")
+        if self.local is not None:
+            self.local.start()  # raises LocalControlError: another controller of this robot runs
         self._started = True
         s, r = self.session, self.robot
         state_pub = self._publisher(keys.state(r), t.CONTROLLER_STATE, qos.STATE)
@@ -212,6 +244,8 @@ class ControllerService:
             self.publisher.join(timeout=2.0)
         for pub in self._publishers:
             _undeclare(pub)
+        if self.local is not None:
+            self.local.close()
 
     def health(self) -> RobotHealth:
         """The robot's fault (kept until a reset) and modes, as the status reports them."""
@@ -221,20 +255,14 @@ class ControllerService:
 
     def on_robot_fault(self, fault: RobotFault) -> None:
         """A robot fault (the robot has zeroed its commands): E-stops the loop and reports it
-        (any thread; ``RosRobot.on_fault``)."""
+        (any thread; ``RosRobot.on_fault``). The stop is pressed in the lease holder's name."""
+        self.resets.press_for_holder(f"robot fault ({fault.kind}): {fault.reason}")
         self.loop.submit_request(Request.ESTOP)
         self.emit(f"robot fault ({fault.kind}): {fault.reason}; commands zeroed, E-stop", "fault")
 
     def on_robot_clear(self, text: str) -> None:
         """The robot's command hold cleared (``RosRobot.on_clear``)."""
         self.emit(f"{text}; reset to continue", "info")
-
-    def _reset_robot_fault(self) -> str:
-        source = self.robot_health
-        if source is None or source.reset_fault():
-            return ""
-        h = source.health()
-        return f"reset refused: the robot fault still holds ({h.fault_kind}: {h.fault_reason})"
 
     def emit(self, text: str, level: str | None = None) -> None:
         """Publishes a ControllerEvent (from any thread)."""
@@ -259,6 +287,7 @@ class ControllerService:
         if self.recording is not None:
             self.recording.tick(feedback, result.command)
         self.mode = result.mode
+        self.resets.observe(result)
         for text in result.events:
             self.outbox.add_event(Event(text, feedback.stamp))
         op = loop.state.operator

@@ -1,9 +1,17 @@
 """What the controller service does with each incoming sample and query (Zenoh callbacks).
 
 Every handler decodes with ``decode_safe`` (nothing from the network is trusted), checks the
-lease, then hands the command to the loop's thread-safe ``submit_*`` methods; none waits on the
-loop. Queries always get exactly one reply; a refusal says why. E-stop is accepted from any
-console, with or without the lease, and even while the service is shutting down.
+lease by the command's ``lease_token`` (``transport.service.lease``; its ``console_id`` is only a
+name to show), then hands the command to the loop's thread-safe ``submit_*`` methods; none waits
+on the loop. Queries always get exactly one reply; a refusal says why and never holds a secret.
+E-stop is accepted from any console, with or without the lease, and even while the service is
+shutting down; its presser is remembered (``transport.service.stop_latch``), and a reset is the
+service's decision (``ServiceContext.reset``): the presser, holding the lease, once the cause is
+gone.
+
+What is recorded is the bytes as received with every lease token and console secret in them
+starred out (same length, so the CDR stays valid): a recording read while the controller runs
+must not lend anyone the lease.
 """
 
 from __future__ import annotations
@@ -11,7 +19,7 @@ from __future__ import annotations
 import logging
 import threading
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 from controller.errors import ParameterError
@@ -21,6 +29,7 @@ from controller.params import ControllerParams, start_only_keys, with_overrides
 from transport.service import operator_requests
 from transport.service.lease import Lease
 from transport.service.operator_gate import OperatorGate
+from transport.service.stop_latch import StopLatch
 from transport.wire import codec, controller_messages, keys, operator_messages, qos
 from transport.wire import msgtypes as t
 from transport.wire.errors import CodecError
@@ -44,10 +53,13 @@ class ServiceContext:
         emit: publishes a ControllerEvent.
         mode: the mode of the last tick.
         stopping: true once the service is shutting down (only E-stop is still obeyed).
-        reset_robot_fault: a reset request arrived: forgets the robot fault kept for the status;
-            returns "" or, while the fault still holds, the reason to refuse the reset.
+        stops: the presses of the latched stop.
+        reset: a reset request from the lease holder, (its console secret, its display name):
+            "" when the stop is reset (the loop is told), else why not (another console pressed
+            it, the force is still over the limit, the robot fault still holds ...).
         record: told of each command that decoded, (``operator``, ``mode``, ``params`` or
-            ``trajectory``, its bytes as received), or None (not recording).
+            ``trajectory``, its bytes as received, secrets starred out), or None (not
+            recording).
     """
 
     loop: ControlLoop
@@ -57,7 +69,8 @@ class ServiceContext:
     emit: Emit
     mode: Callable[[], Mode]
     stopping: Callable[[], bool]
-    reset_robot_fault: Callable[[], str] = lambda: ""
+    stops: StopLatch = field(default_factory=StopLatch)
+    reset: Callable[[str, str], str] = lambda secret, who: ""
     record: Callable[[str, bytes], None] | None = None
 
 
@@ -84,15 +97,17 @@ class CommandHandlers:
         now = ctx.loop.clock()
         msg, reason = codec.decode_sample(sample, t.OPERATOR_COMMAND)
         if msg is not None and ctx.record is not None:
-            ctx.record("operator", sample.payload.to_bytes())
+            ctx.record("operator", redacted(sample.payload.to_bytes(), msg.lease_token))
         if msg is None:
             ctx.gate.refuse("decode", reason)
         elif ctx.stopping():
             ctx.gate.refuse("shutdown", "the controller is shutting down")
-        elif reason := ctx.lease.use(msg.console_id, now):
-            ctx.gate.refuse("lease", reason)
         else:
-            op, _ = ctx.gate.admit(msg, now)
+            reason, lease_id = ctx.lease.check(msg.lease_token, msg.console_id, now)
+            if reason:  # never reaches the gate: the lease's order and clock stay the holder's
+                ctx.gate.refuse("lease", reason)
+                return
+            op, _ = ctx.gate.admit(msg, now, lease_id)
             if op is not None:
                 ctx.loop.submit_operator(op)
 
@@ -101,11 +116,11 @@ class CommandHandlers:
         ctx = self.ctx
         msg, reason = codec.decode_sample(sample, t.TRAJECTORY_REQUEST)
         if msg is not None and ctx.record is not None:
-            ctx.record("trajectory", sample.payload.to_bytes())
+            ctx.record("trajectory", redacted(sample.payload.to_bytes(), msg.lease_token))
         if msg is None:
             ctx.emit(f"trajectory refused: {reason}", "warn")
             return
-        if reason := self._refusal(msg.console_id):
+        if reason := self._refusal(msg):
             ctx.emit(f"trajectory refused: {reason}", "warn")
             return
         try:
@@ -127,16 +142,21 @@ class CommandHandlers:
         if msg is not None:
             request = operator_requests.msg_to_request(msg)
             if request is Request.ESTOP:
+                # Remembered before the loop can stop: the reset must find its presser.
+                ctx.stops.press(
+                    f"E-stop by console {msg.console_id!r}", msg.console_secret, msg.console_id
+                )
                 ctx.loop.submit_request(Request.ESTOP)
-                if ctx.lease.holder() != msg.console_id:
+                if not ctx.lease.holds(msg.lease_token):
                     ctx.emit(f"E-stop requested by console {msg.console_id!r}", "fault")
                 accepted = True
-            elif not (reason := self._refusal(msg.console_id)):
+            elif not (reason := self._refusal(msg)):
                 if request == TARE:
                     ctx.loop.submit_tare()
                     accepted = True
-                elif request is Request.RESET and (reason := ctx.reset_robot_fault()):
-                    pass  # the robot still faults: the loop stays stopped
+                elif request is Request.RESET:
+                    reason = ctx.reset(msg.console_secret, msg.console_id)
+                    accepted = not reason  # the service told the loop, or why not
                 else:
                     ctx.loop.submit_request(request)
                     accepted = True
@@ -148,7 +168,7 @@ class CommandHandlers:
         """``cmd/params``: ParameterChange -> ParameterReply; all or nothing."""
         msg, reason = codec.decode_safe(query.payload, t.PARAMETER_CHANGE, query.encoding)
         self._record("params", msg, query)
-        if msg is not None and not (reason := self._refusal(msg.console_id)):
+        if msg is not None and not (reason := self._refusal(msg)):
             reason = self._change_params(msg)
         reply = operator_messages.parameter_reply(not reason, reason)
         _reply(query, self._key("params"), reply, t.PARAMETER_REPLY, qos.PARAMS)
@@ -158,13 +178,22 @@ class CommandHandlers:
         ctx = self.ctx
         msg, reason = codec.decode_safe(query.payload, t.LEASE_REQUEST, query.encoding)
         if msg is None:
-            reply = operator_messages.lease_reply(False, reason, ctx.lease.holder())
-        else:
-            decision = ctx.lease.request(msg.action, msg.console_id)
-            if decision.accepted and msg.action == "acquire":
-                ctx.gate.forget(msg.console_id)  # a (re)started console starts its seq over
+            holder, lease_id = ctx.lease.public()
             reply = operator_messages.lease_reply(
-                decision.accepted, decision.reason, decision.holder
+                False, reason, holder, lease_id=lease_id, stamp=ctx.loop.clock()
+            )
+        else:
+            # A new lease has a new id: the gate starts its order and clock over by itself.
+            decision = ctx.lease.request(
+                msg.action, msg.console_id, msg.lease_token, msg.console_secret
+            )
+            reply = operator_messages.lease_reply(
+                decision.accepted,
+                decision.reason,
+                decision.holder,
+                lease_token=decision.token,
+                lease_id=decision.lease_id,
+                stamp=ctx.loop.clock(),  # after the decision: a later status shows it
             )
         _reply(query, self._key("lease"), reply, t.LEASE_REPLY, qos.LEASE)
 
@@ -183,12 +212,14 @@ class CommandHandlers:
 
     def _record(self, key: str, msg: Any, query: Any) -> None:
         if msg is not None and self.ctx.record is not None:
-            self.ctx.record(key, query.payload.to_bytes())
+            secret = getattr(msg, "console_secret", "")
+            self.ctx.record(key, redacted(query.payload.to_bytes(), msg.lease_token, secret))
 
-    def _refusal(self, console_id: str) -> str:
+    def _refusal(self, msg: Any) -> str:
+        """ "" when the command's token is the lease's (renewed), else why not."""
         if self.ctx.stopping():
             return "the controller is shutting down: only E-stop is accepted"
-        return self.ctx.lease.use(console_id)
+        return self.ctx.lease.use(msg.lease_token, msg.console_id)
 
     def _change_params(self, msg: Any) -> str:
         try:
@@ -213,6 +244,19 @@ class CommandHandlers:
 
     def _key(self, name: str) -> str:
         return str(getattr(keys, name)(self.ctx.robot))
+
+
+MIN_REDACTED = 16  # shorter strings are no secret of ours (tokens have 32, secrets >= 16)
+
+
+def redacted(data: bytes, *secrets: str) -> bytes:
+    """``data`` with each of ``secrets`` (of at least ``MIN_REDACTED`` characters) replaced by as
+    many ``*``: the same length, so the CDR still decodes, with nothing left to borrow."""
+    for secret in secrets:
+        if len(secret) >= MIN_REDACTED:
+            raw = secret.encode("utf-8")
+            data = data.replace(raw, b"*" * len(raw))
+    return data
 
 
 def _reply(query: Any, key: str, reply: Any, type_name: str, stream: qos.StreamQos) -> None:

@@ -1,9 +1,15 @@
 """The gate between the operator key and the control loop: order, clocks and refusal counts.
 
+Only commands that passed the lease (``transport.service.lease``: the lease's token) reach the
+gate, and the gate keys everything it keeps by the lease they came under: the lease's public id,
+never the self-declared ``console_id``. So nobody but the holder can touch the holder's order or
+clock state (a command of another session naming the holder, with any seq up to 2^64 − 1, is
+refused before it gets here), and a new lease starts both over.
+
 Stamps. A console stamps each ``OperatorCommand`` with its own monotonic clock; the tracker
 compares input stamps with feedback stamps (the controller's monotonic clock) to decide
 staleness, the deadman of ``controller.operator_timeout``. The gate maps a console stamp onto the
-controller clock with a per-console offset, estimated as the smallest ``arrival − stamp`` seen
+controller clock with a per-lease offset, estimated as the smallest ``arrival − stamp`` seen
 over the last 5-10 s (a windowed minimum, so clock drift and a console restart are followed):
 
 - the fastest delivery defines "on time": a sample that sat in a queue or a stalled network
@@ -12,7 +18,7 @@ over the last 5-10 s (a windowed minimum, so clock drift and a console restart a
   its input fresh: the deadman always sees how long ago something really arrived;
 - across console clocks nothing is assumed (no shared clock, no NTP).
 
-Order. ``seq`` must increase per console; an old or repeated number is refused here (a replay
+Order. ``seq`` must increase within a lease; an old or repeated number is refused here (a replay
 or a reordered packet). The loop receives its own increasing numbers, so a console that takes
 the lease after another, or re-acquires after a restart, starts over without being refused by
 the tracker's own order check (which stays as a backstop).
@@ -37,9 +43,12 @@ OFFSET_WINDOW = 5.0  # one bucket of the windowed minimum [s]; the minimum spans
 SENT_KEPT = 64  # console stamps remembered by loop seq (the loop takes the newest)
 
 
+LEASES_KEPT = 4  # leases whose order and clock are kept (one is in force at a time)
+
+
 @dataclass
-class _ConsoleClock:
-    """Order and clock offset of one console."""
+class _LeaseClock:
+    """Order and clock offset of the commands under one lease."""
 
     last_seq: int = -1
     bucket_start: float = 0.0
@@ -66,39 +75,36 @@ class OperatorGate:
 
     refusals: dict[str, int] = field(default_factory=dict)
     last_reasons: dict[str, str] = field(default_factory=dict)
-    _consoles: dict[str, _ConsoleClock] = field(default_factory=dict)
+    _leases: OrderedDict[str, _LeaseClock] = field(default_factory=OrderedDict)
     _loop_seq: int = 0
     _last_stamp: float = float("-inf")
     _sent: OrderedDict[int, float] = field(default_factory=OrderedDict)
     _lock: threading.Lock = field(default_factory=threading.Lock)
 
-    def forget(self, console_id: str) -> None:
-        """Starts a console over (its seq and clock), e.g. when it acquires the lease."""
-        with self._lock:
-            self._consoles.pop(console_id, None)
-
-    def admit(self, msg: Any, arrival: float) -> tuple[OperatorInput | None, str]:
+    def admit(self, msg: Any, arrival: float, lease_id: str) -> tuple[OperatorInput | None, str]:
         """The loop's input for a decoded ``OperatorCommand`` that arrived at ``arrival``.
 
         Args:
             msg: the command (already through ``decode_safe`` and the lease check).
             arrival: when it arrived, on the controller's monotonic clock [s].
+            lease_id: the public id of the lease whose token it carried
+                (``transport.service.lease.Lease.check``).
 
         Returns:
             (input on the controller clock with the loop's own seq, "") or (None, reason); a
             refusal is counted under ``sequence``.
         """
         with self._lock:
-            clock = self._consoles.get(msg.console_id)
+            clock = self._leases.get(lease_id)
             if clock is None:
-                if len(self._consoles) >= 64:  # bounded: console ids come from the network
-                    self._consoles.clear()
-                clock = self._consoles[msg.console_id] = _ConsoleClock(bucket_start=arrival)
+                while len(self._leases) >= LEASES_KEPT:
+                    self._leases.popitem(last=False)
+                clock = self._leases[lease_id] = _LeaseClock(bucket_start=arrival)
             seq = int(msg.seq)
             if seq <= clock.last_seq:
                 reason = (
                     f"operator command seq {seq} from console {msg.console_id!r} is not after "
-                    f"{clock.last_seq}: old, reordered or replayed"
+                    f"{clock.last_seq} of its lease: old, reordered or replayed"
                 )
                 self._count("sequence", reason)
                 return None, reason

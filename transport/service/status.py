@@ -5,6 +5,9 @@ reports of refused operator commands.
 gate's classes plus the tracker's own backstop). The per-class counts (``decode``, ``lease``,
 ``sequence``, ``shutdown``, ``tracker``) and the latest reason of each go out as warn events,
 at most one per class and second, and are readable in-process (``StatusReporter.refusals``).
+
+The lease shows as the holder's display name and the lease's public id, never its token: a
+console holds the lease while the status carries the id its acquire returned.
 """
 
 from __future__ import annotations
@@ -108,12 +111,15 @@ class StatusReporter(threading.Thread):
         pct = stats.percentiles_us()
         health = svc.health()
         rec = svc.recording
+        stamp = svc.clock()  # before the lease is read: a status tells the lease as of its stamp
+        holder, lease_id = svc.lease.public()
         msg = controller_messages.status_msg(
-            stamp=svc.clock(),
+            stamp=stamp,
             controller_id=svc.controller_id,
             robot=svc.robot,
             target=self.target,
-            lease_holder=svc.lease.holder(),
+            lease_holder=holder,
+            lease_id=lease_id,
             ticks=ticks,
             overruns=stats.overruns,
             operator_refused=sum(self.refusals().values()),

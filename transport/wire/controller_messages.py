@@ -21,6 +21,7 @@ def status_msg(
     robot: str,
     target: str,
     lease_holder: str = "",
+    lease_id: str = "",
     ticks: int = 0,
     overruns: int = 0,
     operator_refused: int = 0,
@@ -37,7 +38,8 @@ def status_msg(
 ) -> Any:
     """A ``ControllerStatus``; ``target`` sim or ros, times [µs], rate [Hz]; ``robot_fault``
     one of ``transport.wire.validate.FAULT_KINDS``, ``speed_scaling`` a fraction (NaN: none
-    received).
+    received); ``lease_holder`` the holder's display name and ``lease_id`` its lease's public id
+    (never the lease's token).
 
     Raises:
         CodecError: unknown target or robot fault kind.
@@ -52,6 +54,7 @@ def status_msg(
         robot=robot,
         target=target,
         lease_holder=lease_holder,
+        lease_id=lease_id,
         ticks=int(ticks),
         overruns=int(overruns),
         operator_refused=int(operator_refused),

@@ -25,6 +25,8 @@ MAX_SPEED = 10.0  # |linear velocity| above this is absurd [m/s]
 MAX_RATE = 10.0  # |angular velocity| above this is absurd [rad/s]
 MAX_TRAJECTORY_VALUE = 1e3  # trajectory lengths [m] / speeds [m/s] above this are absurd
 MAX_ID = 64  # characters of a console or controller id
+MAX_SECRET = 64  # characters of a lease token or a console secret
+MIN_CONSOLE_SECRET = 16  # characters of a console secret that is not empty
 MAX_PARAMETERS = 256  # keys in one ParameterChange
 MAX_TOML_VALUE = 4096  # characters of one TOML value
 
@@ -143,6 +145,28 @@ def _console(msg: Any) -> str:
     return ""
 
 
+def _secret(name: str, value: str, minimum: int = 0) -> str:
+    """A lease token or console secret: empty, or ``minimum``-``MAX_SECRET`` printable ASCII
+    characters. The reason names its length only: a secret is never echoed."""
+    if not value:
+        return ""
+    if not minimum <= len(value) <= MAX_SECRET or not (value.isascii() and value.isprintable()):
+        low = max(minimum, 1)
+        return (
+            f"{name} of {len(value)} characters (not shown): allowed empty or {low}-{MAX_SECRET} "
+            "printable ASCII characters"
+        )
+    return ""
+
+
+def _credentials(msg: Any, console_secret: bool = False) -> str:
+    """The lease token of a command (and, when it has one, its console secret)."""
+    reason = _secret("lease_token", msg.lease_token)
+    if console_secret and not reason:
+        reason = _secret("console_secret", msg.console_secret, MIN_CONSOLE_SECRET)
+    return reason
+
+
 def _vec(prefix: str, v: Any) -> list[tuple[str, float]]:
     return [(f"{prefix}.x", v.x), (f"{prefix}.y", v.y), (f"{prefix}.z", v.z)]
 
@@ -153,7 +177,7 @@ def _operator_command(m: Any) -> str:
     fields += _vec("base_velocity.linear", base.linear) + _vec(
         "base_velocity.angular", base.angular
     )
-    if reason := _stamp(m) or _finite(fields) or _console(m):
+    if reason := _stamp(m) or _finite(fields) or _console(m) or _credentials(m):
         return reason
     unused = (
         ("tool_velocity.z", tool.z),
@@ -174,19 +198,29 @@ def _operator_command(m: Any) -> str:
 
 
 def _mode_request(m: Any) -> str:
-    return _stamp(m) or _choice("request", m.request, MODE_REQUESTS) or _console(m)
+    return (
+        _stamp(m)
+        or _choice("request", m.request, MODE_REQUESTS)
+        or _console(m)
+        or _credentials(m, console_secret=True)
+    )
 
 
 def _lease_request(m: Any) -> str:
     if not m.console_id:
         return "console_id is empty: allowed a non-empty id of at most 64 characters"
-    return _stamp(m) or _choice("action", m.action, LEASE_ACTIONS) or _console(m)
+    return (
+        _stamp(m)
+        or _choice("action", m.action, LEASE_ACTIONS)
+        or _console(m)
+        or _credentials(m, console_secret=True)
+    )
 
 
 def _trajectory_request(m: Any) -> str:
     names = ("width", "step_over", "speed", "pitch", "outer_radius")
     fields = [(n, getattr(m, n)) for n in names]
-    if reason := _stamp(m) or _finite(fields) or _console(m):
+    if reason := _stamp(m) or _finite(fields) or _console(m) or _credentials(m):
         return reason
     for name, v in fields:
         if abs(v) > MAX_TRAJECTORY_VALUE:
@@ -200,7 +234,7 @@ def _trajectory_request(m: Any) -> str:
 
 def _parameter_change(m: Any) -> str:
     keys, values = m.keys, m.values_toml
-    if reason := _stamp(m) or _console(m):
+    if reason := _stamp(m) or _console(m) or _credentials(m):
         return reason
     if len(keys) != len(values):
         return f"{len(keys)} keys but {len(values)} values_toml: allowed one value per key"
@@ -281,6 +315,7 @@ CHECKS: dict[str, Callable[[Any], str]] = {
     t.PARAMETER_CHANGE: _parameter_change,
     t.CONTROLLER_STATE: _state,
     t.CONTROLLER_STATUS: lambda m: _stamp(m) or _choice("target", m.target, TARGETS),
+    t.LEASE_REPLY: lambda m: _secret("lease_token", m.lease_token),
     t.CONTROLLER_EVENT: lambda m: _stamp(m) or _choice("level", m.level, EVENT_LEVELS),
     t.JOINT_STATE: _joint_state,
     t.WRENCH_STAMPED: _wrench_stamped,

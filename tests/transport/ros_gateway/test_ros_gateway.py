@@ -86,6 +86,7 @@ class _Console:
 
     def __init__(self, session: zenoh.Session) -> None:
         self.session, self.id, self.seq = session, "gwtest", 0
+        self.token = ""  # the lease's, from the acquire
         self.states: list[tuple[float, Any]] = []
         self.events: list[str] = []
         self.base = (0.0, 0.0, 0.0)
@@ -134,12 +135,18 @@ class _Console:
         msg = operator_messages.lease_request_to_msg(
             "acquire", stamp=time.monotonic(), seq=0, console_id=self.id
         )
-        return self.query(keys.lease(ROBOT), msg, t.LEASE_REPLY)
+        reply = self.query(keys.lease(ROBOT), msg, t.LEASE_REPLY)
+        self.token = reply.lease_token
+        return reply
 
     def mode(self, request: str) -> Any:
         self.seq += 1
         msg = operator_messages.mode_request_to_msg(
-            request, stamp=time.monotonic(), seq=self.seq, console_id=self.id
+            request,
+            stamp=time.monotonic(),
+            seq=self.seq,
+            console_id=self.id,
+            lease_token=self.token,
         )
         return self.query(keys.mode(ROBOT), msg, t.MODE_REPLY)
 
@@ -151,7 +158,12 @@ class _Console:
         while not self._halt.wait(0.02):
             self.seq += 1
             msg = operator_messages.operator_command_to_msg(
-                self.tool, self.base, stamp=time.monotonic(), seq=self.seq, console_id=self.id
+                self.tool,
+                self.base,
+                stamp=time.monotonic(),
+                seq=self.seq,
+                console_id=self.id,
+                lease_token=self.token,
             )
             self.pub.put(codec.encode(msg))
 

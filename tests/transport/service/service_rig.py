@@ -4,6 +4,9 @@ loopback) and a console client that talks to it: shared by the service tests."""
 from __future__ import annotations
 
 import os
+import secrets
+import shutil
+import tempfile
 import threading
 import time
 from collections.abc import Callable, Iterator
@@ -36,10 +39,16 @@ def wait_for(predicate: Callable[[], bool], timeout: float) -> bool:
 
 
 class Console:
-    """A test console: queries, a 50 Hz operator stream and subscriptions to what comes back."""
+    """A test console: queries, a 50 Hz operator stream and subscriptions to what comes back.
+
+    It keeps the lease token its acquire got (``token``) and puts it on every command, and has
+    its own console secret (``secret``) for its E-stops, resets and acquires, as
+    ``console.link.ControllerLink`` does."""
 
     def __init__(self, session: zenoh.Session, console_id: str) -> None:
         self.session, self.id = session, console_id
+        self.token = ""
+        self.secret = secrets.token_hex(16)
         self.states: list[tuple[float, Any]] = []
         self.status: list[Any] = []
         self.events: list[str] = []
@@ -96,20 +105,35 @@ class Console:
 
     def lease(self, action: str) -> Any:
         msg = operator_messages.lease_request_to_msg(
-            action, stamp=time.monotonic(), seq=0, console_id=self.id
+            action,
+            stamp=time.monotonic(),
+            seq=0,
+            console_id=self.id,
+            lease_token=self.token,
+            console_secret=self.secret if action == "acquire" else "",
         )
-        return self.query(keys.lease(ROBOT), msg, t.LEASE_REPLY)
+        reply = self.query(keys.lease(ROBOT), msg, t.LEASE_REPLY)
+        if reply.accepted and action == "acquire":
+            self.token = reply.lease_token
+        elif action == "release" or not reply.accepted:
+            self.token = ""
+        return reply
 
     def mode(self, request: str) -> Any:
         self.seq += 1
         msg = operator_messages.mode_request_to_msg(
-            request, stamp=time.monotonic(), seq=self.seq, console_id=self.id
+            request,
+            stamp=time.monotonic(),
+            seq=self.seq,
+            console_id=self.id,
+            lease_token=self.token,
+            console_secret=self.secret if request in ("estop", "reset") else "",
         )
         return self.query(keys.mode(ROBOT), msg, t.MODE_REPLY)
 
     def params(self, overrides: dict[str, Any]) -> Any:
         msg = operator_messages.parameter_change_to_msg(
-            overrides, stamp=time.monotonic(), seq=0, console_id=self.id
+            overrides, stamp=time.monotonic(), seq=0, console_id=self.id, lease_token=self.token
         )
         return self.query(keys.params(ROBOT), msg, t.PARAMETER_REPLY)
 
@@ -126,6 +150,7 @@ class Console:
         msg = operator_requests.trajectory_request_to_msg(
             params, stamp=time.monotonic(), seq=0, console_id=self.id
         )
+        msg.lease_token = self.token
         self.session.put(
             keys.trajectory(ROBOT),
             codec.encode(msg),
@@ -137,7 +162,12 @@ class Console:
         self.seq += 1
         self.last_put = time.monotonic()
         msg = operator_messages.operator_command_to_msg(
-            (0.0, 0.0), base, stamp=self.last_put, seq=self.seq, console_id=self.id
+            (0.0, 0.0),
+            base,
+            stamp=self.last_put,
+            seq=self.seq,
+            console_id=self.id,
+            lease_token=self.token,
         )
         self.pub.put(codec.encode(msg))
 
@@ -170,6 +200,7 @@ class Rig:
     endpoint: str
     sessions: list[zenoh.Session] = field(default_factory=list)
     consoles: list[Console] = field(default_factory=list)
+    runtime_dir: Path = field(default_factory=Path)  # of the local control socket
 
     def open_console(self, console_id: str) -> Console:
         session = open_session(connect=[self.endpoint])
@@ -181,12 +212,15 @@ class Rig:
 
 
 def running_rig() -> Iterator[Rig]:
-    """The service and a first console "c1"; stops and closes everything afterwards."""
+    """The service and a first console "c1"; stops and closes everything afterwards. The
+    service's local control socket is in a directory of its own (``Rig.runtime_dir``), so test
+    runs side by side never share one."""
     endpoint = free_tcp_endpoint()
     target = build_sim_target(DEFAULT_SCENARIO)
     sessions = [open_session(listen=[endpoint])]
     service = None
     consoles: list[Console] = []
+    runtime_dir = Path(tempfile.mkdtemp(prefix="omnisurf-rig-"))
     try:
         sessions.append(open_session(connect=[endpoint]))
         service = ControllerService(
@@ -195,11 +229,12 @@ def running_rig() -> Iterator[Rig]:
             ROBOT,
             mjcf=target.mjcf,
             scenario_toml=target.scenario_toml,
+            runtime_dir=runtime_dir,
         )
         service.start()
         console = Console(sessions[1], "c1")
         consoles.append(console)
-        rig = Rig(target, service, console, endpoint, sessions, consoles)
+        rig = Rig(target, service, console, endpoint, sessions, consoles, runtime_dir)
         assert console.ready()
         yield rig
     finally:
@@ -210,6 +245,7 @@ def running_rig() -> Iterator[Rig]:
         for s in reversed(sessions):
             s.close()
         target.close()
+        shutil.rmtree(runtime_dir, ignore_errors=True)
 
 
 def into_contact(c: Console) -> float:

@@ -54,20 +54,20 @@ CONSOLE_SCRIPT = textwrap.dedent(
         global seq
         seq += 1
         msg = operator_messages.operator_command_to_msg(
-            (0.0, 0.0), base, stamp=time.monotonic(), seq=seq, console_id=cid)
+            (0.0, 0.0), base, stamp=time.monotonic(), seq=seq, console_id=cid, lease_token=token)
         pub.put(codec.encode(msg))
 
-    query(keys.lease(robot), operator_messages.lease_request_to_msg(
-        "acquire", stamp=time.monotonic(), seq=0, console_id=cid), t.LEASE_REPLY)
+    token = query(keys.lease(robot), operator_messages.lease_request_to_msg(
+        "acquire", stamp=time.monotonic(), seq=0, console_id=cid), t.LEASE_REPLY).lease_token
     query(keys.mode(robot), operator_messages.mode_request_to_msg(
-        "tare", stamp=time.monotonic(), seq=1, console_id=cid), t.MODE_REPLY)
+        "tare", stamp=time.monotonic(), seq=1, console_id=cid, lease_token=token), t.MODE_REPLY)
     next_t = time.monotonic()
     for _ in range(20):  # 0.4 s of zeros while the tare averages
         send((0.0, 0.0, 0.0))
         next_t += 0.02
         time.sleep(max(0.0, next_t - time.monotonic()))
     query(keys.mode(robot), operator_messages.mode_request_to_msg(
-        "approach", stamp=time.monotonic(), seq=2, console_id=cid), t.MODE_REPLY)
+        "approach", stamp=time.monotonic(), seq=2, console_id=cid, lease_token=token), t.MODE_REPLY)
     print("streaming", flush=True)
     while True:  # 50 Hz until killed
         send((0.0, 0.05, 0.0))

@@ -39,6 +39,7 @@ def test_a_full_disk_is_a_fault_event_within_1_s_and_the_loop_keeps_its_rate(
         [sys.executable, "-m", "omnisurf_cli.main", "controller", "--target", "sim",
          "--robot", ROBOT, "--listen", endpoint, "--record-dir", str(record_dir)],
         cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+        env={**os.environ, "OMNISURF_RUNTIME_DIR": str(tmp_path / "rt")},
         preexec_fn=_limited, start_new_session=True,
     )  # fmt: skip
     session: zenoh.Session | None = None

@@ -176,14 +176,16 @@ def test_random_bytes_on_the_operator_key_are_counted(rig: Rig) -> None:
 def test_lease_expires_after_a_second_of_silence() -> None:
     changes: list[str] = []
     lease = Lease(1.0, clock=lambda: 0.0, on_change=changes.append)
-    assert lease.request("acquire", "a", now=0.0).accepted
-    assert lease.use("a", now=0.9) == ""  # heard from: renewed
+    a = lease.request("acquire", "a", now=0.0).token
+    assert len(a) == 32
+    assert lease.use(a, "a", now=0.9) == ""  # heard from: renewed
     refused = lease.request("acquire", "b", now=1.5)
     assert not refused.accepted and "held by console 'a'" in refused.reason
-    assert "nobody holds it" in lease.use("a", now=2.0)  # 1.1 s of silence
-    assert lease.request("acquire", "b", now=2.0).accepted
-    assert not lease.request("release", "a", now=2.1).accepted
-    assert lease.request("release", "b", now=2.2).holder == ""
+    assert "nobody holds it" in lease.use(a, "a", now=2.0)  # 1.1 s of silence
+    b = lease.request("acquire", "b", now=2.0).token
+    assert b and b != a
+    assert not lease.request("release", "a", a, now=2.1).accepted
+    assert lease.request("release", "b", b, now=2.2).holder == ""
     assert [x.split(" by ")[0].split(" of ")[0] for x in changes] == [
         "lease acquired",
         "lease",
@@ -201,19 +203,19 @@ def _command(seq: int, stamp: float, console: str = "a") -> Any:
 def test_gate_maps_stamps_by_the_fastest_delivery_and_refuses_replays() -> None:
     gate = OperatorGate()
     # Console clock 100 s behind; deliveries of 2 ms, 1 ms, then one held up for 150 ms.
-    first, _ = gate.admit(_command(1, 0.0), arrival=100.002)
-    second, _ = gate.admit(_command(2, 0.02), arrival=100.021)
-    late, _ = gate.admit(_command(3, 0.04), arrival=100.19)
+    first, _ = gate.admit(_command(1, 0.0), arrival=100.002, lease_id="L1")
+    second, _ = gate.admit(_command(2, 0.02), arrival=100.021, lease_id="L1")
+    late, _ = gate.admit(_command(3, 0.04), arrival=100.19, lease_id="L1")
     assert first is not None and second is not None and late is not None
     assert first.stamp == pytest.approx(100.002) and second.stamp == pytest.approx(100.021)
     assert late.stamp == pytest.approx(100.041)  # 149 ms old on arrival: the deadman sees it
-    replay, reason = gate.admit(_command(2, 0.06), arrival=100.2)
+    replay, reason = gate.admit(_command(2, 0.06), arrival=100.2, lease_id="L1")
     assert replay is None and "not after 3" in reason and gate.refusals == {"sequence": 1}
-    # Another console (its own clock and numbering): the loop's seq and stamps keep increasing.
-    other, _ = gate.admit(_command(1, 5.0, "b"), arrival=100.3)
+    # Another lease (its own clock and numbering): the loop's seq and stamps keep increasing.
+    other, _ = gate.admit(_command(1, 5.0, "b"), arrival=100.3, lease_id="L2")
     assert other is not None and other.seq > late.seq and other.stamp == pytest.approx(100.3)
-    gate.forget("a")
-    again, _ = gate.admit(_command(1, 0.5), arrival=100.4)
+    # The same console under a new lease starts over; a name alone shares nothing.
+    again, _ = gate.admit(_command(1, 0.5), arrival=100.4, lease_id="L3")
     assert again is not None and again.seq > other.seq
 
 
@@ -222,7 +224,7 @@ def test_parameters_toml_reads_back() -> None:
     assert from_dict(tomllib.loads(params_to_toml(params))) == params
 
 
-def test_the_cli_exits_0_on_sigint() -> None:
+def test_the_cli_exits_0_on_sigint(tmp_path: Path) -> None:
     endpoint = free_tcp_endpoint()
     exe = Path(sys.executable).with_name("omnisurf")
     cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "omnisurf_cli.main"]
@@ -238,7 +240,7 @@ def test_the_cli_exits_0_on_sigint() -> None:
         proc = subprocess.Popen(
             [*cmd, "controller", "--target", "sim", "--listen", endpoint, "--no-record"],
             cwd=REPO,
-            env={**os.environ, "PYTHONUNBUFFERED": "1"},
+            env={**os.environ, "PYTHONUNBUFFERED": "1", "OMNISURF_RUNTIME_DIR": str(tmp_path)},
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,
             text=True,

@@ -42,7 +42,7 @@ def _controller(endpoint: str, record_dir: Path) -> subprocess.Popen[bytes]:
         cwd=REPO,
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
-        env={**os.environ, "PYTHONUNBUFFERED": "1"},
+        env={**os.environ, "PYTHONUNBUFFERED": "1", "OMNISURF_RUNTIME_DIR": str(record_dir / "rt")},
     )
 
 
@@ -86,19 +86,26 @@ def _console_session(endpoint: str, record_dir: Path) -> tuple[list[int], list[A
         lease = operator_messages.lease_request_to_msg(
             "acquire", stamp=time.monotonic(), seq=0, console_id=cid
         )
-        assert _query(session, keys.lease(ROBOT), lease, t.LEASE_REPLY).accepted
+        granted = _query(session, keys.lease(ROBOT), lease, t.LEASE_REPLY)
+        assert granted.accepted
+        token = granted.lease_token
         mode = operator_messages.mode_request_to_msg(
-            "stop", stamp=time.monotonic(), seq=1, console_id=cid
+            "stop", stamp=time.monotonic(), seq=1, console_id=cid, lease_token=token
         )
         assert _query(session, keys.mode(ROBOT), mode, t.MODE_REPLY).accepted
         change = operator_messages.parameter_change_to_msg(
-            {"force_setpoint": 20.0}, stamp=time.monotonic(), seq=2, console_id=cid
+            {"force_setpoint": 20.0},
+            stamp=time.monotonic(),
+            seq=2,
+            console_id=cid,
+            lease_token=token,
         )
         assert _query(session, keys.params(ROBOT), change, t.PARAMETER_REPLY).accepted
         raster = RasterParams(width=0.2, step_over=0.03, passes=4, speed=0.05)
         trajectory = operator_requests.trajectory_request_to_msg(
             raster, stamp=time.monotonic(), seq=3, console_id=cid
         )
+        trajectory.lease_token = token
         session.put(
             keys.trajectory(ROBOT),
             codec.encode(trajectory),
@@ -107,7 +114,12 @@ def _console_session(endpoint: str, record_dir: Path) -> tuple[list[int], list[A
         )
         for seq in range(1, SENT + 1):
             msg = operator_messages.operator_command_to_msg(
-                (0.0, 0.0), (0.0, 0.01, 0.0), stamp=time.monotonic(), seq=seq, console_id=cid
+                (0.0, 0.0),
+                (0.0, 0.01, 0.0),
+                stamp=time.monotonic(),
+                seq=seq,
+                console_id=cid,
+                lease_token=token,
             )
             pub.put(codec.encode(msg))
             sent.append(seq)
@@ -147,11 +159,13 @@ def test_controller_records_commands_as_received_every_tick_and_finalizes_on_sig
             if channel.topic == "/omnisurf/cmd/operator":
                 operator_seqs.append(decoded.seq)
                 assert decoded.console_id == "rec1"
+                assert decoded.lease_token == "*" * 32  # recorded without the live token
             elif channel.topic == "/joint_states":
                 joint_ns.append(message.log_time)
                 assert list(decoded.name)[0] == "shoulder_pan_joint"
             elif channel.topic in ("/omnisurf/cmd/mode", "/omnisurf/cmd/params"):
                 requests[channel.topic] = decoded
+                assert decoded.lease_token == "*" * 32
             elif channel.topic == "/omnisurf/events":
                 events.append(decoded.text)
         metadata = {m.name: m.metadata for m in reader.iter_metadata()}
@@ -175,8 +189,10 @@ def test_controller_records_commands_as_received_every_tick_and_finalizes_on_sig
     # one reading per tick, in tick order (the rate itself is the loop's: its status reports it)
     assert bool(np.all(np.diff(joint_ns) > 0))
     assert metadata["service_recording"] == {
-        "ticks": str(ticks), "dropped_ticks": "0", "failed_ticks": "0"
-    }  # fmt: skip
+        "ticks": str(ticks),
+        "dropped_ticks": "0",
+        "failed_ticks": "0",
+    }
     assert metadata["recording"]["dropped"] == "0"
     # State (100 Hz), status (10 Hz), events as published.
     assert counts["/omnisurf/state"] >= ticks // 5 // 2
@@ -212,7 +228,7 @@ def test_no_record_writes_no_file(tmp_path: Path) -> None:
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
         text=True,
-        env={**os.environ, "PYTHONUNBUFFERED": "1"},
+        env={**os.environ, "PYTHONUNBUFFERED": "1", "OMNISURF_RUNTIME_DIR": str(tmp_path / "rt")},
     )
     assert proc.stderr is not None
     lines = []

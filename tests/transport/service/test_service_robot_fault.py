@@ -3,15 +3,20 @@ simulated robot behind the bridge's keys (``SimGateway``), all over real Zenoh o
 
 The wrench stream stops: the status names ``feedback_stale`` and the wrench key, the base and
 arm commands that keep arriving are explicit zeros, the loop is E-stopped; the fault stays in the
-status until a reset, and a reset is refused while the stream is still silent."""
+status until a reset, and a reset is refused while the stream is still silent: from the console
+that held the lease when it latched, and on the controller's host (``omnisurf reset``)."""
 
 from __future__ import annotations
 
 import math
+import os
+import subprocess
+import sys
 import threading
 import time
 from collections.abc import Iterator
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -24,7 +29,7 @@ from controller.tracker import SurfaceTracker
 from sim.gateway import SimGateway
 from sim.scenario import load_scenario
 from sim.service_target import DEFAULT_SCENARIO
-from tests.transport.service.service_rig import ROBOT, Console, wait_for
+from tests.transport.service.service_rig import REPO, ROBOT, Console, wait_for
 from transport.ros_gateway.loop import RosControlLoop
 from transport.ros_gateway.robot import RosRobot, RosRobotConfig
 from transport.service.controller_service import ControllerService
@@ -74,10 +79,11 @@ class _RosRig:
     service: ControllerService
     console: Console
     commands: _Commands
+    runtime_dir: Path
 
 
 @pytest.fixture
-def ros_rig() -> Iterator[_RosRig]:
+def ros_rig(tmp_path: Path) -> Iterator[_RosRig]:
     gw_ep, ctl_ep = free_tcp_endpoint(), free_tcp_endpoint()
     sessions = [open_session(listen=[gw_ep], timestamping=True)]  # the latched publishers
     gateway = SimGateway(load_scenario(DEFAULT_SCENARIO), sessions[0])
@@ -90,7 +96,8 @@ def ros_rig() -> Iterator[_RosRig]:
         robot = RosRobot(sessions[1], TOLERANT)
         assert robot.wait_ready(10.0), "the simulated robot never became ready"
         loop = RosControlLoop(SurfaceTracker(ControllerParams(), RobotModel()), robot)
-        service = ControllerService(loop, sessions[1], ROBOT, target="ros")
+        runtime_dir = tmp_path / "rt"
+        service = ControllerService(loop, sessions[1], ROBOT, target="ros", runtime_dir=runtime_dir)
         robot.on_fault, robot.on_clear = service.on_robot_fault, service.on_robot_clear
         service.start()
         sessions.append(open_session(connect=[ctl_ep]))
@@ -98,7 +105,7 @@ def ros_rig() -> Iterator[_RosRig]:
         sessions.append(open_session(connect=[ctl_ep]))
         console = Console(sessions[-1], "c1")
         assert console.ready()
-        yield _RosRig(gateway, robot, service, console, commands)
+        yield _RosRig(gateway, robot, service, console, commands, runtime_dir)
     finally:
         if console is not None:
             console.stop_stream()
@@ -167,3 +174,42 @@ def test_sim_target_status_reports_normal_running_full_speed(rig: Any) -> None:
     assert (st.target, st.robot_fault, st.robot_fault_reason) == ("sim", "none", "")
     assert (st.safety_mode, st.robot_mode) == ("NORMAL", "RUNNING")
     assert st.speed_scaling == 1.0 and not math.isnan(st.speed_scaling)
+
+
+def _omnisurf_reset(runtime_dir: Path, *args: str) -> subprocess.CompletedProcess[str]:
+    exe = Path(sys.executable).with_name("omnisurf")
+    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "omnisurf_cli.main"]
+    return subprocess.run(
+        [*cmd, "reset", "--robot", ROBOT, *args],
+        cwd=REPO,
+        env={**os.environ, "OMNISURF_RUNTIME_DIR": str(runtime_dir)},
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+
+
+def test_omnisurf_reset_refuses_while_the_robot_fault_holds_then_resets(
+    ros_rig: _RosRig,
+) -> None:
+    rig, c = ros_rig, ros_rig.console
+    assert wait_for(lambda: _status(c).safety_mode == "NORMAL", 2.0)
+    rig.gateway.silenced.add("wrench")  # nobody holds the lease: the stop is the host's
+    assert wait_for(lambda: c.state().mode == "stopped", 3.0), c.events
+    assert c.lease("acquire").accepted
+    reply = c.mode("reset")
+    assert not reply.accepted and "the controller's host only" in reply.reason, reply
+
+    done = _omnisurf_reset(rig.runtime_dir, "--yes")
+    assert done.returncode == 1, (done.stdout, done.stderr)
+    assert "robot fault (feedback_stale)" in done.stdout, done.stdout
+    assert "refused: reset refused: the robot fault still holds" in done.stderr, done.stderr
+    assert c.state().mode == "stopped"
+
+    rig.gateway.silenced.clear()
+    assert wait_for(lambda: rig.robot.fault is None, 2.0)
+    done = _omnisurf_reset(rig.runtime_dir, "--yes")
+    assert done.returncode == 0, (done.stdout, done.stderr)
+    assert "reset" in done.stdout
+    assert wait_for(lambda: c.state().mode == "idle", 1.0), c.events
+    assert wait_for(lambda: _status(c).robot_fault == "none", 2.0)

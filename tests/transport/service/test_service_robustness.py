@@ -65,11 +65,15 @@ def _oversized(valid: bytes, type_name: str) -> bytes:
 
 
 def _operator(
-    seq: int, base: tuple[float, float, float], console: str, tool: tuple[float, float] = (0, 0)
+    seq: int,
+    base: tuple[float, float, float],
+    console: str,
+    tool: tuple[float, float] = (0, 0),
+    token: str = "",
 ) -> Any:
     """An OperatorCommand (the builder passes NaN and inf through: only the receiver checks)."""
     return operator_messages.operator_command_to_msg(
-        tool, base, stamp=time.monotonic(), seq=seq, console_id=console
+        tool, base, stamp=time.monotonic(), seq=seq, console_id=console, lease_token=token
     )
 
 
@@ -205,6 +209,7 @@ def test_junk_on_every_key_is_refused_counted_and_harmless(
             keys=keys_,
             values_toml=values,
             console_id="c1",
+            lease_token=c.token,
         )
         reply = _reply_of(_get(s, keys.params(ROBOT), codec.encode(msg), None), t.PARAMETER_REPLY)
         assert not reply.accepted and reply.reason
@@ -235,7 +240,7 @@ def test_junk_on_every_key_is_refused_counted_and_harmless(
         msg = operator_requests.trajectory_request_to_msg(
             traj, stamp=time.monotonic(), seq=0, console_id="c1"
         )
-        msg.speed, msg.passes = speed, passes
+        msg.speed, msg.passes, msg.lease_token = speed, passes, c.token
         bad_trajectories.append((codec.encode(msg), None))  # the holder's absurd ones
     for payload, encoding in bad_trajectories:
         opts = {} if encoding is None else {"encoding": encoding}
@@ -298,10 +303,10 @@ def test_bad_operator_commands_from_the_holder_are_refused_in_teleop(
     n_seq = 0
     for i, (base, tool) in enumerate(absurd):
         c.seq += 1  # valid: keeps the input fresh and the lease held
-        pub.put(codec.encode(_operator(c.seq, (0.0, 0.0, 0.0), "c1")))
-        pub.put(codec.encode(_operator(c.seq + 1000 + i, base, "c1", tool)))
+        pub.put(codec.encode(_operator(c.seq, (0.0, 0.0, 0.0), "c1", token=c.token)))
+        pub.put(codec.encode(_operator(c.seq + 1000 + i, base, "c1", tool, c.token)))
         replay = (c.seq, c.seq - 3, 0)[i % 3]  # repeated, reordered, a restarted console
-        pub.put(codec.encode(_operator(replay, (0.5, 0.0, 0.0), "c1", (0.05, 0.0))))
+        pub.put(codec.encode(_operator(replay, (0.5, 0.0, 0.0), "c1", (0.05, 0.0), c.token)))
         n_seq += 1
         time.sleep(0.02)
     pub.undeclare()

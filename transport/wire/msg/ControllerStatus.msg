@@ -17,8 +17,12 @@ string controller_id
 string robot
 # sim (MuJoCo world) or ros (real robot through zenoh-bridge-ros2dds).
 string target
-# The console holding the operator lease; empty when nobody holds it.
+# The display name (its self-declared console_id) of the console holding the operator lease;
+# empty when nobody holds it. A name grants nothing: commands need the lease's secret token.
 string lease_holder
+# The public id of the lease in force (random per acquire, as LeaseReply.lease_id; never the
+# token); empty when nobody holds it. A console holds the lease while this is its lease's id.
+string lease_id
 
 # Control ticks run so far.
 uint64 ticks

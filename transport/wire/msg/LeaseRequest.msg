@@ -13,5 +13,14 @@ uint64 seq
 # acquire | renew | release
 string action
 
-# The console asking, at most 64 characters.
+# The asking console's display name, at most 64 characters (shown as the holder; it grants
+# nothing).
 string console_id
+
+# renew, release (and an acquire by the console already holding the lease): the token its acquire
+# returned (LeaseReply.lease_token). A first acquire leaves it empty.
+string lease_token
+
+# acquire: the console's own secret (as ModeRequest.console_secret), so that a stop latching by a
+# fault while this console holds the lease may be reset by it; empty otherwise.
+string console_secret

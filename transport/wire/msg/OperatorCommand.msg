@@ -8,7 +8,8 @@
 # header.frame_id: unused, empty.
 std_msgs/Header header
 
-# Strictly increasing per console; older or repeated numbers are refused.
+# Strictly increasing within the lease (the controller starts over at each acquire); older or
+# repeated numbers are refused.
 uint64 seq
 
 # Tangential tool velocity in the tool (contact-point) frame [m/s]: x, y; z must be 0 (the force
@@ -22,5 +23,10 @@ geometry_msgs/Twist base_velocity
 # Deadman (enable) switch held. False: both velocities are taken as zero.
 bool enable
 
-# The sending console's id (the lease holder's id), at most 64 characters.
+# The sending console's display name, at most 64 characters (shown, never trusted).
 string console_id
+
+# The secret the console got from its accepted LeaseRequest acquire (LeaseReply.lease_token),
+# 32 hex characters; a command without the token of the lease in force is refused (compared in
+# constant time). console_id names the sender for display only: it grants nothing.
+string lease_token

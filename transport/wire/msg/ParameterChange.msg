@@ -13,5 +13,10 @@ string[] keys
 # "[1.0, 2.0]". Units are those of the parameter (SI: N, m, s, rad, N.s/m ...).
 string[] values_toml
 
-# The sending console's id, at most 64 characters.
+# The sending console's display name, at most 64 characters (shown, never trusted).
 string console_id
+
+# The secret the console got from its accepted LeaseRequest acquire (LeaseReply.lease_token),
+# 32 hex characters; a command without the token of the lease in force is refused (compared in
+# constant time). console_id names the sender for display only: it grants nothing.
+string lease_token

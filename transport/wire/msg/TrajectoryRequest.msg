@@ -32,5 +32,10 @@ float64 outer_radius
 # Spiral: sense of rotation seen from +z of the tangent plane, ccw or cw.
 string direction
 
-# The sending console's id, at most 64 characters.
+# The sending console's display name, at most 64 characters (shown, never trusted).
 string console_id
+
+# The secret the console got from its accepted LeaseRequest acquire (LeaseReply.lease_token),
+# 32 hex characters; a command without the token of the lease in force is refused (compared in
+# constant time). console_id names the sender for display only: it grants nothing.
+string lease_token
