@@ -139,7 +139,8 @@ class ConsoleApp:
                 now = time.monotonic()
                 next_scene = max(next_scene + 1.0 / SCENE_HZ, now)
                 self.replay.update(now)
-                self.controls.watch_release()
+                # The gamepad's deadman as of its last tick: no heartbeat over its stream.
+                self.controls.watch_release(self.gamepad is not None and self.gamepad.enabled)
                 if self.gamepad is not None:
                     self.gamepad.tick()
                 state = self.link.state

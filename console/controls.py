@@ -8,6 +8,16 @@ When the calls stop (release, tab closed, browser gone), ``watch_release`` puts 
 ``enable = False`` command (so the controller stops at once instead of waiting for its staleness
 timeout) and snaps the sliders back to 0.
 
+Hold-to-run. The controller moves only on fresh input with the deadman held
+(``docs/control.md``): "Approach (hold)" asks for the approach at its first hold tick and then
+streams ``enable`` with zero velocities while it is held; let go, the approach pauses. While this
+console holds the lease, a tab commands and nothing is held (no Enable, no Approach, no gamepad
+deadman), ``watch_release`` puts a released-deadman command (``enable = False``) at
+``HEARTBEAT_HZ``: the operator is there with hands off, so the robot stands (in contact it keeps
+pressing) instead of taking the operator for lost. When the console dies, freezes or loses its
+link, or its commanding tab closes, the heartbeat stops with it, and after the controller's
+``operator_lost_after`` an approach is given up and a contact left (retract).
+
 Tabs. Every browser tab of the console shows these controls; one commands (``console.
 command_seat``): the first to press Take control, Enable or a mode button. What the others press
 (lease, modes, Enable) is ignored and their slider moves are put back; the E-STOP works from
@@ -38,6 +48,7 @@ log = logging.getLogger(__name__)
 
 HOLD_HZ = 20.0  # command rate while Enable is held [Hz]
 RELEASE_AFTER = 0.2  # no hold callback for this long counts as released [s]
+HEARTBEAT_HZ = 10.0  # released-deadman commands while holding the lease, hands off [Hz]
 TOOL_MAX = 0.1  # tool speed slider range [m/s]
 BASE_MAX = 0.2  # base speed slider range [m/s]
 YAW_MAX = 0.3  # yaw rate slider range [rad/s]
@@ -56,6 +67,7 @@ class Controls:
         self.last_result = ""
         self._hold_lock = threading.Lock()
         self._last_hold: float | None = None
+        self._last_heartbeat = float("-inf")
         self.flag_filter = FlagHysteresis(on_after=0.1, off_after=0.5)  # status flags, debounced
         self.status_lines: list[Callable[[], str]] = []  # more status lines, e.g. coverage
         self.trajectory: TrajectoryPanel | None = None  # what Teleop/Auto starts (console.app)
@@ -69,7 +81,7 @@ class Controls:
         self.mode_folder = gui.add_folder("Mode")
         with self.mode_folder:
             self.tare = gui.add_button("Tare F/T")
-            self.approach = gui.add_button("Approach")
+            self.approach = gui.add_button("Approach (hold)")
             self.retract = gui.add_button("Retract")
             self.stop = gui.add_button("Stop")
             self.teleop_auto = gui.add_button("Teleop/Auto")
@@ -86,7 +98,7 @@ class Controls:
         self.estop.on_click(lambda _: self._mode("estop"))  # from every tab, always
         self.lease_button.on_click(lambda e: self._command(e, self._toggle_lease))
         self.tare.on_click(lambda e: self._command(e, lambda: self._mode("tare")))
-        self.approach.on_click(lambda e: self._command(e, lambda: self._mode("approach")))
+        self.approach.on_hold(lambda e: self._on_approach_hold(e.client_id), callback_hz=HOLD_HZ)
         self.retract.on_click(lambda e: self._command(e, lambda: self._mode("retract")))
         self.stop.on_click(lambda e: self._command(e, lambda: self._mode("stop")))
         self.reset.on_click(lambda e: self._command(e, lambda: self._confirm_reset(e.client)))
@@ -182,17 +194,46 @@ class Controls:
                 enable=True,
             )
 
+    def _on_approach_hold(self, client_id: int | None = None) -> None:
+        """One hold tick of Approach: the request at the hold's first tick (unless approaching
+        already), the deadman held with zero velocities at every tick."""
+        with self._hold_lock:
+            if not self.seat.claim(client_id):
+                return
+            first = self._last_hold is None
+            self._last_hold = time.monotonic()
+            self.link.send_operator((0.0, 0.0), (0.0, 0.0, 0.0), enable=True)
+        state = self.link.state
+        if first and (state is None or state.mode != "approach"):
+            self._mode("approach")
+
     # --- the app's loop -----------------------------------------------------------------------
 
-    def watch_release(self) -> None:
-        """Notices the end of a hold: one ``enable = False`` command, sliders back to 0."""
+    def watch_release(self, other_input: bool = False) -> None:
+        """Notices the end of a hold (one ``enable = False`` command, sliders back to 0) and,
+        hands off, puts the heartbeat (see the module).
+
+        Args:
+            other_input: another source streams the deadman held now (the gamepad).
+        """
+        now = time.monotonic()
         with self._hold_lock:
             last = self._last_hold
-            released = last is not None and time.monotonic() - last > RELEASE_AFTER
+            released = last is not None and now - last > RELEASE_AFTER
             if released:
                 self._last_hold = None
+            hands_off = self._last_hold is None and not other_input
+            beat = (
+                hands_off
+                and not released
+                and now - self._last_heartbeat >= 1.0 / HEARTBEAT_HZ
+                and self.link.holding
+                and self.seat.commander is not None
+            )
+            if released or beat:
+                self._last_heartbeat = now
+                self.link.send_operator((0.0, 0.0), (0.0, 0.0, 0.0), enable=False)
         if released:
-            self.link.send_operator((0.0, 0.0), (0.0, 0.0, 0.0), enable=False)
             for slider in self.sliders:
                 slider.value = 0.0
 

@@ -13,7 +13,7 @@ from typing import Any
 
 import pytest
 
-from bench.browser import CHROMIUM, CHROMIUM_ARGS
+from bench.browser import CHROMIUM
 from console.controls import Controls
 from console.link import Reply
 from console.security import secure_viser_server
@@ -22,7 +22,6 @@ from transport.wire.session import free_tcp_endpoint
 pytestmark = pytest.mark.skipif(
     not os.path.exists(CHROMIUM), reason=f"{CHROMIUM} missing (apt-get install -y chromium)"
 )
-sync_api = pytest.importorskip("playwright.sync_api", reason="playwright not installed")
 
 PAGE_WAIT = 30_000  # [ms] a page on a loaded machine renders the GUI in software
 
@@ -75,6 +74,11 @@ class FakeLink:
         with self.lock:
             return list(self.sent)
 
+    def moves(self) -> list[tuple[tuple[float, float], tuple[float, float, float], bool]]:
+        """The commands with the deadman held (the rest are releases and the hands-off
+        heartbeat, ``console.controls``)."""
+        return [c for c in self.commands() if c[2]]
+
 
 def _wait(what: str, pred: Callable[[], bool], timeout: float = 20.0) -> None:
     deadline = time.monotonic() + timeout
@@ -111,12 +115,11 @@ def console() -> Iterator[tuple[Controls, FakeLink, int]]:
 
 
 @pytest.fixture
-def tabs(console: tuple[Controls, FakeLink, int]) -> Iterator[tuple[Any, Any]]:
+def tabs(console: tuple[Controls, FakeLink, int], browser: Any) -> Iterator[tuple[Any, Any]]:
     """Two tabs (pages of one browser context) on the console, each showing its GUI."""
     port = console[2]
-    with sync_api.sync_playwright() as pw:
-        browser = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
-        context = browser.new_context(viewport={"width": 1200, "height": 1000})
+    context = browser.new_context(viewport={"width": 1200, "height": 1000})
+    try:
         pages = []
         for _ in range(2):  # one after the other: each connects while it has the focus
             page = context.new_page()
@@ -124,7 +127,8 @@ def tabs(console: tuple[Controls, FakeLink, int]) -> Iterator[tuple[Any, Any]]:
             page.get_by_role("button", name="E-STOP").wait_for(timeout=PAGE_WAIT)
             pages.append(page)
         yield pages[0], pages[1]
-        browser.close()
+    finally:
+        context.close()
 
 
 def _text(page: Any, text: str) -> None:
@@ -187,36 +191,53 @@ def test_a_second_tab_cannot_move_the_robot_while_the_first_commands_and_take_ov
     )
     assert abs(controls.tool_x.value - 0.05) < 1e-9
 
-    # B holds Enable, presses a mode button and the lease button: nothing is sent.
+    # B holds Enable, presses a mode button and the lease button: nothing moves (the hands-off
+    # heartbeat of A's lease goes on).
     ignored = seat.ignored
     _press(b, "Enable (hold)")
     try:
         _wait("B's hold ticks ignored", lambda: seat.ignored >= ignored + 10)
     finally:
         b.mouse.up()
-    b.get_by_role("button", name="Approach").click(force=True)
+    held = seat.ignored
+    _press(b, "Approach (hold)")  # hold-to-run: a press is a hold, its ticks ignored too
+    try:
+        _wait("B's approach hold ignored", lambda: seat.ignored >= held + 3)
+    finally:
+        b.mouse.up()
     b.get_by_role("button", name="Release").click(force=True)
-    _wait("B's presses ignored", lambda: seat.ignored >= ignored + 12)
-    assert link.commands() == [] and link.modes == [] and link.leases == ["acquire"]
+    _wait("B's presses ignored", lambda: seat.ignored >= held + 4)
+    assert link.moves() == [] and link.modes == [] and link.leases == ["acquire"]
+    assert link.commands(), "no hands-off heartbeat while A holds the lease"
+    assert all(_is(c, (0.0, 0.0), False) for c in link.commands())
     # E-STOP works from every tab.
     b.get_by_role("button", name="E-STOP").click(force=True)
     _wait("B's E-STOP", lambda: link.modes == ["estop"])
 
     # A holds Enable: its slider's values go out. While it holds, B takes over: the motion is
     # stopped first, then A's hold ticks are ignored.
+    before = len(link.commands())
+
+    def stopped_after_a_move() -> bool:
+        c = link.commands()[before:]
+        first = next((i for i, s in enumerate(c) if s[2]), None)
+        return first is not None and any(not s[2] for s in c[first:])
+
     _press(a, "Enable (hold)")
     try:
-        _wait("A's commands", lambda: len(link.commands()) >= 5)
+        _wait("A's commands", lambda: len(link.moves()) >= 5)
         b.get_by_role("button", name="Take over").click(force=True)
-        _wait("the stop of the take-over", lambda: any(not s[2] for s in link.commands()))
+        _wait("the stop of the take-over", stopped_after_a_move)
         ignored = seat.ignored
         _wait("A's hold ticks ignored", lambda: seat.ignored >= ignored + 5)
     finally:
         a.mouse.up()
     sent = link.commands()
-    stop = next(i for i, s in enumerate(sent) if not s[2])
-    assert all(_is(s, (0.05, 0.0), True) for s in sent[:stop]), sent[:stop]
-    assert len(sent) == stop + 1 and _is(sent[stop], (0.0, 0.0), False), sent[stop:]
+    first = next(i for i in range(before, len(sent)) if sent[i][2])  # heartbeats before it
+    stop = next(i for i in range(first, len(sent)) if not sent[i][2])
+    assert all(_is(s, (0.05, 0.0), True) for s in sent[first:stop]), sent[first:stop]
+    assert _is(sent[stop], (0.0, 0.0), False), sent[stop:]
+    assert not any(s[2] for s in sent[stop:]), "a move of A after the take-over"
     assert seat.commander is not None
     _text(b, "this tab commands")
     _text(a, "another tab commands")
@@ -225,14 +246,15 @@ def test_a_second_tab_cannot_move_the_robot_while_the_first_commands_and_take_ov
     # B commands now: its slider and its Enable.
     _nudge(b, 1, "ArrowLeft", 4)
     _wait("B's slider at the console", lambda: abs(controls.tool_y.value + 0.02) < 1e-9)
+    moved = len(link.moves())
     _press(b, "Enable (hold)")
     try:
-        _wait("B's commands", lambda: len(link.commands()) >= len(sent) + 3)
+        _wait("B's commands", lambda: len(link.moves()) >= moved + 3)
     finally:
         b.mouse.up()
     _wait("B's release", lambda: not link.commands()[-1][2])
-    after = link.commands()[len(sent) :]
-    assert all(_is(s, (0.0, -0.02), True) for s in after[:-1]), after
+    after = link.moves()[moved:]
+    assert after and all(_is(s, (0.0, -0.02), True) for s in after), after
     _wait("A's tab showing B's slider", lambda: abs(_value_shown(a, 1) + 0.02) < 1e-6)
 
 

@@ -16,7 +16,8 @@ from typing import Any
 
 import pytest
 
-from bench.browser import CHROMIUM, CHROMIUM_ARGS
+from bench.browser import CHROMIUM
+from tests.console.browser_actions import hold_button
 from transport.wire import codec, keys
 from transport.wire import msgtypes as t
 from transport.wire.session import free_tcp_endpoint, open_session
@@ -88,7 +89,7 @@ def _start_demo(port: int) -> tuple[subprocess.Popen[str], str]:
         stderr=subprocess.STDOUT,
         text=True,
     )
-    deadline = time.monotonic() + 20.0
+    deadline = time.monotonic() + 120.0  # a loaded machine imports slowly
     assert demo.stdout is not None
     while time.monotonic() < deadline:
         line = demo.stdout.readline()
@@ -114,56 +115,45 @@ def _stop_demo(demo: subprocess.Popen[str]) -> int | None:
     return demo.returncode
 
 
-def test_console_drives_the_controller_from_a_browser() -> None:
+def test_console_drives_the_controller_from_a_browser(open_page: Callable[..., Any]) -> None:
     port = int(free_tcp_endpoint().rsplit(":", 1)[1])
     demo, endpoint = _start_demo(port)
     watch: StateWatch | None = None
     try:
         watch = StateWatch(endpoint)
         w = watch
-        w.wait("the first state", lambda: w.state is not None, timeout=15.0)
-        with sync_api.sync_playwright() as pw:
-            browser = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
-            page = browser.new_page(viewport={"width": 1200, "height": 800})
-            page.goto(f"http://127.0.0.1:{port}/")
-            estop = page.get_by_role("button", name="E-STOP")
-            estop.wait_for(timeout=20_000)
-            for label in ("Tool x [m/s]", "Tool y [m/s]", "Base x [m/s]", "Base y [m/s]"):
-                assert page.get_by_text(label, exact=True).is_visible(), label
-            assert page.get_by_text("Base yaw [rad/s]", exact=True).is_visible()
-            page.get_by_text("connected", exact=False).first.wait_for(timeout=10_000)
+        w.wait("the first state", lambda: w.state is not None, timeout=60.0)
+        page = open_page(viewport={"width": 1200, "height": 800})
+        page.goto(f"http://127.0.0.1:{port}/")
+        estop = page.get_by_role("button", name="E-STOP")
+        estop.wait_for(timeout=60_000)
+        for label in ("Tool x [m/s]", "Tool y [m/s]", "Base x [m/s]", "Base y [m/s]"):
+            assert page.get_by_text(label, exact=True).is_visible(), label
+        assert page.get_by_text("Base yaw [rad/s]", exact=True).is_visible()
+        page.get_by_text("connected", exact=False).first.wait_for(timeout=60_000)
 
-            page.get_by_role("button", name="Take control").click(force=True)
-            w.wait("the lease", lambda: bool(w.status and w.status.lease_holder), timeout=10.0)
+        page.get_by_role("button", name="Take control").click(force=True)
+        w.wait("the lease", lambda: bool(w.status and w.status.lease_holder), timeout=30.0)
 
-            page.get_by_role("button", name="Approach").click(force=True)
-            w.wait("mode approach", lambda: "approach" in w.modes, timeout=10.0)
+        # Hold-to-run: the approach goes on while its button is held.
+        hold_button(page, "Approach (hold)", "mode approach", lambda: "approach" in w.modes)
 
-            sliders = page.get_by_role("slider")
-            base_x = sliders.nth(2)  # tool x, tool y, base x, base y, yaw
-            base_x.focus()
-            for _ in range(5):
-                page.keyboard.press("ArrowRight")
-            enable = page.get_by_role("button", name="Enable (hold)")
-            box = enable.bounding_box()
-            assert box is not None
-            page.mouse.move(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
-            page.mouse.down()
-            try:
-                w.wait(
-                    "a non-zero operator base command",
-                    lambda: abs(w.state.operator_base_command.linear.x) > 1e-3,
-                    timeout=8.0,
-                )
-            finally:
-                page.mouse.up()
-            ARTIFACTS.mkdir(exist_ok=True)
-            time.sleep(0.5)
-            page.screenshot(path=str(ARTIFACTS / "console.png"))
+        sliders = page.get_by_role("slider")
+        base_x = sliders.nth(2)  # tool x, tool y, base x, base y, yaw
+        base_x.focus()
+        for _ in range(5):
+            page.keyboard.press("ArrowRight")
+        hold_button(
+            page,
+            "Enable (hold)",
+            "a non-zero operator base command",
+            lambda: abs(w.state.operator_base_command.linear.x) > 1e-3,
+        )
+        ARTIFACTS.mkdir(exist_ok=True)
+        page.screenshot(path=str(ARTIFACTS / "console.png"))
 
-            estop.click(force=True)
-            w.wait("mode stopped", lambda: w.state.mode == "stopped", timeout=10.0)
-            browser.close()
+        estop.click(force=True)
+        w.wait("mode stopped", lambda: w.state.mode == "stopped", timeout=30.0)
     finally:
         if watch is not None:
             watch.close()

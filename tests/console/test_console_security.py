@@ -12,7 +12,7 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -22,7 +22,7 @@ import viser
 import websockets.exceptions
 from websockets.sync.client import connect as ws_connect
 
-from bench.browser import CHROMIUM, CHROMIUM_ARGS
+from bench.browser import CHROMIUM
 from console.handshake import SECURITY_HEADERS
 from console.security import secure_viser_server
 from tests.console.console_cli import free_port, run_console, start_console, stop, wait_output
@@ -34,7 +34,6 @@ TOKEN = "s3cret-console-token-of-32-chars"  # 32 URL-safe characters: 192 bits
 pytestmark = pytest.mark.skipif(
     not os.path.exists(CHROMIUM), reason=f"{CHROMIUM} missing (apt-get install -y chromium)"
 )
-sync_api = pytest.importorskip("playwright.sync_api", reason="playwright not installed")
 
 HOSTILE_PAGE = """<!doctype html><html><head><title>pending</title></head><body><script>
 const ws = new WebSocket("ws://127.0.0.1:{port}", ["{proto}"]);
@@ -51,14 +50,6 @@ def console_port() -> Iterator[int]:
     stop(proc)
 
 
-@pytest.fixture(scope="module")
-def browser() -> Iterator[object]:
-    with sync_api.sync_playwright() as pw:
-        b = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
-        yield b
-        b.close()
-
-
 def _status_of(url: str, **kwargs: object) -> int:
     """101 if the websocket upgrade succeeded, else the HTTP status of the refusal."""
     try:
@@ -68,7 +59,9 @@ def _status_of(url: str, **kwargs: object) -> int:
         return exc.response.status_code
 
 
-def test_hostile_page_is_refused_own_page_connects(console_port: int, browser: object) -> None:
+def test_hostile_page_is_refused_own_page_connects(
+    console_port: int, open_page: Callable[..., Any]
+) -> None:
     page_html = HOSTILE_PAGE.format(port=console_port, proto=SUBPROTOCOL).encode()
 
     class Hostile(http.server.BaseHTTPRequestHandler):
@@ -84,7 +77,7 @@ def test_hostile_page_is_refused_own_page_connects(console_port: int, browser: o
     hostile = http.server.ThreadingHTTPServer(("127.0.0.1", 0), Hostile)
     threading.Thread(target=hostile.serve_forever, daemon=True).start()
     try:
-        page = browser.new_page()  # type: ignore[attr-defined]
+        page = open_page()
         page.goto(f"http://127.0.0.1:{hostile.server_address[1]}/")
         page.wait_for_function("document.title !== 'pending'", timeout=10_000)
         assert page.title() == "closed"
@@ -166,7 +159,7 @@ def test_insecure_beyond_loopback_warns_and_prints_a_generated_credential_once()
         stop(proc)
 
 
-def test_credential_is_required_on_the_websocket(browser: object) -> None:
+def test_credential_is_required_on_the_websocket(open_page: Callable[..., Any]) -> None:
     port = free_port()
     env = {**os.environ, "OMNISURF_CONSOLE_TOKEN": TOKEN}
     proc = start_console(port, "--host", "0.0.0.0", "--insecure", env=env)
@@ -182,7 +175,7 @@ def test_credential_is_required_on_the_websocket(browser: object) -> None:
         session = _exchange(port, TOKEN)
         assert _status_of(url, origin=origin, additional_headers={"Cookie": session}) == 101
 
-        page = browser.new_page()  # type: ignore[attr-defined]
+        page = open_page()
         page.goto(f"http://127.0.0.1:{port}/")  # no token: the GUI never arrives
         page.wait_for_timeout(1500)
         assert page.get_by_role("button", name="E-STOP").count() == 0

@@ -13,7 +13,7 @@ import ssl
 import subprocess
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -22,7 +22,7 @@ import viser
 import websockets.exceptions
 from websockets.sync.client import connect as ws_connect
 
-from bench.browser import CHROMIUM, CHROMIUM_ARGS
+from bench.browser import CHROMIUM
 from console.security import secure_viser_server
 from tests.console.console_cli import free_port, start_console, stop, wait_output
 
@@ -32,19 +32,10 @@ PAGE_WAIT = 30_000  # [ms]
 pytestmark = pytest.mark.skipif(
     not os.path.exists(CHROMIUM), reason=f"{CHROMIUM} missing (apt-get install -y chromium)"
 )
-sync_api = pytest.importorskip("playwright.sync_api", reason="playwright not installed")
 
 FRAMING_PAGE = """<!doctype html><html><body>
 <iframe src="http://127.0.0.1:{port}/" width="800" height="600"></iframe>
 </body></html>"""
-
-
-@pytest.fixture(scope="module")
-def browser() -> Iterator[Any]:
-    with sync_api.sync_playwright() as pw:
-        b = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
-        yield b
-        b.close()
 
 
 @pytest.fixture(scope="module")
@@ -85,7 +76,7 @@ def _serve(html: str) -> http.server.ThreadingHTTPServer:
 
 
 def test_a_page_of_another_local_origin_that_frames_the_console_gets_no_websocket(
-    browser: Any,
+    open_page: Callable[..., Any],
 ) -> None:
     # Loopback without a credential: the framed page would be the console's own page, its
     # websocket the console's own Origin; only the framing headers stand in the way.
@@ -93,7 +84,7 @@ def test_a_page_of_another_local_origin_that_frames_the_console_gets_no_websocke
     port = server.get_port()
     framing = _serve(FRAMING_PAGE.format(port=port))
     try:
-        page = browser.new_page()
+        page = open_page()
         blocked: list[str] = []
         messages: list[str] = []
         sockets: list[str] = []
@@ -110,7 +101,7 @@ def test_a_page_of_another_local_origin_that_frames_the_console_gets_no_websocke
         assert sockets == [] and server.get_clients() == {}
         page.close()
 
-        page = browser.new_page()  # the console opened directly connects
+        page = open_page()  # the console opened directly connects
         page.goto(f"http://127.0.0.1:{port}/")
         deadline = time.monotonic() + 30.0
         while not server.get_clients() and time.monotonic() < deadline:
@@ -123,7 +114,7 @@ def test_a_page_of_another_local_origin_that_frames_the_console_gets_no_websocke
 
 
 def test_over_tls_the_token_leaves_the_url_for_a_secure_session_cookie(
-    browser: Any, certificate: tuple[Path, Path]
+    open_page: Callable[..., Any], certificate: tuple[Path, Path]
 ) -> None:
     cert, key = certificate
     port, output = free_port(), []
@@ -136,8 +127,8 @@ def test_over_tls_the_token_leaves_the_url_for_a_secure_session_cookie(
         assert found is not None, text
         token = found.group(1)
 
-        context = browser.new_context(ignore_https_errors=True)
-        page = context.new_page()
+        page = open_page(ignore_https_errors=True)
+        context = page.context
         page.goto(f"https://127.0.0.1:{port}/?token={token}")
         page.get_by_role("button", name="E-STOP").wait_for(timeout=PAGE_WAIT)  # over wss
         assert page.url == f"https://127.0.0.1:{port}/"  # the redirect dropped the token

@@ -6,18 +6,18 @@ from __future__ import annotations
 import os
 import time
 from collections.abc import Callable, Iterator
+from typing import Any
 
 import pytest
 
+from bench.browser import CHROMIUM
 from console.app import ConsoleApp
-from tests.console.test_console_browser import CHROMIUM, CHROMIUM_ARGS
 from transport.wire.session import free_tcp_endpoint
 
-sync_api = pytest.importorskip("playwright.sync_api", reason="playwright not installed")
 pytestmark = pytest.mark.skipif(not os.path.exists(CHROMIUM), reason=f"{CHROMIUM} missing")
 
 
-def _wait(what: str, pred: Callable[[], bool], timeout: float = 10.0) -> None:
+def _wait(what: str, pred: Callable[[], bool], timeout: float = 30.0) -> None:
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         if pred():
@@ -37,29 +37,26 @@ def app() -> Iterator[ConsoleApp]:
         console.server.stop()
 
 
-def test_operator_picks_a_spiral_and_its_pitch_in_the_browser(app: ConsoleApp) -> None:
+def test_operator_picks_a_spiral_and_its_pitch_in_the_browser(
+    app: ConsoleApp, open_page: Callable[..., Any]
+) -> None:
     panel = app.trajectory
-    with sync_api.sync_playwright() as pw:
-        browser = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
-        try:
-            page = browser.new_page(viewport={"width": 1200, "height": 1000})
-            page.goto(f"http://127.0.0.1:{app.server.get_port()}/")
-            page.get_by_text("Trajectory", exact=True).click(timeout=20_000)
-            width = page.get_by_label("Width [m]", exact=True)
-            width.wait_for(timeout=10_000)  # the raster's inputs first
-            pattern = page.get_by_role("combobox", name="Pattern")
-            pattern.click()
-            page.get_by_role("option", name="spiral").click()
-            _wait("spiral chosen", lambda: panel.kind.value == "spiral")
-            pitch = page.get_by_label("Pitch [m]", exact=True)
-            pitch.wait_for(timeout=10_000)
-            width.wait_for(state="hidden", timeout=10_000)
-            pitch.fill("0.04")
-            pitch.press("Enter")
-            _wait("the pitch", lambda: panel.inputs["pitch"].value == pytest.approx(0.04))
-            choice = panel.choice()
-            assert choice.kind == "spiral" and choice.fields["pitch"] == pytest.approx(0.04)
-            shown = f"{choice.length():.2f} m, {choice.duration():.1f} s"
-            page.get_by_text(shown, exact=False).wait_for(timeout=10_000)
-        finally:
-            browser.close()
+    page = open_page(viewport={"width": 1200, "height": 1000})
+    page.goto(f"http://127.0.0.1:{app.server.get_port()}/")
+    page.get_by_text("Trajectory", exact=True).click(timeout=60_000)
+    width = page.get_by_label("Width [m]", exact=True)
+    width.wait_for(timeout=30_000)  # the raster's inputs first
+    pattern = page.get_by_role("combobox", name="Pattern")
+    pattern.click()
+    page.get_by_role("option", name="spiral").click()
+    _wait("spiral chosen", lambda: panel.kind.value == "spiral")
+    pitch = page.get_by_label("Pitch [m]", exact=True)
+    pitch.wait_for(timeout=30_000)
+    width.wait_for(state="hidden", timeout=30_000)
+    pitch.fill("0.04")
+    pitch.press("Enter")
+    _wait("the pitch", lambda: panel.inputs["pitch"].value == pytest.approx(0.04))
+    choice = panel.choice()
+    assert choice.kind == "spiral" and choice.fields["pitch"] == pytest.approx(0.04)
+    shown = f"{choice.length():.2f} m, {choice.duration():.1f} s"
+    page.get_by_text(shown, exact=False).wait_for(timeout=30_000)

@@ -120,7 +120,10 @@ class OperatorGate:
             self._sent[self._loop_seq] = stamp
             if len(self._sent) > SENT_KEPT:
                 self._sent.popitem(last=False)
-            return OperatorInput(op.tool_velocity, op.base_velocity, mapped, self._loop_seq), ""
+            admitted = OperatorInput(
+                op.tool_velocity, op.base_velocity, mapped, self._loop_seq, enabled=op.enabled
+            )
+            return admitted, ""
 
     def sent_stamp(self, loop_seq: int) -> float | None:
         """The console's original ``header.stamp`` [s] (its own clock) of the input handed to the

@@ -31,14 +31,18 @@ def msg_to_operator_input(msg: Any, clock_offset: float = 0.0) -> OperatorInput:
 
     Returns:
         The input on the controller's clock; with the deadman released both velocities are zero
-        (the stamp and seq still count, so the release itself is fresh input).
+        and ``enabled`` is False, so the law stops at its deadman's deceleration and pauses an
+        approach (the stamp and seq still count: the release is fresh input, the operator's
+        presence).
     """
     if msg.enable:
         tool = np.array((msg.tool_velocity.x, msg.tool_velocity.y))
         base = planar_of_twist(msg.base_velocity)
     else:
         tool, base = np.zeros(2), np.zeros(3)
-    return OperatorInput(tool, base, seconds(msg.header.stamp) + clock_offset, int(msg.seq))
+    return OperatorInput(
+        tool, base, seconds(msg.header.stamp) + clock_offset, int(msg.seq), enabled=bool(msg.enable)
+    )
 
 
 def msg_to_request(msg: Any) -> Request | Literal["tare"]:

@@ -217,6 +217,13 @@ def test_gate_maps_stamps_by_the_fastest_delivery_and_refuses_replays() -> None:
     # The same console under a new lease starts over; a name alone shares nothing.
     again, _ = gate.admit(_command(1, 0.5), arrival=100.4, lease_id="L3")
     assert again is not None and again.seq > other.seq
+    assert again.enabled
+    # A released deadman reaches the loop as such (its stop and hold-to-run, not zero speeds).
+    released = operator_messages.operator_command_to_msg(
+        (0.0, 0.0), (0.1, 0.0, 0.0), stamp=0.6, seq=2, console_id="a", enable=False
+    )
+    let_go, _ = gate.admit(released, arrival=100.5, lease_id="L3")
+    assert let_go is not None and not let_go.enabled and not let_go.base_velocity.any()
 
 
 def test_parameters_toml_reads_back() -> None:

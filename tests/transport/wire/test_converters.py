@@ -52,6 +52,8 @@ def test_operator_command_to_operator_input() -> None:
     op = operator_requests.msg_to_operator_input(_through_wire(released))
     assert not op.tool_velocity.any() and not op.base_velocity.any()
     assert op.seq == 43
+    assert not op.enabled  # the law's deadman stop and hold-to-run see the release
+    assert operator_requests.msg_to_operator_input(_through_wire(msg)).enabled
 
 
 @pytest.mark.parametrize("request_", [*Request, "tare"])

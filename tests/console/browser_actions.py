@@ -1,0 +1,39 @@
+"""What an operator does with a mouse, for the browser tests: hold a button until something
+holds (the console's hold-to-run controls), on a deadline generous enough for a loaded machine."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from typing import Any
+
+import pytest
+
+
+def hold_until(page: Any, name: str, until: Callable[[], bool], timeout: float = 60.0) -> bool:
+    """Presses the button ``name`` with the mouse and keeps it down until ``until()`` holds or
+    ``timeout`` [s] passed; whether it held. The button is released in any case."""
+    button = page.get_by_role("button", name=name)
+    button.wait_for(timeout=timeout * 1e3)
+    button.scroll_into_view_if_needed()
+    box = button.bounding_box()
+    assert box is not None, f"button {name!r} has no box"
+    page.mouse.move(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
+    page.mouse.down()
+    try:
+        deadline = time.monotonic() + timeout
+        while not until():
+            if time.monotonic() > deadline:
+                return False
+            time.sleep(0.05)
+        return True
+    finally:
+        page.mouse.up()
+
+
+def hold_button(
+    page: Any, name: str, what: str, until: Callable[[], bool], timeout: float = 60.0
+) -> None:
+    """``hold_until``, failing the test naming ``what`` when ``until()`` never held."""
+    if not hold_until(page, name, until, timeout):
+        pytest.fail(f"timed out holding {name!r} for {what}")
