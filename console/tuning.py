@@ -7,6 +7,13 @@ controller checks the whole change and accepts or refuses it all (it needs this 
 hold the lease). The panel shows ``accepted`` or the controller's reason, and after an accepted
 change reads the description again so the inputs show what is in force.
 
+"Load" sends a whole parameter file, e.g. the ``best.toml`` of ``omnisurf tune``: a path on the
+console's machine (the text field) or a file uploaded from the browser. The file's keys (at
+its top level or under ``[controller]``, nested tables as dotted keys) go as one
+ParameterChange through the same path as "Apply", so the controller validates them as it
+validates any change: all accepted, or all refused with its reason (a value out of range, a
+safety limit that only a start may set). The console only checks that the file is TOML.
+
 While a replay is shown the panel is locked: its inputs stay disabled even when the parameters
 arrive (or are read again) meanwhile, and are enabled once the replay is gone. The replay panel
 (``console.replay_panel``) disables every input among the panel's attributes; one of them is the
@@ -61,6 +68,7 @@ PRESETS = {  # dropdown option -> the preset name the controller takes
     "shared_base (eq. 12)": "shared_base",
 }
 CUSTOM = "custom (from the parameters)"  # weights that are neither preset: not sent
+PARAMS_FILE_MAX = 1 << 20  # [bytes] a parameter file is a few hundred
 
 
 def weights_option(weights: Any) -> str:
@@ -155,11 +163,27 @@ class TuningPanel:
                 "W (weights)", [*PRESETS, CUSTOM], initial_value=CUSTOM, disabled=True
             )
             self.apply_button = gui.add_button("Apply", disabled=True)
+            self.file_path = gui.add_text(
+                "Parameters file", "", disabled=True, hint="A TOML file on the console's machine"
+            )
+            self.load_button = gui.add_button("Load", disabled=True)
+            self.upload_button = gui.add_upload_button(
+                "Upload a parameters file", disabled=True, mime_type=".toml"
+            )
             self.message = gui.add_markdown("waiting for the controller's parameters")
 
         @self.apply_button.on_click
         def _(_event: Any) -> None:
             self.apply()
+
+        @self.load_button.on_click
+        def _(_event: Any) -> None:
+            self.load_file(self.file_path.value)
+
+        @self.upload_button.on_upload
+        def _(_event: Any) -> None:
+            uploaded = self.upload_button.value
+            self.load_bytes(uploaded.content, uploaded.name)
 
     def input(self, key: str, element: int | None = None) -> Any:
         """The number input of ``key`` (and list ``element``)."""
@@ -234,6 +258,42 @@ class TuningPanel:
             log.info("console tuning: %s -> %s", said, "accepted" if reply.ok else reply.reason)
             return reply
 
+    def load_file(self, path: str) -> Reply | None:
+        """Sends the parameters of the TOML file at ``path`` (on the console's machine) as one
+        change; shows and returns the outcome (None: the file was not sent)."""
+        path = path.strip()
+        if not path:
+            self._show("**not loaded:** give the path of a parameters file")
+            return None
+        try:
+            with open(path, "rb") as f:
+                data = f.read(PARAMS_FILE_MAX + 1)
+        except OSError as exc:
+            self._show(f"**not loaded:** cannot read {path}: {exc.strerror}")
+            return None
+        return self.load_bytes(data, path)
+
+    def load_bytes(self, data: bytes, name: str) -> Reply | None:
+        """Sends a parameter file's content (read or uploaded) as one change (module
+        docstring); shows and returns the outcome (None: the file was not sent)."""
+        try:
+            overrides = file_overrides(data)
+        except ValueError as exc:
+            self._show(f"**not loaded:** {name}: {exc}")
+            log.warning("console tuning: %s not loaded: %s", name, exc)
+            return None
+        with self._lock:
+            reply = send_parameters(self.link, overrides)
+            if reply.ok:
+                self._show(f"**loaded {name}:** {len(overrides)} parameter(s) accepted")
+                description = self.link.fetch_description()
+                if description is not None:
+                    self.set_params(description.params_toml)
+            else:
+                self._show(f"**refused {name}:** {reply.reason}")
+            log.info("console tuning: %s -> %s", name, "accepted" if reply.ok else reply.reason)
+            return reply
+
     def _on_lock(self, locked: bool) -> None:
         if locked:
             self._enable(False)
@@ -241,7 +301,15 @@ class TuningPanel:
             self._enable(True)
 
     def _enable(self, enabled: bool) -> None:
-        for handle in (*self.inputs, self.weights, self.apply_button):
+        handles = (
+            *self.inputs,
+            self.weights,
+            self.apply_button,
+            self.file_path,
+            self.load_button,
+            self.upload_button,
+        )
+        for handle in handles:
             if handle.disabled == enabled:
                 handle.disabled = not enabled
 
@@ -249,6 +317,43 @@ class TuningPanel:
         self.result = text
         if self.message.content != text:
             self.message.content = text
+
+
+def file_overrides(data: bytes) -> dict[str, Any]:
+    """The dotted-key overrides of a parameter file: its top level, or its ``[controller]``
+    table as a scenario has it; nested tables become dotted keys.
+
+    Raises:
+        ValueError: not UTF-8, too large, not TOML or no parameter (what is wrong, in words).
+    """
+    if len(data) > PARAMS_FILE_MAX:
+        raise ValueError(f"more than {PARAMS_FILE_MAX} bytes: not a parameter file")
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError:
+        raise ValueError("not UTF-8 text") from None
+    if problem := toml_problem(text):
+        raise ValueError(problem)
+    try:
+        table = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"not valid TOML: {exc}") from None
+    if set(table) == {"controller"} and isinstance(table["controller"], dict):
+        table = table["controller"]
+    overrides = _flatten(table)
+    if not overrides:
+        raise ValueError("no parameter in it")
+    return overrides
+
+
+def _flatten(table: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    flat: dict[str, Any] = {}
+    for key, value in table.items():
+        if isinstance(value, dict):
+            flat.update(_flatten(value, f"{prefix}{key}."))
+        else:
+            flat[f"{prefix}{key}"] = value
+    return flat
 
 
 def _field_value(params: dict[str, Any], f: Field) -> float:
