@@ -85,7 +85,8 @@ class World:
             torque [N m] (3 each): MuJoCo's force/torque sensors, the interaction between the
             tool body and wrist_3_link, expressed in the tool0 frame.
         floor_geom_id: the floor plane.
-        surface_geom_ids: per surface, the geoms of its working surface.
+        surface_geom_ids: per surface, the geoms of its working surface (a decomposed mesh:
+            one per convex piece; ``sim.robot`` adds the pad's contacts with them into one).
         fixture_geom_ids: per surface, its other collidable geoms (e.g. pipe supports).
     """
 

@@ -19,7 +19,8 @@ Local frames:
 * :class:`MeshSurface`: the mesh file's own coordinates (times ``scale``).
 
 MuJoCo collides a mesh geom through its convex hull, so :class:`MeshSurface` checks convexity and
-refuses a concave mesh unless asked to rasterise it into a height field.
+collides a concave (or open) mesh as convex pieces (CoACD, cached beside the file), or as a height
+field, or refuses it, as asked; its true normal is the mesh's own, smoothed across its facets.
 
 ``normal_at`` returns the closest surface point and the true outward unit normal, for one point
 (3,) or many (N, 3); it is pure numpy and cheap enough to call at 500 Hz.

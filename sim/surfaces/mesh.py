@@ -1,7 +1,9 @@
-"""A surface loaded from an STL or OBJ file.
+"""A surface loaded from a mesh file (STL, OBJ, PLY, GLB / glTF).
 
-A convex mesh becomes a MuJoCo mesh geom; a concave one is refused or rasterised into a height
-field.
+A convex mesh becomes one MuJoCo mesh geom. A concave or open one becomes convex pieces, each a
+mesh geom (``concave="decompose"``, the default), or a height field (``"heightfield"``), or is
+refused (``"refuse"``). The true surface (``normal_at``, for the metrics) is the mesh itself with
+smooth normals, never a piece's hull or a facet.
 """
 
 from __future__ import annotations
@@ -14,7 +16,9 @@ import mujoco
 import numpy as np
 
 from sim.errors import SurfaceError
-from sim.surfaces.convexity import _concavity, _open_edges
+from sim.surfaces import convexity
+from sim.surfaces.decomposition import Pieces, decompose, thicken
+from sim.surfaces.decomposition_cache import cache_key, cached_pieces
 from sim.surfaces.geoms import _SURFACE_RGBA, SurfaceGeoms, _add_geom
 from sim.surfaces.height_field import (
     _add_hfield,
@@ -23,136 +27,151 @@ from sim.surfaces.height_field import (
     _Raster,
     _rasterise_top,
 )
-from sim.surfaces.mesh_io import _read_obj, _read_stl, _weld
+from sim.surfaces.mesh_io import FORMATS, parse_mesh, read_mesh_bytes, weld
 from sim.surfaces.pose import _EPS, _fail, _normal_query, _pose, _positive
+from sim.surfaces.triangle_search import TriangleIndex, corner_normals
 from transport.wire.surface_schema import DEFAULTS
 
-
-def _closest_on_triangles(
-    p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """Closest point of each triangle to each point.
-
-    Args:
-        p: points, shape (N, 3); a, b, c: triangle corners, each shape (F, 3).
-
-    Returns:
-        closest points (N, F, 3) and squared distances (N, F).
-    """
-    P = p[:, None, :]
-    ab, ac = b - a, c - a
-    nrm = np.cross(ab, ac)
-    nn = np.einsum("fk,fk->f", nrm, nrm)
-    # projection onto the plane and its barycentric coordinates
-    ap = P - a
-    t = np.einsum("nfk,fk->nf", ap, nrm) / nn
-    q = P - t[..., None] * nrm
-    aq = q - a
-    w_b = np.einsum("nfk,fk->nf", np.cross(aq, ac), nrm) / nn
-    w_c = np.einsum("nfk,fk->nf", np.cross(ab, aq), nrm) / nn
-    inside = (w_b >= 0.0) & (w_c >= 0.0) & (w_b + w_c <= 1.0)
-    best = q
-    best_d = np.where(inside, np.einsum("nfk,nfk->nf", P - q, P - q), np.inf)
-    for u, v in ((a, b), (b, c), (c, a)):
-        e = v - u
-        s = np.clip(np.einsum("nfk,fk->nf", P - u, e) / np.einsum("fk,fk->f", e, e), 0.0, 1.0)
-        x = u + s[..., None] * e
-        dx = np.einsum("nfk,nfk->nf", P - x, P - x)
-        better = dx < best_d
-        best = np.where(better[..., None], x, best)
-        best_d = np.where(better, dx, best_d)
-    return best, best_d
+CONCAVE = ("decompose", "heightfield", "refuse")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class MeshSurface:
-    """A surface loaded from an STL (ASCII or binary) or OBJ file.
+    """A surface loaded from a mesh file.
 
-    A convex mesh becomes a MuJoCo mesh geom. A concave one cannot (MuJoCo would collide its
-    convex hull): ``concave="refuse"`` raises :class:`~sim.errors.SurfaceError`, and
-    ``concave="heightfield"`` rasterises the top surface seen along the mesh's local +z into a
-    height field (overhangs are filled in; grid nodes outside the footprint sit at the mesh's
-    lowest z).
+    A convex closed mesh becomes one MuJoCo mesh geom. Otherwise (a concavity, or an open
+    sheet), by ``concave``:
+
+    * ``"decompose"``: convex pieces within ``tolerance`` of the surface (CoACD), each a mesh
+      geom of the world body, cached beside the file (``sim.surfaces.decomposition_cache``).
+      A sheet is first thickened by ``thickness`` behind the side its winding faces.
+    * ``"heightfield"``: the top surface seen along the mesh's local +z, rasterised every
+      ``resolution`` into a height field (overhangs filled in; grid nodes outside the footprint
+      at the mesh's lowest z). ``normal_at`` then answers for that height field.
+    * ``"refuse"``: :class:`~sim.errors.SurfaceError`.
 
     Attributes:
-        path: the mesh file (.stl or .obj), relative to the working directory or absolute.
+        path: the mesh file (.stl, .obj, .ply, .glb, .gltf), relative to the working directory
+            or absolute.
         pos: where the mesh's own origin goes in the world [m].
         scale: uniform factor from file units to metres.
         rpy: orientation of the mesh's own frame [rad].
-        concave: what to do with a concave mesh, "refuse" or "heightfield".
+        concave: what to do with a concave or open mesh (:data:`CONCAVE`).
         resolution: grid spacing of the height field when one is built [m].
+        tolerance: how far the convex pieces may stand off the surface [m].
+        thickness: how far behind its faces an open sheet is made solid [m].
     """
 
     path: Path
     pos: tuple[float, float, float]
     scale: float = DEFAULTS["mesh"]["scale"]
     rpy: tuple[float, float, float] = DEFAULTS["mesh"]["rpy"]
-    concave: Literal["refuse", "heightfield"] = DEFAULTS["mesh"]["concave"]
+    concave: Literal["decompose", "heightfield", "refuse"] = DEFAULTS["mesh"]["concave"]
     resolution: float = DEFAULTS["mesh"]["resolution"]
+    tolerance: float = DEFAULTS["mesh"]["tolerance"]
+    thickness: float = DEFAULTS["mesh"]["thickness"]
     _origin: np.ndarray = field(init=False, repr=False, compare=False)
     _rot: np.ndarray = field(init=False, repr=False, compare=False)
     _vertices: np.ndarray = field(init=False, repr=False, compare=False)
     _faces: np.ndarray = field(init=False, repr=False, compare=False)
-    _normals: np.ndarray = field(init=False, repr=False, compare=False)
+    _corner_normals: np.ndarray = field(init=False, repr=False, compare=False)
+    _index: TriangleIndex | None = field(init=False, repr=False, compare=False)
     _raster: _Raster | None = field(init=False, repr=False, compare=False)
+    _pieces: Pieces | None = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         owner = "MeshSurface"
-        object.__setattr__(self, "scale", _positive(owner, "scale", self.scale, "m per unit"))
-        object.__setattr__(self, "resolution", _positive(owner, "resolution", self.resolution, "m"))
-        if self.concave not in ("refuse", "heightfield"):
-            raise _fail(owner, "concave", self.concave, 'must be "refuse" or "heightfield"')
+        for name, unit in (
+            ("scale", "m per unit"),
+            ("resolution", "m"),
+            ("tolerance", "m"),
+            ("thickness", "m"),
+        ):
+            object.__setattr__(self, name, _positive(owner, name, getattr(self, name), unit))
+        if self.concave not in CONCAVE:
+            raise _fail(owner, "concave", self.concave, f"must be one of {list(CONCAVE)}")
         _pose(self, owner, self.pos, self.rpy)
         path = Path(self.path)
         object.__setattr__(self, "path", path)
         suffix = path.suffix.lower()
-        if suffix not in (".stl", ".obj"):
-            raise _fail(owner, "path", str(path), "must name a .stl or .obj file")
+        if suffix not in FORMATS:
+            raise _fail(
+                owner, "path", str(path), f"must name a file ending in one of {list(FORMATS)}"
+            )
         if not path.is_file():
             raise _fail(owner, "path", str(path), "must name an existing file")
-        vertices, faces = _read_stl(path) if suffix == ".stl" else _read_obj(path)
-        vertices, faces = _weld(vertices * self.scale, faces)
-        normals = np.cross(vertices[faces[:, 1]] - vertices[faces[:, 0]],
-                           vertices[faces[:, 2]] - vertices[faces[:, 0]])  # fmt: skip
-        area2 = np.linalg.norm(normals, axis=1)
+        raw = read_mesh_bytes(path)
+        vertices, faces = parse_mesh(raw, suffix, path)
+        vertices, faces = weld(vertices * self.scale, faces)
+        tri = vertices[faces]
+        area2 = np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
         diag = float(np.linalg.norm(np.ptp(vertices, axis=0)))
-        keep = area2 > 1e-12 * max(diag, _EPS) ** 2
-        faces, normals = faces[keep], normals[keep] / area2[keep, None]
+        faces = faces[area2 > 1e-12 * max(diag, _EPS) ** 2]
         spread = np.linalg.svd(vertices - vertices.mean(axis=0), compute_uv=False)
         if len(faces) < 4 or spread[-1] <= 1e-9 * max(spread[0], _EPS):
             raise _fail(
                 owner, "path", str(path), "the mesh encloses no volume (flat?); use a Plane"
             )
-        # orient every face normal away from the vertex centroid (inside any convex mesh)
-        outward = np.einsum("fk,fk->f", vertices[faces[:, 0]] - vertices.mean(axis=0), normals)
-        normals = np.where(outward[:, None] < 0.0, -normals, normals)
-        depth = _concavity(vertices, normals, faces)
-        open_edges = _open_edges(faces)
+        faces, why = _orient(vertices, faces, diag)
+        pieces: Pieces | None = None
         raster = None
-        if depth > 1e-5 * diag or open_edges:
+        index = None
+        if why is not None:
             if self.concave == "refuse":
-                why = (
-                    f"a concavity {1e3 * depth:.3g} mm deep"
-                    if depth > 1e-5 * diag
-                    else f"an open surface: {open_edges} edges not shared by two faces"
-                )
                 raise SurfaceError(
                     f"MeshSurface(path='{path}'): the mesh is not convex ({why}) and MuJoCo "
                     "would collide its convex hull, not this surface. Pass "
+                    'concave="decompose" (the default) to collide it as convex pieces, '
                     'concave="heightfield" to rasterise its top surface (seen along the '
                     "mesh's local +z) into a height field, or split it into closed convex "
                     "parts, one MeshSurface each."
                 )
-            raster = _rasterise_top(vertices, faces, self.resolution)
+            if self.concave == "heightfield":
+                raster = _rasterise_top(vertices, faces, self.resolution)
+            else:
+                pieces = self._pieces_of(raw, vertices, faces)
+        if raster is None:
+            index = TriangleIndex.build(vertices, faces)
+            object.__setattr__(self, "_corner_normals", corner_normals(vertices, faces))
         object.__setattr__(self, "_vertices", vertices)
         object.__setattr__(self, "_faces", faces)
-        object.__setattr__(self, "_normals", normals)
+        object.__setattr__(self, "_index", index)
         object.__setattr__(self, "_raster", raster)
+        object.__setattr__(self, "_pieces", pieces)
+
+    def _pieces_of(self, raw: bytes, vertices: np.ndarray, faces: np.ndarray) -> Pieces:
+        closed = convexity.open_edges(faces) == 0
+        if not convexity.consistently_wound(faces):
+            raise SurfaceError(
+                f"MeshSurface(path='{self.path}'): neighbouring faces are wound opposite ways, "
+                "so the mesh has no outside to decompose; export it with consistent normals "
+                '(or pass concave="heightfield")'
+            )
+        parameters: dict[str, float | str] = {"scale": self.scale, "tolerance": self.tolerance}
+        solid = (vertices, faces)
+        if not closed:
+            parameters["thickness"] = self.thickness
+            solid = thicken(vertices, faces, self.thickness)
+
+        def build() -> Pieces:
+            return [p for p in decompose(*solid, self.tolerance) if _solid_piece(p)]
+
+        pieces = cached_pieces(self.path, cache_key(raw, parameters), build)
+        if not pieces:
+            raise SurfaceError(f"MeshSurface(path='{self.path}'): the decomposition is empty")
+        return pieces
 
     @property
     def is_convex(self) -> bool:
-        """Whether the mesh is convex (then it is collided exactly as a mesh geom)."""
-        return self._raster is None
+        """Whether the mesh is convex (then it is collided exactly as one mesh geom)."""
+        return self._raster is None and self._pieces is None
+
+    @property
+    def collision_pieces(self) -> int:
+        """Number of convex mesh geoms it is collided as (0: a height field)."""
+        if self._raster is not None:
+            return 0
+        return 1 if self._pieces is None else len(self._pieces)
 
     @property
     def vertices_world(self) -> np.ndarray:
@@ -160,7 +179,8 @@ class MeshSurface:
         return self._vertices @ self._rot.T + self._origin
 
     def normal_at(self, point_world: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Closest point and outward normal: of the nearest face (convex), or of the height field.
+        """Closest point on the mesh and the smooth outward normal there (the corner normals of
+        its triangle, interpolated); or of the height field (``concave="heightfield"``).
 
         Args:
             point_world: query point(s) [m], shape (3,) or (N, 3).
@@ -176,20 +196,14 @@ class MeshSurface:
             half = r.half
             centre = r.lo + half
             return _height_closest(p, r.height, _box_clamp(half[0], half[1], *centre))
-        v, f = self._vertices, self._faces
-        a, b, c = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
-        out_s, out_n = np.empty_like(p), np.empty_like(p)
-        chunk = max(1, 1_000_000 // len(f))
-        for k in range(0, len(p), chunk):
-            s, d2 = _closest_on_triangles(p[k : k + chunk], a, b, c)
-            nearest = np.argmin(d2, axis=1)
-            rows = np.arange(len(nearest))
-            out_s[k : k + chunk] = s[rows, nearest]
-            out_n[k : k + chunk] = self._normals[nearest]
-        return out_s, out_n
+        assert self._index is not None
+        points, face, w = self._index.closest(p)
+        n = np.einsum("nk,nkj->nj", w, self._corner_normals[face])
+        return points, n / np.linalg.norm(n, axis=1, keepdims=True)
 
     def add_to(self, spec: mujoco.MjSpec, name: str) -> SurfaceGeoms:
-        """Add the mesh (convex) or its height field (concave) to ``spec`` as geom ``name``."""
+        """Add the mesh (convex), its convex pieces or its height field to ``spec``: geom
+        ``name``, or ``name/0``, ``name/1``, ... for the pieces."""
         if self._raster is not None:
             r = self._raster
             half = r.half
@@ -197,12 +211,50 @@ class MeshSurface:
                 spec, name, r.heights, half[0], half[1], r.lo + half, self._origin, self._rot
             )
             return SurfaceGeoms((geom,))
+        if self._pieces is None:
+            return SurfaceGeoms((self._add_mesh(spec, name, self._vertices, self._faces),))
+        return SurfaceGeoms(
+            tuple(
+                self._add_mesh(spec, f"{name}/{k}", v, f) for k, (v, f) in enumerate(self._pieces)
+            )
+        )
+
+    def _add_mesh(self, spec: mujoco.MjSpec, name: str, v: np.ndarray, f: np.ndarray) -> str:
         mesh = spec.add_mesh()
         mesh.name = f"{name}/mesh"
-        mesh.uservert = self._vertices.ravel().tolist()
-        mesh.userface = self._faces.ravel().tolist()
+        mesh.uservert = v.ravel().tolist()
+        mesh.userface = f.ravel().tolist()
         geom = _add_geom(
             spec, name, mujoco.mjtGeom.mjGEOM_MESH, self._origin, self._rot, _SURFACE_RGBA
         )
         spec.geom(name).meshname = mesh.name
-        return SurfaceGeoms((geom,))
+        return geom
+
+
+def _orient(vertices: np.ndarray, faces: np.ndarray, diag: float) -> tuple[np.ndarray, str | None]:
+    """Faces wound outward where that can be told, and why the mesh is not convex (None: it
+    is). A closed mesh wound consistently turns outward by its volume's sign, one wound any way
+    from its centroid (right if it is convex); an open one keeps its winding."""
+    tolerance = 1e-5 * diag
+    open_edges = convexity.open_edges(faces)
+    if open_edges:
+        return faces, f"an open surface: {open_edges} edges not shared by two faces"
+    if convexity.consistently_wound(faces):
+        if convexity.signed_volume(vertices, faces) < 0.0:
+            faces = faces[:, [0, 2, 1]]
+        depth = convexity.concavity(vertices, faces)
+    else:
+        rewound = convexity.orient_from_centroid(vertices, faces)
+        if not convexity.consistently_wound(rewound):
+            return faces, "faces wound opposite ways around a concavity"
+        faces, depth = rewound, convexity.concavity(vertices, rewound)
+    return faces, (None if depth <= tolerance else f"a concavity {1e3 * depth:.3g} mm deep")
+
+
+def _solid_piece(piece: tuple[np.ndarray, np.ndarray]) -> bool:
+    """Whether a piece has a volume MuJoCo can take the hull of (CoACD may leave slivers)."""
+    v, f = piece
+    if len(v) < 4 or len(f) < 4:
+        return False
+    spread = np.linalg.svd(v - v.mean(axis=0), compute_uv=False)
+    return bool(spread[-1] > 1e-6 * max(spread[0], _EPS))

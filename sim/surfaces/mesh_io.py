@@ -1,70 +1,146 @@
-"""Mesh file readers (ASCII and binary STL, Wavefront OBJ) and vertex welding."""
+"""Mesh files (STL, OBJ, PLY, GLB / glTF) read with trimesh, within bounds, and vertex welding.
+
+A file is read once, as bytes (its hash keys the decomposition cache), bounded in size
+(:data:`MAX_MESH_BYTES`) and in triangles (:data:`MAX_MESH_TRIANGLES`: counted from the header
+or the text before trimesh parses it where the format allows, and after). Nothing outside the
+file is read: a glTF may hold its buffers only inline (``data:`` URIs) and an OBJ's material
+library is ignored. A refusal names the file and the bound or the format, never the file's
+contents.
+"""
 
 from __future__ import annotations
 
+import io
+import json
+import re
 import struct
 from pathlib import Path
 
 import numpy as np
+import trimesh
 
 from sim.errors import SurfaceError
 from sim.surfaces.pose import _EPS
 
 MAX_MESH_BYTES = 256 << 20  # a mesh file at most [bytes] (a 10 k-triangle binary STL is 0.5 MB)
+MAX_MESH_TRIANGLES = 1_000_000  # triangles at most in a mesh file
+FORMATS = {".stl": "stl", ".obj": "obj", ".ply": "ply", ".glb": "glb", ".gltf": "gltf"}
+"""File suffix (any case) -> trimesh's file type."""
+
+_STL_HINT = " (neither an ASCII nor a binary STL)"
+_PLY_COUNT = re.compile(rb"^element\s+(vertex|face)\s+(\d+)\s*$", re.MULTILINE)
 
 
-def _checked_size(path: Path) -> None:
+def read_mesh_bytes(path: Path) -> bytes:
+    """The file's bytes, refused past :data:`MAX_MESH_BYTES`."""
     size = path.stat().st_size
     if size > MAX_MESH_BYTES:
         raise SurfaceError(
             f"MeshSurface.path = '{path}': {size} bytes, allowed at most {MAX_MESH_BYTES}"
         )
+    return path.read_bytes()
 
 
-def _read_stl(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    """Triangles of an ASCII or binary STL as (corners (3F, 3), faces (F, 3)), unwelded."""
-    _checked_size(path)
-    raw = path.read_bytes()
-    head = raw[:1024].lower()
-    ascii_like = head.lstrip().startswith(b"solid") and b"facet" in head and b"vertex" in head
-    if not ascii_like and len(raw) >= 84:
-        (count,) = struct.unpack_from("<I", raw, 80)
-        if count > 0 and len(raw) == 84 + 50 * count:
-            records = np.frombuffer(
-                raw, dtype=np.dtype([("n", "<f4", 3), ("v", "<f4", (3, 3)), ("a", "<u2")]),
-                count=count, offset=84,
-            )  # fmt: skip
-            corners = records["v"].astype(float).reshape(-1, 3)
-            return corners, np.arange(len(corners)).reshape(-1, 3)
-    if not ascii_like:
-        raise SurfaceError(f"MeshSurface.path = '{path}' is neither an ASCII nor a binary STL")
-    rows: list[list[float]] = []
-    for number, line in enumerate(raw.decode("ascii", errors="replace").splitlines(), start=1):
-        words = line.split()
-        if words and words[0].lower() == "vertex":
-            try:
-                rows.append([float(w) for w in words[1:4]])
-            except ValueError:
-                raise SurfaceError(
-                    f"MeshSurface.path = '{path}': STL line {number}: allowed 'vertex' and "
-                    "three numbers"
-                ) from None
-    if not rows or len(rows) % 3:
-        raise SurfaceError(
-            f"MeshSurface.path = '{path}': {len(rows)} STL vertices, need 3 per facet (>= 1)"
+def parse_mesh(raw: bytes, suffix: str, path: Path) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices (V, 3) [file units] and triangles (F, 3) of a mesh file's bytes.
+
+    Args:
+        raw: the file's bytes (:func:`read_mesh_bytes`).
+        suffix: its suffix, a key of :data:`FORMATS` (lower case).
+        path: the file, for messages only.
+
+    Raises:
+        SurfaceError: not a readable file of that format, more triangles than allowed, or no
+            triangles.
+    """
+    kind = FORMATS[suffix]
+    declared = _declared_triangles(raw, kind, path)
+    _check_count(declared, path)
+    try:
+        loaded = trimesh.load(
+            io.BytesIO(raw), file_type=kind, force="mesh", process=False, resolver=None
         )
-    return np.array(rows, dtype=float), np.arange(len(rows)).reshape(-1, 3)
+    except Exception as exc:  # trimesh raises anything on a bad file; its text may quote it
+        raise SurfaceError(
+            f"MeshSurface.path = '{path}' could not be read as {kind.upper()} "
+            f"({type(exc).__name__}){_STL_HINT if kind == 'stl' else ''}"
+        ) from None
+    faces = np.asarray(getattr(loaded, "faces", np.zeros((0, 3))), dtype=np.int64)
+    vertices = np.asarray(getattr(loaded, "vertices", np.zeros((0, 3))), dtype=float)
+    _check_count(len(faces), path)
+    if faces.ndim != 2 or faces.shape[1] != 3 or len(faces) == 0 or vertices.shape[1:] != (3,):
+        raise SurfaceError(
+            f"MeshSurface.path = '{path}': the {kind.upper()} has no triangles"
+            f"{_STL_HINT if kind == 'stl' else ''}"
+        )
+    if faces.min() < 0 or faces.max() >= len(vertices):
+        raise SurfaceError(f"MeshSurface.path = '{path}': a face index is out of range")
+    if not np.all(np.isfinite(vertices[np.unique(faces)])):
+        raise SurfaceError(f"MeshSurface.path = '{path}': a vertex is not a finite number")
+    return vertices, faces
 
 
-def _weld(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _check_count(count: int, path: Path) -> None:
+    if count > MAX_MESH_TRIANGLES:
+        raise SurfaceError(
+            f"MeshSurface.path = '{path}': {count} triangles, allowed at most {MAX_MESH_TRIANGLES}"
+        )
+
+
+def _declared_triangles(raw: bytes, kind: str, path: Path) -> int:
+    """Triangles the file declares or spells before any parsing (0 where the format does not
+    tell): a binary STL's header count, a PLY's face element, a glTF's index accessors, the
+    facets of an ASCII STL and the faces of an OBJ (each polygon counted as one)."""
+    if kind == "stl":
+        if len(raw) >= 84 and not raw[:1024].lstrip().lower().startswith(b"solid"):
+            (count,) = struct.unpack_from("<I", raw, 80)
+            return int(count)
+        return raw.count(b"facet normal")
+    if kind == "obj":
+        return raw.count(b"\nf ") + raw.startswith(b"f ")
+    if kind == "ply":
+        head = raw[: raw.find(b"end_header") if b"end_header" in raw else 4096]
+        counts = {m.group(1): int(m.group(2)) for m in _PLY_COUNT.finditer(head)}
+        return max(counts.get(b"face", 0), counts.get(b"vertex", 0) // 3)
+    return _gltf_declared(raw, kind, path)
+
+
+def _gltf_declared(raw: bytes, kind: str, path: Path) -> int:
+    """The glTF's largest accessor count / 3; refuses buffers outside the file."""
+    try:
+        if kind == "glb":
+            if len(raw) < 20 or raw[:4] != b"glTF":
+                raise ValueError
+            (length,) = struct.unpack_from("<I", raw, 12)
+            doc = json.loads(raw[20 : 20 + length])
+        else:
+            doc = json.loads(raw)
+        buffers = doc.get("buffers", [])
+        accessors = doc.get("accessors", [])
+        uris = [b.get("uri") for b in buffers if isinstance(b, dict)]
+        counts = [int(a.get("count", 0)) for a in accessors if isinstance(a, dict)]
+    except (ValueError, TypeError, AttributeError, RecursionError):
+        raise SurfaceError(
+            f"MeshSurface.path = '{path}' could not be read as {kind.upper()} (its JSON)"
+        ) from None
+    for uri in uris:
+        if uri is not None and not (isinstance(uri, str) and uri.startswith("data:")):
+            raise SurfaceError(
+                f"MeshSurface.path = '{path}': a glTF buffer lies outside the file; allowed "
+                "only a GLB or a glTF with its buffers inline (data: URIs)"
+            )
+    return max(counts, default=0) // 3
+
+
+def weld(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Merge vertices closer than 1e-7 x the mesh size; drop faces that lose a corner."""
     used = np.unique(faces)
     diag = float(np.linalg.norm(np.ptp(vertices[used], axis=0)))
     quantum = 1e-7 * max(diag, _EPS)
+    cells = np.ascontiguousarray(np.round(vertices / quantum).astype(np.int64))
     _, first, inverse = np.unique(
-        np.round(vertices / quantum).astype(np.int64), axis=0, return_index=True,
-        return_inverse=True,
-    )  # fmt: skip
+        cells.view(np.dtype((np.void, 24))).ravel(), return_index=True, return_inverse=True
+    )
     faces = inverse.reshape(-1)[faces]
     keep = (
         (faces[:, 0] != faces[:, 1]) & (faces[:, 1] != faces[:, 2]) & (faces[:, 0] != faces[:, 2])
@@ -74,32 +150,3 @@ def _weld(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarr
     remap = np.full(len(first), -1)
     remap[used] = np.arange(len(used))
     return vertices[first[used]], remap[faces]
-
-
-def _read_obj(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    """Vertices and triangulated faces (fans of polygons) of a Wavefront OBJ."""
-    _checked_size(path)
-    vertices: list[list[float]] = []
-    faces: list[list[int]] = []
-    for number, line in enumerate(path.read_text(errors="replace").splitlines(), start=1):
-        words = line.split()
-        if not words:
-            continue
-        try:
-            if words[0] == "v":
-                vertices.append([float(w) for w in words[1:4]])
-            elif words[0] == "f":
-                idx = [int(w.split("/")[0]) for w in words[1:]]
-                idx = [i - 1 if i > 0 else len(vertices) + i for i in idx]
-                faces.extend([idx[0], idx[k], idx[k + 1]] for k in range(1, len(idx) - 1))
-        except ValueError:
-            raise SurfaceError(
-                f"MeshSurface.path = '{path}': OBJ line {number}: allowed 'v' and numbers, or "
-                "'f' and vertex indices"
-            ) from None
-    if not vertices or not faces:
-        raise SurfaceError(f"MeshSurface.path = '{path}': OBJ has no vertices or no faces")
-    f = np.array(faces, dtype=int)
-    if f.min() < 0 or f.max() >= len(vertices):
-        raise SurfaceError(f"MeshSurface.path = '{path}': OBJ face index out of range")
-    return np.array(vertices, dtype=float), f

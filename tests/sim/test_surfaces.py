@@ -221,7 +221,7 @@ def test_convex_stl_box_normals(tmp_path: Path, binary: bool) -> None:
 def test_concave_mesh_is_refused(tmp_path: Path) -> None:
     path = write_l_obj(tmp_path / "step.obj")
     with pytest.raises(SurfaceError) as info:
-        MeshSurface(path=path, pos=(0, 0, 0))
+        MeshSurface(path=path, pos=(0, 0, 0), concave="refuse")
     message = str(info.value)
     assert "not convex" in message and "convex hull" in message
     assert 'concave="heightfield"' in message and "convex parts" in message
@@ -250,7 +250,7 @@ def test_open_sheet_is_refused_even_if_one_sided(tmp_path: Path) -> None:
     path = tmp_path / "cup.obj"
     path.write_text("\n".join(lines) + "\n")
     with pytest.raises(SurfaceError, match="open surface.*convex hull"):
-        MeshSurface(path=path, pos=(0, 0, 0))
+        MeshSurface(path=path, pos=(0, 0, 0), concave="refuse")
     cup = MeshSurface(path=path, pos=(0, 0, 0), concave="heightfield", resolution=0.01)
     closest, normal = cup.normal_at(np.array([0.0, 0.0, 0.1]))
     # the facets near the bottom slope by ~0.075: the closest point is a few mm aside, and the

@@ -238,7 +238,7 @@ def test_pressing_a_plane_makes_a_contact_force() -> None:
 
 def test_heightfield_surface_rejected_without_option(tmp_path: Path) -> None:
     with pytest.raises(SurfaceError, match="convex hull"):
-        MeshSurface(path=bowl_obj(tmp_path / "bowl.obj"), pos=(0, 0, 0))
+        MeshSurface(path=bowl_obj(tmp_path / "bowl.obj"), pos=(0, 0, 0), concave="refuse")
 
 
 def test_world_is_a_frozen_record() -> None:

@@ -11,7 +11,8 @@ Local frames: ``pipe`` along local x, origin at the centre of the axis; ``plane`
 face normal along local +z, origin at the centre of the face, its thickness behind it along -z;
 ``sphere`` at its centre (no orientation); ``cylinder`` along local z, origin at the centre;
 ``wavy_panel`` ``h = amplitude sin(2 pi x / wavelength) cos(2 pi y / wavelength)`` along local +z
-over the mean plane; ``mesh`` a triangle mesh file in its own coordinates, scaled.
+over the mean plane; ``mesh`` a triangle mesh file (STL, OBJ, PLY, GLB / glTF) in its own
+coordinates, scaled.
 """
 
 from __future__ import annotations
@@ -49,7 +50,14 @@ DEFAULTS: Mapping[str, Mapping[str, Any]] = MappingProxyType(
             }
         ),
         "mesh": MappingProxyType(
-            {"scale": 1.0, "rpy": ZERO_RPY, "concave": "refuse", "resolution": 0.005}
+            {
+                "scale": 1.0,
+                "rpy": ZERO_RPY,
+                "concave": "decompose",
+                "resolution": 0.005,
+                "tolerance": 0.003,
+                "thickness": 0.02,
+            }
         ),
     }
 )

@@ -1,0 +1,245 @@
+"""Closest points on a triangle mesh and its smooth normal there, fast enough for a whole run.
+
+The triangles are grouped into leaves of at most :data:`LEAF` by median splits of their
+centroids (a flat bounding-volume hierarchy), each leaf bounded by a sphere. A query measures
+the exact distance to the triangles of the leaf whose sphere centre is nearest, which bounds its
+answer, and then tests only the leaves whose sphere comes closer than that bound. Queries are
+vectorised over points and chunked, so memory stays bounded: a run's 42 000 pad positions
+against 50 000 triangles take about a second instead of the hours of testing every triangle.
+
+The normal at the closest point interpolates the triangle's corner normals with the barycentric
+weights. A corner's normal averages, weighted by their angle at the vertex, the normals of the
+faces around it that turn by less than :data:`CREASE` from its own face, so a tessellated curve
+reads smooth and a sharp edge (a step, a box) stays sharp.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+LEAF = 16  # triangles per leaf
+GROUP = 32  # leaves per group
+CREASE = math.radians(30.0)  # faces turning more than this from a corner's face keep their edge
+_CHUNK = 1 << 21  # elements per temporary array (points x leaves, pairs x LEAF)
+
+
+def _closest_pairwise(
+    p: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Closest point of triangle i to point i (Ericson's Voronoi regions), as barycentric
+    weights.
+
+    Args:
+        p, a, b, c: points and triangle corners, each shape (M, 3).
+
+    Returns:
+        squared distances (M,) and barycentric weights of (a, b, c), shape (M, 3).
+    """
+    ab, ac, ap = b - a, c - a, p - a
+    d1, d2 = np.einsum("mk,mk->m", ab, ap), np.einsum("mk,mk->m", ac, ap)
+    bp = p - b
+    d3, d4 = np.einsum("mk,mk->m", ab, bp), np.einsum("mk,mk->m", ac, bp)
+    cp = p - c
+    d5, d6 = np.einsum("mk,mk->m", ab, cp), np.einsum("mk,mk->m", ac, cp)
+    va = d3 * d6 - d5 * d4
+    vb = d5 * d2 - d1 * d6
+    vc = d1 * d4 - d3 * d2
+    w = np.zeros((len(p), 3))
+    done = np.zeros(len(p), dtype=bool)
+
+    def take(mask: np.ndarray, weights: np.ndarray) -> None:
+        mask = mask & ~done
+        w[mask] = weights[mask]
+        done[mask] = True
+
+    one, zero = np.ones(len(p)), np.zeros(len(p))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        take((d1 <= 0) & (d2 <= 0), np.stack([one, zero, zero], 1))  # vertex a
+        take((d3 >= 0) & (d4 <= d3), np.stack([zero, one, zero], 1))  # vertex b
+        take((d6 >= 0) & (d5 <= d6), np.stack([zero, zero, one], 1))  # vertex c
+        s = d1 / (d1 - d3)
+        take((vc <= 0) & (d1 >= 0) & (d3 <= 0), np.stack([1 - s, s, zero], 1))  # edge ab
+        s = d2 / (d2 - d6)
+        take((vb <= 0) & (d2 >= 0) & (d6 <= 0), np.stack([1 - s, zero, s], 1))  # edge ac
+        s = (d4 - d3) / ((d4 - d3) + (d5 - d6))
+        take((va <= 0) & (d4 >= d3) & (d5 >= d6), np.stack([zero, 1 - s, s], 1))  # edge bc
+        denom = va + vb + vc
+        v, u = vb / denom, vc / denom
+        take(np.ones(len(p), dtype=bool), np.stack([1 - v - u, v, u], 1))  # inside the face
+    w = np.nan_to_num(w, nan=1.0 / 3.0)
+    q = w[:, :1] * a + w[:, 1:2] * b + w[:, 2:] * c
+    return np.einsum("mk,mk->m", p - q, p - q), w
+
+
+def corner_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """Each face corner's smooth normal (see the module's docstring).
+
+    Args:
+        vertices: (V, 3); faces: (F, 3), wound counter-clockwise seen from outside.
+
+    Returns:
+        unit normals, shape (F, 3, 3): corner k of face f.
+    """
+    tri = vertices[faces]  # (F, 3, 3)
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+    angle = np.empty((len(faces), 3))
+    for k in range(3):
+        e1 = tri[:, (k + 1) % 3] - tri[:, k]
+        e2 = tri[:, (k + 2) % 3] - tri[:, k]
+        cos = np.einsum("fk,fk->f", e1, e2) / np.maximum(
+            np.linalg.norm(e1, axis=1) * np.linalg.norm(e2, axis=1), 1e-300
+        )
+        angle[:, k] = np.arccos(np.clip(cos, -1.0, 1.0))
+    # Corners grouped by vertex; within a group, every pair (corner, neighbour corner).
+    corner_vertex = faces.ravel()
+    order = np.argsort(corner_vertex, kind="stable")
+    group_start = np.searchsorted(corner_vertex[order], corner_vertex[order], side="left")
+    degree = np.bincount(corner_vertex, minlength=len(vertices))[corner_vertex[order]]
+    out = np.empty((len(faces) * 3, 3))
+    cos_crease = math.cos(CREASE)
+    face_of = order // 3  # face of each sorted corner
+    step = max(1, _CHUNK // max(int(degree.max()), 1))
+    for lo in range(0, len(order), step):
+        hi = min(lo + step, len(order))
+        d = degree[lo:hi]
+        mine = np.repeat(np.arange(lo, hi), d)
+        offset = np.arange(len(mine)) - np.repeat(np.cumsum(d) - d, d)
+        other = np.repeat(group_start[lo:hi], d) + offset
+        f_mine, f_other = face_of[mine], face_of[other]
+        weight = angle.ravel()[order[other]] * (
+            np.einsum("pk,pk->p", n[f_mine], n[f_other]) >= cos_crease
+        )
+        summed = np.zeros((hi - lo, 3))
+        for k in range(3):
+            summed[:, k] = np.bincount(mine - lo, weights=weight * n[f_other, k], minlength=hi - lo)
+        out[order[lo:hi]] = summed
+    corner = out.reshape(-1, 3, 3)
+    norm = np.linalg.norm(corner, axis=2, keepdims=True)
+    return np.where(norm > 1e-12, corner / np.maximum(norm, 1e-300), n[:, None, :])
+
+
+@dataclass(frozen=True, slots=True)
+class TriangleIndex:
+    """Leaves of triangles and their bounding spheres, in groups of :data:`GROUP` leaves with
+    spheres of their own, for :meth:`closest`.
+
+    Attributes:
+        corners: triangle corners [m], shape (F, 3, 3).
+        leaves: triangle indices per leaf, shape (K, LEAF) (short leaves repeat a triangle).
+        centres, radii: leaf sphere centres [m] (K, 3) and radii [m] (K,).
+        group_centres, group_radii: group spheres [m], (K / GROUP, 3) and (K / GROUP,);
+            group g holds leaves g * GROUP to (g + 1) * GROUP - 1.
+    """
+
+    corners: np.ndarray
+    leaves: np.ndarray
+    centres: np.ndarray
+    radii: np.ndarray
+    group_centres: np.ndarray
+    group_radii: np.ndarray
+
+    @classmethod
+    def build(cls, vertices: np.ndarray, faces: np.ndarray) -> TriangleIndex:
+        corners = vertices[faces]
+        centroid = corners.mean(axis=1)
+        leaves: list[np.ndarray] = []
+        stack = [np.arange(len(faces))]
+        while stack:  # depth first: neighbouring leaves lie near each other
+            idx = stack.pop()
+            if len(idx) <= LEAF:
+                leaves.append(np.concatenate([idx, np.full(LEAF - len(idx), idx[0])]))
+                continue
+            pts = centroid[idx]
+            axis = int(np.argmax(np.ptp(pts, axis=0)))
+            half = len(idx) // 2
+            part = np.argpartition(pts[:, axis], half)
+            stack += [idx[part[half:]], idx[part[:half]]]
+        leaves += [leaves[-1]] * (-len(leaves) % GROUP)
+        table = np.array(leaves)
+        centres, radii = _spheres(corners[table].reshape(len(table), -1, 3))
+        grouped = centres.reshape(-1, GROUP, 3)
+        lo = (grouped - radii.reshape(-1, GROUP, 1)).min(axis=1)
+        hi = (grouped + radii.reshape(-1, GROUP, 1)).max(axis=1)
+        group_centres = 0.5 * (lo + hi)
+        group_radii = (
+            np.linalg.norm(grouped - group_centres[:, None, :], axis=2) + radii.reshape(-1, GROUP)
+        ).max(axis=1)
+        return cls(corners, table, centres, radii, group_centres, group_radii)
+
+    def closest(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The closest surface point to each point.
+
+        Args:
+            p: points [m], shape (N, 3).
+
+        Returns:
+            closest points [m] (N, 3), their triangle (N,), barycentric weights (N, 3).
+        """
+        n = len(p)
+        points, face, weights = np.empty((n, 3)), np.empty(n, dtype=np.int64), np.empty((n, 3))
+        step = max(1, _CHUNK // (len(self.group_centres) + GROUP))
+        for lo in range(0, n, step):
+            sl = slice(lo, min(lo + step, n))
+            points[sl], face[sl], weights[sl] = self._closest_chunk(p[sl])
+        return points, face, weights
+
+    def _closest_chunk(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        m = len(p)
+        # An upper bound on each answer: the triangles of the nearest leaf of the nearest group.
+        group_d2 = _squared_distances(p, self.group_centres)  # (m, G)
+        near_group = np.argmin(group_d2, axis=1)
+        members = near_group[:, None] * GROUP + np.arange(GROUP)  # (m, GROUP)
+        leaf_d2 = ((p[:, None, :] - self.centres[members]) ** 2).sum(axis=2)
+        near_leaf = members[np.arange(m), np.argmin(leaf_d2, axis=1)]
+        d2, _, _ = self._test(np.arange(m), near_leaf, p)
+        bound = np.sqrt(d2.reshape(m, LEAF).min(axis=1)) * (1.0 + 1e-9) + 1e-9
+        # Groups, then leaves, whose sphere comes within the bound can hold the answer.
+        reach = bound[:, None] + self.group_radii[None, :]
+        rows, groups = np.nonzero(group_d2 <= reach * reach)
+        members = groups[:, None] * GROUP + np.arange(GROUP)  # (P, GROUP)
+        leaf_d2 = ((p[rows, None, :] - self.centres[members]) ** 2).sum(axis=2)
+        reach = bound[rows, None] + self.radii[members]
+        hit_row, hit_col = np.nonzero(leaf_d2 <= reach * reach)
+        rows, leaves = rows[hit_row], members[hit_row, hit_col]
+        best_d2 = np.full(m, np.inf)
+        best_face = np.zeros(m, dtype=np.int64)
+        best_w = np.zeros((m, 3))
+        step = max(1, _CHUNK // LEAF)
+        for lo in range(0, len(rows), step):
+            r, lf = rows[lo : lo + step], leaves[lo : lo + step]
+            d2, tri, w = self._test(r, lf, p)
+            q = np.repeat(r, LEAF)
+            order = np.lexsort((d2, q))
+            first = order[np.r_[True, q[order][1:] != q[order][:-1]]]
+            better = d2[first] < best_d2[q[first]]
+            take = first[better]
+            best_d2[q[take]] = d2[take]
+            best_face[q[take]] = tri[take]
+            best_w[q[take]] = w[take]
+        points = np.einsum("mk,mkj->mj", best_w, self.corners[best_face])
+        return points, best_face, best_w
+
+    def _test(
+        self, rows: np.ndarray, leaves: np.ndarray, p: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Every triangle of leaf ``leaves[i]`` against point ``p[rows[i]]``, flat."""
+        tri = self.leaves[leaves].ravel()
+        c = self.corners[tri]
+        d2, w = _closest_pairwise(np.repeat(p[rows], LEAF, axis=0), c[:, 0], c[:, 1], c[:, 2])
+        return d2, tri, w
+
+
+def _spheres(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Bounding spheres (centre of the box, farthest point) of point sets (K, P, 3)."""
+    centres = 0.5 * (points.min(axis=1) + points.max(axis=1))
+    return centres, np.linalg.norm(points - centres[:, None, :], axis=2).max(axis=1)
+
+
+def _squared_distances(p: np.ndarray, centres: np.ndarray) -> np.ndarray:
+    """|p_i - c_j|^2, shape (N, K), as one matrix product."""
+    d2 = (p * p).sum(axis=1)[:, None] - 2.0 * (p @ centres.T)
+    return np.maximum(d2 + (centres * centres).sum(axis=1)[None, :], 0.0)
