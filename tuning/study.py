@@ -10,7 +10,8 @@ A run killed with SIGKILL leaves its running trials RUNNING. With the journal in
 ``omnisurf tune`` runs on DIR at a time (``DirLock``), so at start every RUNNING trial is a dead
 one: it is marked FAIL and its parameters are queued again (``recover``). A database shared by
 hosts cannot know that: trials there keep a heartbeat and a trial whose heartbeat stops is
-failed and retried by Optuna (``RetryFailedTrialCallback``), by whichever process looks first.
+failed and retried by Optuna (``RetryHeartbeatStaleTrialCallback``), by whichever process looks
+first.
 """
 
 from __future__ import annotations
@@ -22,7 +23,12 @@ from pathlib import Path
 from typing import Any
 
 import optuna
-from optuna.storages import BaseStorage, JournalStorage, RDBStorage, RetryFailedTrialCallback
+from optuna.storages import (
+    BaseStorage,
+    JournalStorage,
+    RDBStorage,
+    RetryHeartbeatStaleTrialCallback,
+)
 from optuna.storages.journal import JournalFileBackend
 from optuna.trial import TrialState
 
@@ -80,7 +86,7 @@ def open_storage(out: Path, url: str | None, repair: bool = False) -> BaseStorag
             url,
             heartbeat_interval=HEARTBEAT_S,
             grace_period=GRACE_S,
-            failed_trial_callback=RetryFailedTrialCallback(max_retry=2),
+            heartbeat_stale_trial_callback=RetryHeartbeatStaleTrialCallback(max_retry=2),
         )
     except Exception as exc:  # SQLAlchemy's errors: a bad URL, a missing driver, no server
         raise TuningError(f"--storage {_safe_url(url)}: cannot open it: {exc}") from None

@@ -170,7 +170,9 @@ def worker_loop(
         with claim:
             if counted(study) >= setup.trials:
                 break
-            trial = study.ask()
+            with warnings.catch_warnings():  # this loop records the heartbeat (_Heartbeat)
+                warnings.filterwarnings("ignore", message="Heartbeat of storage is supposed")
+                trial = study.ask()
         beat = _Heartbeat(study, trial)
         try:
             summary = run_trial(trial, setup, runner, stop)
