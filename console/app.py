@@ -34,6 +34,7 @@ from console.trace_view import TracePlot
 from console.trajectory_panel import TrajectoryPanel
 from console.tuning import TuningPanel
 from console.view import SceneView
+from transport.wire import keys
 
 log = logging.getLogger(__name__)
 
@@ -62,6 +63,8 @@ class ConsoleApp:
         tls_cert: PEM certificate (chain) to serve https and wss with, with ``tls_key``.
         tls_key: its PEM private key.
         insecure: allow beyond loopback without TLS (plain HTTP: a warning).
+        replay: join a replay (``omnisurf replay``) of ``robot`` instead of its controller: the
+            keys under ``omnisurf_replay/<robot>/``, the replay panel, commands off for good.
     """
 
     def __init__(
@@ -77,6 +80,7 @@ class ConsoleApp:
         tls_cert: str | None = None,
         tls_key: str | None = None,
         insecure: bool = False,
+        replay: bool = False,
     ) -> None:
         if (tls_cert is None) != (tls_key is None):
             raise ValueError("TLS needs both --tls-cert and --tls-key")
@@ -93,7 +97,8 @@ class ConsoleApp:
             insecure=insecure,
             label="omnisurf console",
         )
-        self.link = ControllerLink(robot, connect, config_file=zenoh_config)
+        root = keys.REPLAY_ROOT if replay else keys.ROOT
+        self.link = ControllerLink(robot, connect, config_file=zenoh_config, root=root)
         self.server.gui.configure_theme(control_width="large")
         # Over the operator's shoulder: behind and beside the robot (at the origin, facing +x,
         # where the scenarios put the work), looking at the tool's side of the surface [m, odom].
@@ -108,8 +113,13 @@ class ConsoleApp:
         operator_controls = [self.controls, self.trajectory, self.tuning]
         # A watching tab changes neither the path nor the tuning (console.command_seat).
         self.controls.seat.guard(input_handles([self.trajectory, self.tuning]))
-        self.replay = ReplayPanel(
-            self.server, self.link, operator_controls, never_disabled=[self.controls.estop]
+        # Only a console asked to join a replay listens to one (console.replay_panel).
+        self.replay = (
+            ReplayPanel(
+                self.server, self.link, operator_controls, never_disabled=[self.controls.estop]
+            )
+            if replay
+            else None
         )
         self.plot = ConsolePlots(self.server)
         self.view = SceneView(self.server)
@@ -126,11 +136,9 @@ class ConsoleApp:
 
     def run(self, stop: threading.Event) -> None:
         """Opens the link and updates the GUI until ``stop`` is set; closes everything."""
-        # The GUI is live already: nothing leaves until the replay panel has asked whether a
-        # replay is shown (it turns commands back on when none answers).
-        self.link.commands_off = "checking whether a replay is shown"
         self.link.open()
-        self.replay.open()
+        if self.replay is not None:
+            self.replay.open()
         next_plot = next_status = next_description = next_coverage = 0.0
         next_scene = time.monotonic()
         try:
@@ -138,13 +146,15 @@ class ConsoleApp:
             while not stop.wait(max(0.0, next_scene - time.monotonic())):
                 now = time.monotonic()
                 next_scene = max(next_scene + 1.0 / SCENE_HZ, now)
-                self.replay.update(now)
+                if self.replay is not None:
+                    self.replay.update(now)
                 # The gamepad's deadman as of its last tick: no heartbeat over its stream.
                 self.controls.watch_release(self.gamepad is not None and self.gamepad.enabled)
                 if self.gamepad is not None:
                     self.gamepad.tick()
                 state = self.link.state
-                if self.replay.take_rewind(state):  # a seek: what was drawn is of another time
+                # A seek in a replay: what was drawn is of another time.
+                if self.replay is not None and self.replay.take_rewind(state):
                     self.forget_samples()
                 self.view.update(state)
                 self.dexterity.update_arrow(state)
@@ -174,7 +184,8 @@ class ConsoleApp:
                     self.controls.refresh()
                     self.dexterity.refresh(state)
         finally:
-            self.replay.close()
+            if self.replay is not None:
+                self.replay.close()
             if self.gamepad is not None:
                 self.gamepad.reader.stop()
             self.link.close()

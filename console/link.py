@@ -75,6 +75,8 @@ class ControllerLink:
 
     Args:
         robot: the robot name of the keys ``omnisurf/<robot>/``.
+        root: the keys' root: ``keys.ROOT`` for a live robot, ``keys.REPLAY_ROOT`` to join a
+            replay (``omnisurf_replay/<robot>/``).
         connect: Zenoh endpoints to connect to, e.g. ``["tcp/127.0.0.1:7447"]``.
         console_id: this console's id (default: ``console-<pid>-<random>``).
         on_state: called on a Zenoh thread with each decoded ControllerState.
@@ -87,8 +89,13 @@ class ControllerLink:
         console_id: str | None = None,
         on_state: Callable[[Any], None] | None = None,
         config_file: str | None = None,
+        root: str = keys.ROOT,
     ) -> None:
         self.robot = keys.check_name("robot name", robot)
+        # ``keys.REPLAY_ROOT`` for a replay's keys (``omnisurf console --replay``): nothing of a
+        # live robot is heard or reached, and a live robot's console never hears a replay.
+        keys.robot_prefix(robot, root)  # refuses an unknown root
+        self.root = root
         self.connect = list(connect)
         self.config_file = config_file
         self.console_id = keys.check_name(
@@ -126,17 +133,18 @@ class ControllerLink:
         s = self._session = open_session(connect=self.connect, config_file=self.config_file)
         r = self.robot
         self._declared += [
-            s.declare_subscriber(keys.state(r), self._on_state),
-            s.declare_subscriber(keys.status(r), self._on_status),
-            s.declare_subscriber(keys.events(r), self._on_event),
+            s.declare_subscriber(keys.state(r, self.root), self._on_state),
+            s.declare_subscriber(keys.status(r, self.root), self._on_status),
+            s.declare_subscriber(keys.events(r, self.root), self._on_event),
         ]
         self._operator_pub = s.declare_publisher(
-            keys.operator(r),
+            keys.operator(r, self.root),
             encoding=codec.encoding_of(t.OPERATOR_COMMAND),
             **qos.OPERATOR.publisher_options(),
         )
         self._declared.append(self._operator_pub)
-        self._declared.append(s.liveliness().declare_token(keys.console_alive(r, self.console_id)))
+        token = keys.console_alive(r, self.console_id, self.root)
+        self._declared.append(s.liveliness().declare_token(token))
         self._renewer.start()
         self._pinger.start()
 
@@ -191,7 +199,12 @@ class ControllerLink:
     def fetch_description(self, timeout: float = QUERY_TIMEOUT) -> Any:
         """Queries ``description``; returns the RobotDescription (also kept) or None."""
         reply = self._query(
-            keys.description(self.robot), b"", None, t.ROBOT_DESCRIPTION, qos.DESCRIPTION, timeout
+            keys.description(self.robot, self.root),
+            b"",
+            None,
+            t.ROBOT_DESCRIPTION,
+            qos.DESCRIPTION,
+            timeout,
         )
         if reply.message is not None:
             self.description = reply.message
@@ -234,7 +247,7 @@ class ControllerLink:
             console_secret=self._lease.secret if action == "acquire" else "",
         )
         reply = self._query(
-            keys.lease(self.robot),
+            keys.lease(self.robot, self.root),
             codec.encode(msg),
             t.LEASE_REQUEST,
             t.LEASE_REPLY,
@@ -258,7 +271,7 @@ class ControllerLink:
             console_secret=self._lease.secret if value in SECRET_REQUESTS else "",
         )
         reply = self._query(
-            keys.mode(self.robot),
+            keys.mode(self.robot, self.root),
             codec.encode(msg),
             t.MODE_REQUEST,
             t.MODE_REPLY,
@@ -323,7 +336,7 @@ class ControllerLink:
             **fields,
         )
         self._session.put(
-            keys.trajectory(self.robot),
+            keys.trajectory(self.robot, self.root),
             codec.encode(msg),
             encoding=codec.encoding_of(t.TRAJECTORY_REQUEST),
             **qos.TRAJECTORY.put_options(),
@@ -342,7 +355,7 @@ class ControllerLink:
             lease_token=self._lease.token,
         )
         return self._query(
-            keys.params(self.robot),
+            keys.params(self.robot, self.root),
             codec.encode(msg),
             t.PARAMETER_CHANGE,
             t.PARAMETER_REPLY,
@@ -381,7 +394,7 @@ class ControllerLink:
         if self._session is None:
             return Reply(False, "not connected", None, 0.0)
         off = self.commands_off and not always
-        if off and key.startswith(keys.commands(self.robot)[: -len("**")]):
+        if off and key.startswith(keys.commands(self.robot, self.root)[: -len("**")]):
             return Reply(False, self.commands_off, None, 0.0)
         start = time.monotonic()
         payload = self._with_token(payload, request_type)

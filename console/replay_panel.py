@@ -1,20 +1,21 @@
-"""The console's replay panel: shown while a replay (``omnisurf replay``) publishes what this
-console sees.
+"""The console's replay panel: a console joined to a replay (``omnisurf console --replay``)
+shows a recording, never a robot.
 
-A replay announces itself on ``omnisurf/<robot>/replay/status`` (docs/protocol.md). While its
-status is fresh the panel shows a REPLAY marker at the top of the GUI, play/pause, the speed, a
-seek slider and the position, and commands are off: every operator control (the handles of the
-objects given) is disabled, and the link refuses to put or query anything on ``cmd/**``
-(``ControllerLink.commands_off``), but the E-STOP: no message may disable a stop, so it stays
-enabled and is sent (a replay status can come from any peer, even beside a live robot). The
-panel asks the replayer for its status once when it opens, before the console's first loop, so a
-console joined to a running replay never sends a command; a replay that starts later is seen at
-its first status (within 0.2 s).
+Such a console's link listens under the replay's own root (``omnisurf_replay/<robot>/``,
+``keys.REPLAY_ROOT``), where ``omnisurf replay`` publishes, and nothing it sends can reach a
+robot: commands are off from the start and stay off (the link refuses every ``cmd/**`` put and
+query, ``ControllerLink.commands_off``), and every operator control (the handles of the objects
+given) is disabled, but the E-STOP: no state of the console disables a stop. A console of a live
+robot has no replay panel and never listens to a replay's keys, so no replay (or peer posing as
+one) can turn its commands off or hide its E-STOP.
 
-While the replay is paused (or ended) no state arrives: the link's connection reads
-``replay paused`` (``replay ended``) instead of ``lost``. When the position jumps (a seek, a play
-that starts over; ``console.replay_seek``) or a state older than the last one arrives, the
-console forgets its plots, trace and coverage (``take_rewind``): they were of another time.
+While the replay's status (``omnisurf_replay/<robot>/replay/status``, docs/protocol.md) is fresh
+the panel shows play/pause, the speed, a seek slider and the position under a REPLAY marker;
+before the first status, or when it stops, the marker says it waits for the replay. While the
+replay is paused (or ended) no state arrives: the link's connection reads ``replay paused``
+(``replay ended``) instead of ``lost``. When the position jumps (a seek, a play that starts over;
+``console.replay_seek``) or a state older than the last one arrives, the console forgets its
+plots, trace and coverage (``take_rewind``): they were of another time.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from typing import Any
 
 import viser
 
+from console.command_seat import input_handles
 from console.link import ControllerLink
 from console.plot import state_stamp
 from console.replay_seek import JUMPED, LATE, StatusPoint, classify
@@ -40,6 +42,10 @@ STALE_AFTER = 1.5  # [s] without a replay status: the replay is gone
 SEEK_QUIET = 0.8  # [s] after the operator moved the slider, the position does not move it
 SPEEDS = ("0.1", "0.25", "0.5", "1", "2", "4")
 COMMANDS_OFF = "replay: this console shows a recording; commands are off"
+WAITING = (
+    "## REPLAY\nWaiting for `omnisurf replay --robot {robot}`: this console shows a recording, "
+    "never a robot."
+)
 PAUSED, ENDED = "replay paused", "replay ended"  # the connection while no state arrives
 
 
@@ -69,15 +75,19 @@ class ReplayPanel:
         self._arrival: float | None = None
         self._client: ReplayControlClient | None = None
         self._subscriber: Any = None
-        self._disabled: list[Any] = []  # handles this panel disabled (re-enabled after)
         self._seek_quiet_until = 0.0
         self._point: StatusPoint | None = None  # of the newest status
         self._jumped = False  # the position jumped since take_rewind last looked
         self._state_stamp: float | None = None  # of the newest state take_rewind saw [s]
         self._lock = threading.Lock()
         link.quiet = self.quiet
+        # Off for good, from before the link opens: this console shows a recording.
+        link.commands_off = COMMANDS_OFF
+        for handle in input_handles(self.operator_controls):
+            if id(handle) not in self._never:
+                handle.disabled = True
         gui = server.gui
-        self.marker = gui.add_markdown("", order=-1000.0, visible=False)
+        self.marker = gui.add_markdown(WAITING.format(robot=link.robot), order=-1000.0)
         self.folder = gui.add_folder("Replay", order=-999.0, visible=False)
         with self.folder:
             self.play_pause = gui.add_button("Pause", color="orange")
@@ -90,7 +100,7 @@ class ReplayPanel:
     # --- lifecycle (after link.open, before the loop) ------------------------------------------
 
     def open(self, timeout: float = 0.5) -> None:
-        """Subscribes to the replay status and asks once whether a replay is running."""
+        """Subscribes to the replay status and asks once for it (after ``link.open``)."""
         session = self.link._session  # the link's own session: one connection per console
         if session is None:
             return
@@ -100,9 +110,6 @@ class ReplayPanel:
         reply = self._client.send("status", timeout=timeout)
         if reply.status is not None:
             self._observe(reply.status)
-        with self._lock:
-            if self.status is None:  # no replay answered: commands may go (see ConsoleApp.run)
-                self.link.commands_off = ""
 
     def close(self) -> None:
         """Undeclares the status subscriber."""
@@ -122,8 +129,6 @@ class ReplayPanel:
             status, arrival = self.status, self._arrival
             fresh = status is not None and arrival is not None and now - arrival < STALE_AFTER
             if fresh != self.active:
-                # Under the lock: a status arriving meanwhile (Zenoh thread) cannot be undone
-                # by this turning commands back on.
                 self._set_active(fresh)
         if not fresh:
             return
@@ -185,28 +190,12 @@ class ReplayPanel:
                 self._point = point
                 self.status = status
                 self._arrival = time.monotonic()
-                # At once, on this (Zenoh) thread: no command may leave before the GUI loop
-                # runs.
-                self.link.commands_off = COMMANDS_OFF
 
     def _set_active(self, active: bool) -> None:
         self.active = active
-        self.marker.visible = active
         self.folder.visible = active
-        if active:
-            self.link.commands_off = COMMANDS_OFF
-            self._disabled = [
-                h
-                for h in _handles(self.operator_controls)
-                if not h.disabled and id(h) not in self._never
-            ]
-            for handle in self._disabled:
-                handle.disabled = True
-        else:
-            self.link.commands_off = ""
-            for handle in self._disabled:
-                handle.disabled = False
-            self._disabled = []
+        if not active:
+            _set(self.marker, WAITING.format(robot=self.link.robot))
 
     def _send(self, action: str, value: float = 0.0) -> None:
         if self._client is None:
@@ -230,25 +219,6 @@ class ReplayPanel:
         if event.client is not None:
             self._seek_quiet_until = time.monotonic() + SEEK_QUIET
             self._send("seek", float(self.seek.value))
-
-
-def _handles(objects: Iterable[Any]) -> list[Any]:
-    """The viser inputs (sliders, buttons, dropdowns...: a ``value`` and a ``disabled``) among
-    the attributes of ``objects``, and inside their lists, tuples and dicts."""
-    found: list[Any] = []
-    for obj in objects:
-        for value in vars(obj).values():
-            if isinstance(value, dict):
-                candidates = list(value.values())
-            elif isinstance(value, list | tuple):
-                candidates = list(value)
-            else:
-                candidates = [value]
-            for item in candidates:
-                is_input = hasattr(item, "disabled") and hasattr(item, "value")
-                if is_input and not any(item is f for f in found):
-                    found.append(item)
-    return found
 
 
 def _set(markdown: Any, content: str) -> None:

@@ -47,6 +47,12 @@ def console(
     zenoh_config: Path | None = typer.Option(
         None, "--zenoh-config", exists=True, dir_okay=False, help="A full Zenoh config file."
     ),
+    replay: bool = typer.Option(
+        False,
+        "--replay",
+        help="Join a replay (omnisurf replay --robot NAME) instead of a controller: its own keys "
+        "omnisurf_replay/NAME/, commands off. A console without it never listens to a replay.",
+    ),
 ) -> None:
     """Runs the browser operator console, joined to a controller.
 
@@ -83,11 +89,13 @@ def console(
             tls_cert=str(tls_cert) if tls_cert else None,
             tls_key=str(tls_key) if tls_key else None,
             insecure=insecure,
+            replay=replay,
         )
     except (TransportError, OSError, ValueError) as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(2) from None
-    typer.echo(f"omnisurf console at {app_.url}, controller {connect}; Ctrl-C stops", err=True)
+    joined = "replay" if replay else "controller"
+    typer.echo(f"omnisurf console at {app_.url}, {joined} {connect}; Ctrl-C stops", err=True)
     if app_.generated_credential:  # shown here only: it is nowhere else
         typer.echo(f"open {app_.login_url} once (a generated credential)", err=True)
     try:

@@ -1,9 +1,10 @@
-"""End to end: ``omnisurf replay`` and ``omnisurf console`` in subprocesses, the console in
-Debian's chromium through Playwright: it shows the REPLAY marker, draws the recorded robot and
-surfaces (the scene nodes read off the browser's websocket), its operator controls are
+"""End to end: ``omnisurf replay`` and ``omnisurf console --replay`` in subprocesses, the console
+in Debian's chromium through Playwright: it shows the REPLAY marker, draws the recorded robot
+and surfaces (the scene nodes read off the browser's websocket), its operator controls are
 disabled, its connection reads "replay paused" while paused, its Play and Pause buttons play and
-pause the replay, and nothing reaches a command key (checked with a real Zenoh subscriber and
-queryable on ``omnisurf/sim/cmd/**``)."""
+pause the replay, the replay publishes under its own keys only, and nothing reaches a command
+key (a real Zenoh subscriber and queryable on ``omnisurf/sim/cmd/**`` and the replay's
+``omnisurf_replay/sim/cmd/**``)."""
 
 from __future__ import annotations
 
@@ -20,7 +21,7 @@ from typing import Any
 import pytest
 
 from tests.console.scene_frames import SceneFrames
-from tests.console.test_console_browser import ARTIFACTS, CHROMIUM, CHROMIUM_ARGS
+from tests.console.test_console_browser import ARTIFACTS, CHROMIUM
 from tests.transport.recording.recorded_run import record_headless_run
 from transport.wire import codec, keys
 from transport.wire import msgtypes as t
@@ -33,6 +34,7 @@ pytestmark = pytest.mark.skipif(
     not os.path.exists(CHROMIUM), reason=f"{CHROMIUM} missing (apt-get install -y chromium)"
 )
 sync_api = pytest.importorskip("playwright.sync_api", reason="playwright not installed")
+REPLAY = keys.REPLAY_ROOT
 
 
 @pytest.fixture(scope="module")
@@ -50,14 +52,18 @@ class Watch:
         self.lock = threading.Lock()
         self.status: Any = None
         self.states = 0
+        self.live_states = 0  # a replay never publishes a live robot's state
         self.command_puts: list[str] = []
         self.command_queries: list[str] = []
         s = self.session
         self.entities = [
             s.declare_subscriber(keys.replay_status(ROBOT), self._on_status),
-            s.declare_subscriber(keys.state(ROBOT), self._on_state),
+            s.declare_subscriber(keys.state(ROBOT, REPLAY), self._on_state),
+            s.declare_subscriber(keys.state(ROBOT), self._on_live_state),
             s.declare_subscriber(keys.commands(ROBOT), self._on_command),
             s.declare_queryable(keys.commands(ROBOT), self._on_query),
+            s.declare_subscriber(keys.commands(ROBOT, REPLAY), self._on_command),
+            s.declare_queryable(keys.commands(ROBOT, REPLAY), self._on_query),
         ]
 
     def _on_status(self, sample: Any) -> None:
@@ -68,6 +74,10 @@ class Watch:
     def _on_state(self, sample: Any) -> None:
         with self.lock:
             self.states += 1
+
+    def _on_live_state(self, sample: Any) -> None:
+        with self.lock:
+            self.live_states += 1
 
     def _on_command(self, sample: Any) -> None:
         with self.lock:
@@ -140,7 +150,16 @@ def replay_and_console(recording: Path) -> Iterator[tuple[Watch, int]]:
         w = watch
         w.wait("the replay status", lambda: w.status is not None)
         console = _start(
-            ["console", "--connect", endpoint, "--connect", watch_endpoint, "--port", str(port)]
+            [
+                "console",
+                "--replay",
+                "--connect",
+                endpoint,
+                "--connect",
+                watch_endpoint,
+                "--port",
+                str(port),
+            ]  # fmt: skip
         )
         yield watch, port
         assert console.poll() is None, "the console exited"
@@ -152,66 +171,63 @@ def replay_and_console(recording: Path) -> Iterator[tuple[Watch, int]]:
 
 
 def test_console_shows_a_replay_plays_and_pauses_it_and_sends_no_command(
-    replay_and_console: tuple[Watch, int],
+    replay_and_console: tuple[Watch, int], open_page: Callable[..., Any]
 ) -> None:
     w, port = replay_and_console
-    with sync_api.sync_playwright() as pw:
-        browser = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
-        page = browser.new_page(viewport={"width": 1200, "height": 900})
-        scene = SceneFrames().attach(page)
-        deadline = time.monotonic() + 30.0
-        while True:  # the console's web server takes a moment to come up
-            try:
-                page.goto(f"http://127.0.0.1:{port}/")
-                break
-            except sync_api.Error:
-                if time.monotonic() > deadline:
-                    raise
-                time.sleep(0.3)
-        page.get_by_text("REPLAY", exact=False).first.wait_for(timeout=30_000)
-        assert page.get_by_text("A recording, not the robot", exact=False).first.is_visible()
-        # The robot and the panel, from the replay's answer to the description query.
-        _wait_page(
-            page, "the robot's bodies", lambda: len(scene.names("/robot/", "FrameMessage")) >= 10
-        )
-        assert scene.names("/robot/", "BoxMessage") and scene.names("/robot/", "CylinderMessage")
-        _wait_page(page, "the panel", lambda: bool(scene.names("/surfaces/", "MeshMessage")))
-        page.get_by_text("Connection: replay paused", exact=False).first.wait_for(timeout=10_000)
-        for name in ("Take control", "Approach", "Enable (hold)"):
-            button = page.get_by_role("button", name=name)
-            assert button.is_disabled(), f"{name} is enabled during a replay"
-        # No message may disable a stop: a replay status can come from any peer.
-        assert page.get_by_role("button", name="E-STOP").is_enabled()
+    page = open_page(viewport={"width": 1200, "height": 900})
+    scene = SceneFrames().attach(page)
+    deadline = time.monotonic() + 30.0
+    while True:  # the console's web server takes a moment to come up
+        try:
+            page.goto(f"http://127.0.0.1:{port}/")
+            break
+        except sync_api.Error:
+            if time.monotonic() > deadline:
+                raise
+            time.sleep(0.3)
+    page.get_by_text("REPLAY", exact=False).first.wait_for(timeout=30_000)
+    assert page.get_by_text("A recording, not the robot", exact=False).first.is_visible()
+    # The robot and the panel, from the replay's answer to the description query.
+    _wait_page(
+        page, "the robot's bodies", lambda: len(scene.names("/robot/", "FrameMessage")) >= 10
+    )
+    assert scene.names("/robot/", "BoxMessage") and scene.names("/robot/", "CylinderMessage")
+    _wait_page(page, "the panel", lambda: bool(scene.names("/surfaces/", "MeshMessage")))
+    page.get_by_text("Connection: replay paused", exact=False).first.wait_for(timeout=10_000)
+    for name in ("Take control", "Approach (hold)", "Enable (hold)"):
+        button = page.get_by_role("button", name=name)
+        assert button.is_disabled(), f"{name} is enabled during a replay"
+    # No message may disable a stop: a replay status can come from any peer.
+    assert page.get_by_role("button", name="E-STOP").is_enabled()
 
-        # Try anyway: clicks and a held Enable must not produce a command.
-        page.get_by_role("button", name="Take control").click(force=True)
-        page.get_by_role("button", name="Approach").click(force=True)
-        enable = page.get_by_role("button", name="Enable (hold)")
-        box = enable.bounding_box()
-        assert box is not None
-        page.mouse.move(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
-        page.mouse.down()
-        time.sleep(0.5)
-        page.mouse.up()
+    # Try anyway: clicks and a held Enable must not produce a command.
+    page.get_by_role("button", name="Take control").click(force=True)
+    page.get_by_role("button", name="Approach (hold)").click(force=True)
+    enable = page.get_by_role("button", name="Enable (hold)")
+    box = enable.bounding_box()
+    assert box is not None
+    page.mouse.move(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
+    page.mouse.down()
+    time.sleep(0.5)
+    page.mouse.up()
 
-        assert w.status.paused
-        page.get_by_role("button", name="Play").click()
-        w.wait("a playing replay", lambda: not w.status.paused and w.status.position > 0.6)
-        _wait_page(  # the states pose the robot
-            page, "robot poses", lambda: bool(scene.names("/robot/", "SetPositionMessage"))
-        )
-        page.get_by_role("button", name="Pause").click()
-        w.wait("the replay paused", lambda: w.status.paused)
-        page.get_by_role("button", name="Play").wait_for(timeout=10_000)
-        with w.lock:
-            paused_at = w.status.position
-        time.sleep(0.5)
-        with w.lock:
-            assert w.status.paused and w.status.position == paused_at
-        ARTIFACTS.mkdir(exist_ok=True)
-        page.screenshot(path=str(ARTIFACTS / "console_replay.png"))
-        browser.close()
+    assert w.status.paused
+    page.get_by_role("button", name="Play").click()
+    w.wait("a playing replay", lambda: not w.status.paused and w.status.position > 0.6)
+    _wait_page(  # the states pose the robot
+        page, "robot poses", lambda: bool(scene.names("/robot/", "SetPositionMessage"))
+    )
+    page.get_by_role("button", name="Pause").click()
+    w.wait("the replay paused", lambda: w.status.paused)
+    page.get_by_role("button", name="Play").wait_for(timeout=10_000)
+    with w.lock:
+        paused_at = w.status.position
+    time.sleep(0.5)
+    with w.lock:
+        assert w.status.paused and w.status.position == paused_at
+    ARTIFACTS.mkdir(exist_ok=True)
+    page.screenshot(path=str(ARTIFACTS / "console_replay.png"))
     time.sleep(1.5)  # a lease renewal or round-trip probe would have gone out by now
     with w.lock:
         assert w.command_puts == [] and w.command_queries == []
-        assert w.states > 0
+        assert w.states > 0 and w.live_states == 0

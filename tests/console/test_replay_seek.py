@@ -19,6 +19,7 @@ from console.link import ABSENT, CONNECTED, LOST, ControllerLink
 from console.replay_panel import ENDED, PAUSED, ReplayPanel
 from console.replay_seek import JUMPED, LATE, MOVED, StatusPoint, classify
 from tests.transport.recording.recorded_run import record_headless_run
+from transport.wire import keys
 from transport.wire import msgtypes as t
 from transport.wire.geometry import header
 from transport.wire.msgtypes import msg_class
@@ -92,7 +93,7 @@ def server() -> Iterator[viser.ViserServer]:
 
 
 def test_panel_rewinds_once_per_jump_and_on_an_older_state(server: viser.ViserServer) -> None:
-    link = ControllerLink(ROBOT, [])
+    link = ControllerLink(ROBOT, [], root=keys.REPLAY_ROOT)
     panel = ReplayPanel(server, link, [])
     panel._observe(_status(1.0, 100.0))
     panel.update()
@@ -112,7 +113,7 @@ def test_panel_rewinds_once_per_jump_and_on_an_older_state(server: viser.ViserSe
 def test_connection_reads_replay_paused_while_a_fresh_status_says_so(
     server: viser.ViserServer,
 ) -> None:
-    link = ControllerLink(ROBOT, [])
+    link = ControllerLink(ROBOT, [], root=keys.REPLAY_ROOT)
     panel = ReplayPanel(server, link, [])
     now = time.monotonic()
     assert link.connection(now) == ABSENT  # no state, no replay
@@ -168,7 +169,7 @@ def test_console_forgets_plots_trace_and_coverage_after_a_seek_back(in_contact: 
     )
     player = threading.Thread(target=replayer.run, kwargs={"wait_subscriber_s": 10.0})
     port = int(free_tcp_endpoint().rsplit(":", 1)[1])
-    app = ConsoleApp([endpoint], ROBOT, port=port, gamepad=None)
+    app = ConsoleApp([endpoint], ROBOT, port=port, gamepad=None, replay=True)
     stop = threading.Event()
     runner = threading.Thread(target=app.run, args=(stop,), name="console-app")
     runner.start()

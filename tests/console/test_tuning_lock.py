@@ -1,6 +1,7 @@
-"""The Tuning panel stays disabled while a replay is shown, even when the controller's parameters
-arrive during the replay, and comes back once the replay is gone (a real viser server, the real
-replay panel, a link without a session)."""
+"""A console joined to a replay keeps its Tuning panel disabled for good, even when the
+recorded parameters arrive (a real viser server, the real replay panel, a link without a
+session); a live robot's console with commands off (its link says why) keeps the panel's inputs
+disabled too."""
 
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ from console.link import ControllerLink
 from console.replay_panel import ReplayPanel
 from console.tuning import TuningPanel
 from controller.params import ControllerParams
+from transport.wire import keys
 from transport.wire import msgtypes as t
 from transport.wire.geometry import header
 from transport.wire.msgtypes import msg_class
@@ -47,44 +49,28 @@ def _inputs(panel: TuningPanel) -> list[Any]:
     return [*panel.inputs, panel.weights, panel.apply_button]
 
 
-def test_parameters_arriving_during_a_replay_leave_the_panel_disabled(
+def test_a_replay_console_keeps_the_panel_disabled_whatever_arrives(
     server: viser.ViserServer,
 ) -> None:
-    link = ControllerLink(ROBOT, [])
+    link = ControllerLink(ROBOT, [], root=keys.REPLAY_ROOT)
     tuning = TuningPanel(server, link)
     replay = ReplayPanel(server, link, [tuning])
+    assert link.commands_off  # from the start, before any status
+    tuning.set_params(PARAMS)  # the recorded parameters, before the replay's first status
+    assert all(h.disabled for h in _inputs(tuning))
     replay._observe(_status(100.0))
     replay.update()
     assert replay.active
-    tuning.set_params(PARAMS)  # the description came while the replay is shown
-    assert tuning.params is not None
-    assert [h.disabled for h in _inputs(tuning)] == [True] * len(_inputs(tuning))
-    replay.update(now=1e9)  # the replay's status went stale: the replay is gone
-    assert not replay.active
-    assert [h.disabled for h in _inputs(tuning)] == [False] * len(_inputs(tuning))
-
-
-def test_a_replay_after_the_parameters_disables_the_panel_until_it_is_gone(
-    server: viser.ViserServer,
-) -> None:
-    link = ControllerLink(ROBOT, [])
-    tuning = TuningPanel(server, link)
-    replay = ReplayPanel(server, link, [tuning])
-    tuning.set_params(PARAMS)
-    assert not any(h.disabled for h in _inputs(tuning))
-    replay._observe(_status(100.0))
-    replay.update()
-    tuning.set_params(PARAMS)  # read again (after an accepted change) while the replay is shown
+    tuning.set_params(PARAMS)  # read again while the replay plays
     assert all(h.disabled for h in _inputs(tuning))
-    replay.update(now=1e9)
-    assert not any(h.disabled for h in _inputs(tuning))
+    replay.update(now=1e9)  # the replay's status went stale: still a replay console
+    assert not replay.active and link.commands_off
+    assert all(h.disabled for h in _inputs(tuning))
 
 
-def test_commands_off_before_the_panel_noticed_keeps_the_inputs_disabled(
-    server: viser.ViserServer,
-) -> None:
+def test_commands_off_keeps_the_inputs_disabled(server: viser.ViserServer) -> None:
     link = ControllerLink(ROBOT, [])
     tuning = TuningPanel(server, link)
-    link.commands_off = "replay: commands are off"  # a status arrived on the Zenoh thread
+    link.commands_off = "replay: commands are off"
     tuning.set_params(PARAMS)
     assert all(h.disabled for h in _inputs(tuning))

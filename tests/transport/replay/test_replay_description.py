@@ -32,7 +32,7 @@ from transport.replay.description import (  # noqa: E402
 )
 from transport.replay.player import Replayer  # noqa: E402
 from transport.service.recording import ServiceRecording  # noqa: E402
-from transport.wire import topics
+from transport.wire import keys, topics
 from transport.wire.session import free_tcp_endpoint, open_session  # noqa: E402
 from transport.wire.surface_schema import shared_scenario_toml  # noqa: E402
 
@@ -74,7 +74,7 @@ def test_replay_answers_the_description_query_with_the_recorded_robot_and_world(
     server = DescriptionServer(session, ROBOT, recorded)
     thread = threading.Thread(target=replayer.run, daemon=True)
     thread.start()
-    link = ControllerLink(ROBOT, [endpoint], console_id="desc1")
+    link = ControllerLink(ROBOT, [endpoint], console_id="desc1", root=keys.REPLAY_ROOT)
     try:
         link.open()
         description = None
@@ -132,7 +132,7 @@ def test_omnisurf_replay_serves_the_description_and_names_the_fallback(
         stderr=subprocess.PIPE,
         text=True,
     )
-    link = ControllerLink(ROBOT, [endpoint], console_id="desc2")
+    link = ControllerLink(ROBOT, [endpoint], console_id="desc2", root=keys.REPLAY_ROOT)
     try:
         link.open()
         description = None
