@@ -5,7 +5,9 @@ convex mesh geoms of the same body (MuJoCo's documentation, "Convex decompositio
 for it). CoACD cuts the solid with planes until every piece is within ``tolerance`` of its
 convex hull (its "real metric" mode: the tolerance is in metres), so the pad meets the hulls'
 faces at most that far above the true surface; neighbouring pieces share their cut faces, so
-the pad sliding across a cut touches both and its contact never drops out.
+the pad sliding across a cut touches both. CoACD's own manifold remeshing is off: the mesh is
+checked closed and consistently wound before (with it on, the saddle of the hard suite came out
+as 1646 slivers smaller than the pad's contact patch, whose hand-overs dropped the contact).
 
 CoACD needs a closed solid. An open mesh (a sheet: a panel exported as its working face) is
 thickened first: its vertices offset behind it (against the normals its winding gives) by
@@ -22,7 +24,7 @@ import numpy as np
 
 from sim.surfaces.convexity import _edges, vertex_normals
 
-ALGORITHM = "coacd-1"  # bump when the pieces made from the same file and parameters change
+ALGORITHM = "coacd-2"  # bump when the pieces made from the same file and parameters change
 SEED = 0  # CoACD samples at random: one seed makes the pieces the same on every machine
 SEARCH = {"mcts_iterations": 60, "mcts_nodes": 10, "mcts_max_depth": 2}
 """CoACD's tree search, narrower than its defaults (150, 20, 3): on the 9.6 k-triangle saddle
@@ -66,7 +68,7 @@ def decompose(vertices: np.ndarray, faces: np.ndarray, tolerance: float) -> Piec
     parts = coacd.run_coacd(
         mesh,
         threshold=tolerance,
-        preprocess_mode="auto",
+        preprocess_mode="off",
         real_metric=True,
         seed=SEED,
         **SEARCH,

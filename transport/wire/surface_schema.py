@@ -55,7 +55,7 @@ DEFAULTS: Mapping[str, Mapping[str, Any]] = MappingProxyType(
                 "rpy": ZERO_RPY,
                 "concave": "decompose",
                 "resolution": 0.005,
-                "tolerance": 0.003,
+                "tolerance": 0.005,
                 "thickness": 0.02,
             }
         ),
