@@ -141,8 +141,12 @@ def _run(
                 timeout=2.0,
             )
         )
-        if not replies:
+        if not replies or replies[0].ok is None:
             raise RuntimeError("no lease reply")
+        granted = codec.decode(bytes(replies[0].ok.payload), keys.REPLY_TYPES["lease"])
+        if not granted.accepted:
+            raise RuntimeError(f"lease refused: {granted.reason}")
+        token = granted.lease_token  # every command carries it (the lease is a capability)
         # Stream at 100 Hz; flip the base v_y between two values every toggle_period.
         values = (0.02, -0.02)
         changes: list[tuple[float, float]] = []  # (put time, new value)
@@ -160,7 +164,12 @@ def _run(
                 changes.append((now, values[k % 2]))
             seq += 1
             msg = operator_messages.operator_command_to_msg(
-                (0.0, 0.0), (0.0, values[k % 2], 0.0), stamp=now, seq=seq, console_id=console
+                (0.0, 0.0),
+                (0.0, values[k % 2], 0.0),
+                stamp=now,
+                seq=seq,
+                console_id=console,
+                lease_token=token,
             )
             pub.put(codec.encode(msg))
             sent_stamps.append(now)

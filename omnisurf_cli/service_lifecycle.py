@@ -271,6 +271,7 @@ def serve(
     """The service on a built target until SIGINT or SIGTERM; closes the target."""
     # lazy: keeps `omnisurf --help` from loading the service (controller, Zenoh)
     from transport.service.controller_service import ControllerService
+    from transport.service.local_control import LocalControlError
 
     stop = threading.Event()
     for signum in (signal.SIGINT, signal.SIGTERM):
@@ -304,7 +305,11 @@ def serve(
             recording=recording,
         )
         target.attach(service)
-        service.start()
+        try:
+            service.start()
+        except LocalControlError as exc:  # another live controller of this robot, this host
+            typer.echo(f"error: {exc}", err=True)
+            raise typer.Exit(2) from None
         if target.tare if tare is None else tare:
             target.loop.submit_tare()
         typer.echo(

@@ -1,26 +1,45 @@
-"""Suite-wide checks: the tests leave no shared-memory segment behind.
+"""Suite-wide set-up and checks.
+
+Controllers started by the tests (``omnisurf demo``, ``omnisurf controller``) put their local
+control socket in ``$OMNISURF_RUNTIME_DIR``: one directory per test session, so that two runs on
+one machine (or a developer's controller beside the tests) never refuse each other's robot
+names; removed at the end.
+
+The tests leave no shared-memory segment behind.
 
 A segment in ``/dev/shm`` that appeared during the run and that no live process maps any more
 at its end was leaked by something the tests started (a Zenoh session with shared memory on, a
 ``multiprocessing.shared_memory`` block of a killed process). The run then fails, naming the
-segments, and removes them so that the next run starts clean. Segments still mapped belong to
-processes that are alive (another run on the machine), so they are left alone.
+segments. Nothing is removed: a segment another program on the machine is about to open (a
+named semaphore between its creation and its child's ``sem_open``) looks the same from here, and
+deleting it would break that program; each run compares with its own start.
 """
 
 from __future__ import annotations
+
+import os
+import shutil
+import tempfile
 
 import pytest
 
 from tests import shm
 
 _before: set[str] = set()
+RUNTIME_DIR_ENV = "OMNISURF_RUNTIME_DIR"  # transport.service.local_control.RUNTIME_DIR_ENV
+_runtime_dir: list[str] = []
 
 
 def pytest_sessionstart(session: pytest.Session) -> None:
     _before.update(shm.segments())
+    if RUNTIME_DIR_ENV not in os.environ:
+        _runtime_dir.append(tempfile.mkdtemp(prefix="omnisurf-tests-"))
+        os.environ[RUNTIME_DIR_ENV] = _runtime_dir[0]
 
 
 def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
+    for directory in _runtime_dir:
+        shutil.rmtree(directory, ignore_errors=True)
     leaked = sorted(shm.leaked_since(_before))
     if not leaked:
         return
@@ -28,6 +47,4 @@ def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
     text = f"the tests leaked {len(leaked)} /dev/shm segment(s): {', '.join(leaked[:20])}"
     if reporter is not None:
         reporter.write_line(text, red=True)
-    for name in leaked:
-        (shm.SHM / name).unlink(missing_ok=True)
     session.exitstatus = pytest.ExitCode.TESTS_FAILED

@@ -166,7 +166,8 @@ def test_reset_shows_the_cause_asks_and_resets_a_latched_estop(
         text=True,
         timeout=180,
     )
-    assert second.returncode != 0
+    assert second.returncode == 2, second.stderr[-2000:]
+    assert "Traceback" not in second.stderr
     assert f"another controller of robot {ROBOT!r} runs on this host" in second.stderr
     assert f"pid {proc.pid}" in second.stderr
     assert stat.S_ISSOCK(os.lstat(sock).st_mode)  # the first one's socket stays
