@@ -175,8 +175,7 @@ def ros_target(
         )
     session = _open_session_or_exit(listen, connect, zenoh_config)
     try:
-        clock = time.monotonic
-        ros = RosRobot(session, cfg, clock=clock)
+        ros = RosRobot(session, cfg, clock=(clock := time.monotonic))
         model = RobotModel()
         loop = RosControlLoop(SurfaceTracker(params, model), ros, clock=clock)
         mjcf = Path(model.path or description.MJCF_PATH).read_text()
@@ -397,8 +396,5 @@ def _close_recording(recording: Any) -> None:
     except RecorderError as exc:
         typer.echo(f"error: {exc}", err=True)
         return
-    typer.echo(
-        f"recorded {recording.ticks} ticks to {recording.path} ({recording.dropped} dropped, "
-        f"{recording.failed} failed to encode)",
-        err=True,
-    )
+    counts = f"{recording.dropped} dropped, {recording.failed} failed to encode"
+    typer.echo(f"recorded {recording.ticks} ticks to {recording.path} ({counts})", err=True)

@@ -16,7 +16,16 @@ import pytest
 from tests.loaded_modules import loaded_by
 
 REPO = Path(__file__).resolve().parents[1]
-PACKAGES = ("controller", "transport", "sim", "analysis", "console", "omnisurf_cli", "bench")
+PACKAGES = (
+    "controller",
+    "transport",
+    "sim",
+    "analysis",
+    "console",
+    "tuning",
+    "omnisurf_cli",
+    "bench",
+)
 LINT_IMPORTS = Path(sys.executable).with_name("lint-imports")
 MAX_LINES = 400
 

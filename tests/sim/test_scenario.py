@@ -218,7 +218,7 @@ def test_bad_trajectory(tmp_path: Path, trajectory: str, fragments: tuple[str, .
             "[controller.admittance]\nmass = 0.0\n",
             ("controller.admittance.mass = 0.0", "[0.01, 100]"),
         ),
-        ("[controller]\nforce_setpoint = -25.0\n", ("force_setpoint = -25.0", "(0, 50]")),
+        ("[controller]\nforce_setpoint = -25.0\n", ("force_setpoint = -25.0", "(0, 50.0]")),
         ("[controller]\nweights = 'heavy'\n", ("weights = 'heavy'", "shared_base")),
     ],
 )
