@@ -265,6 +265,8 @@ class Controls:
             lines.append(
                 f"**Robot:** {modes}, fault {st.robot_fault} {st.robot_fault_reason}".strip()
             )
+            if st.recording_error:  # a full disk: the session goes on, unrecorded
+                lines.append(f"**Recording FAILED:** {st.recording_error}; not recording")
         rt = link.round_trip()
         rtt = "-" if rt is None else f"{rt[0] * 1e3:.2f} ms (median {rt[1] * 1e3:.2f} ms)"
         lines.append(f"**Round trip:** {rtt}")

@@ -47,6 +47,7 @@ class FakeLink:
             robot_mode="RUNNING",
             robot_fault="none",
             robot_fault_reason="",
+            recording_error="",
         )
 
     def send_operator(self, tool_xy: Any, base: Any, enable: bool) -> None:

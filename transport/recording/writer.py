@@ -137,6 +137,11 @@ class SessionRecorder:
     def closed(self) -> bool:
         return self._closed
 
+    @property
+    def error(self) -> str:
+        """The first write error (a full disk, a file-size limit), "" while writing works."""
+        return "" if self._error is None else f"{self.path}: {self._error}"
+
     def record_blocking(
         self, topic: str, type_name: str, msg_or_bytes: Any, log_time_ns: int
     ) -> None:

@@ -133,6 +133,8 @@ class StatusReporter(threading.Thread):
             speed_scaling=health.speed_scaling,
             recording_path=str(rec.path) if rec is not None else "",
             recording_dropped=rec.dropped if rec is not None else 0,
+            # Bounded: the status is small (the path and the OS's reason fit).
+            recording_error=rec.recorder.error[:400] if rec is not None else "",
         )
         data = codec.encode(msg)
         if self.publisher is not None:

@@ -35,6 +35,7 @@ def status_msg(
     speed_scaling: float = float("nan"),
     recording_path: str = "",
     recording_dropped: int = 0,
+    recording_error: str = "",
 ) -> Any:
     """A ``ControllerStatus``; ``target`` sim or ros, times [µs], rate [Hz]; ``robot_fault``
     one of ``transport.wire.validate.FAULT_KINDS``, ``speed_scaling`` a fraction (NaN: none
@@ -68,6 +69,7 @@ def status_msg(
         speed_scaling=float(speed_scaling),
         recording_path=recording_path,
         recording_dropped=int(recording_dropped),
+        recording_error=recording_error,
     )
 
 

@@ -82,6 +82,10 @@ def test_a_full_disk_is_a_fault_event_within_1_s_and_the_loop_keeps_its_rate(
         after = [s for w, s in statuses if w > fault_at + 1.0]
         assert min(s.loop_rate_hz for s in after) > 400.0, [s.loop_rate_hz for s in after]
         assert after[-1].recording_dropped > after[0].recording_dropped
+        # The status carries the failure too (the console shows it as a line of its own).
+        assert str(path) in after[-1].recording_error, after[-1].recording_error
+        early = [s for w, s in statuses if fault_at < w <= fault_at + 1.0]
+        assert early and early[-1].recording_error, "the status named no error within 1 s"
         assert controller.poll() is None, "the controller stopped"
     finally:
         if session is not None:

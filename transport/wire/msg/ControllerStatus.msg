@@ -54,3 +54,6 @@ float64 speed_scaling
 string recording_path
 # Messages the recording dropped so far because its writer fell behind (the loop never waits).
 uint64 recording_dropped
+# The recording's first write error (a full disk, a file-size limit: the session goes on
+# unrecorded from there); empty while it writes.
+string recording_error
