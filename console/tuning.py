@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import logging
 import threading
-import time
 import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -32,9 +31,7 @@ from typing import Any
 
 import viser
 
-from console.link import QUERY_TIMEOUT, ControllerLink, Reply
-from transport.wire import codec, keys, operator_messages, qos
-from transport.wire import msgtypes as t
+from console.link import ControllerLink, Reply
 from transport.wire.toml_bounds import toml_problem
 
 log = logging.getLogger(__name__)
@@ -92,26 +89,6 @@ def lookup(table: dict[str, Any], dotted: str) -> Any:
     for part in dotted.split("."):
         value = value[part]
     return value
-
-
-def send_parameters(
-    link: ControllerLink, overrides: dict[str, Any], timeout: float = QUERY_TIMEOUT
-) -> Reply:
-    """One ParameterChange query on ``cmd/params``; the Reply of its ParameterReply."""
-    msg = operator_messages.parameter_change_to_msg(
-        overrides,
-        stamp=time.monotonic(),
-        seq=link._next_seq(),  # the link's own sequence: the controller's gate checks it
-        console_id=link.console_id,
-    )
-    return link._query(
-        keys.params(link.robot),
-        codec.encode(msg),
-        t.PARAMETER_CHANGE,
-        t.PARAMETER_REPLY,
-        qos.PARAMS,
-        timeout,
-    )
 
 
 class LockSwitch:
@@ -246,7 +223,7 @@ class TuningPanel:
             if not overrides:
                 self._show("nothing changed")
                 return None
-            reply = send_parameters(self.link, overrides)
+            reply = self.link.send_parameters(overrides)
             said = ", ".join(f"{k} = {v!r}" for k, v in overrides.items())
             if reply.ok:
                 self._show(f"**accepted:** {said}")
@@ -283,7 +260,7 @@ class TuningPanel:
             log.warning("console tuning: %s not loaded: %s", name, exc)
             return None
         with self._lock:
-            reply = send_parameters(self.link, overrides)
+            reply = self.link.send_parameters(overrides)
             if reply.ok:
                 self._show(f"**loaded {name}:** {len(overrides)} parameter(s) accepted")
                 description = self.link.fetch_description()
