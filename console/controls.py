@@ -67,6 +67,7 @@ class Controls:
         self.last_result = ""
         self._hold_lock = threading.Lock()
         self._last_hold: float | None = None
+        self._hold_moves = False  # the hold in progress is Enable's (its sliders go back to 0)
         self._last_heartbeat = float("-inf")
         self.flag_filter = FlagHysteresis(on_after=0.1, off_after=0.5)  # status flags, debounced
         self.status_lines: list[Callable[[], str]] = []  # more status lines, e.g. coverage
@@ -188,6 +189,7 @@ class Controls:
             if not self.seat.claim(client_id):
                 return
             self._last_hold = time.monotonic()
+            self._hold_moves = True
             self.link.send_operator(
                 (float(self.tool_x.value), float(self.tool_y.value)),
                 (float(self.base_x.value), float(self.base_y.value), float(self.base_yaw.value)),
@@ -202,6 +204,7 @@ class Controls:
                 return
             first = self._last_hold is None
             self._last_hold = time.monotonic()
+            self._hold_moves = self._hold_moves and not first
             self.link.send_operator((0.0, 0.0), (0.0, 0.0, 0.0), enable=True)
         state = self.link.state
         if first and (state is None or state.mode != "approach"):
@@ -220,8 +223,10 @@ class Controls:
         with self._hold_lock:
             last = self._last_hold
             released = last is not None and now - last > RELEASE_AFTER
+            zero_sliders = released and self._hold_moves
             if released:
                 self._last_hold = None
+                self._hold_moves = False
             hands_off = self._last_hold is None and not other_input
             beat = (
                 hands_off
@@ -233,7 +238,7 @@ class Controls:
             if released or beat:
                 self._last_heartbeat = now
                 self.link.send_operator((0.0, 0.0), (0.0, 0.0, 0.0), enable=False)
-        if released:
+        if zero_sliders:  # an Approach hold leaves them: they were not its input
             for slider in self.sliders:
                 slider.value = 0.0
 

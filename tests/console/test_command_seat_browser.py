@@ -247,6 +247,8 @@ def test_a_second_tab_cannot_move_the_robot_while_the_first_commands_and_take_ov
     # B commands now: its slider and its Enable.
     _nudge(b, 1, "ArrowLeft", 4)
     _wait("B's slider at the console", lambda: abs(controls.tool_y.value + 0.02) < 1e-9)
+    # A watches B's slider (before B's hold: its release puts the sliders back to zero).
+    _wait("A's tab showing B's slider", lambda: abs(_value_shown(a, 1) + 0.02) < 1e-6)
     moved = len(link.moves())
     _press(b, "Enable (hold)")
     try:
@@ -256,7 +258,6 @@ def test_a_second_tab_cannot_move_the_robot_while_the_first_commands_and_take_ov
     _wait("B's release", lambda: not link.commands()[-1][2])
     after = link.moves()[moved:]
     assert after and all(_is(s, (0.0, -0.02), True) for s in after), after
-    _wait("A's tab showing B's slider", lambda: abs(_value_shown(a, 1) + 0.02) < 1e-6)
 
 
 def test_reset_asks_the_tab_to_confirm_showing_the_latched_cause(

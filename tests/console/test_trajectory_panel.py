@@ -173,16 +173,24 @@ def test_panel_shows_the_chosen_kinds_inputs_and_the_path(idle_app: ConsoleApp) 
     assert "outside the controller's range: pitch" in panel.summary.content
 
 
-def test_a_replay_disables_the_panel_and_nothing_is_sent(idle_app: ConsoleApp) -> None:
+def test_a_replay_console_disables_the_panel_and_nothing_is_sent() -> None:
+    port = int(free_tcp_endpoint().rsplit(":", 1)[1])
+    app = ConsoleApp([free_tcp_endpoint()], "sim", port=port, gamepad=None, replay=True)
+    try:
+        panel = app.trajectory
+        handles = [panel.kind, panel.start_direction, panel.direction, panel.speed]
+        handles += list(panel.inputs.values())
+        assert all(h.disabled for h in handles)
+        assert app.controls.teleop_auto.disabled and not app.controls.estop.disabled
+        assert panel.send() == COMMANDS_OFF and COMMANDS_OFF in panel.summary.content
+    finally:
+        app.server.stop()
+
+
+def test_a_live_console_has_the_panel_enabled(idle_app: ConsoleApp) -> None:
     panel = idle_app.trajectory
-    handles = [panel.kind, panel.start_direction, panel.direction, panel.speed]
-    handles += list(panel.inputs.values())
-    idle_app.replay._set_active(True)
-    assert all(h.disabled for h in handles)
-    assert idle_app.controls.teleop_auto.disabled
-    assert panel.send() == COMMANDS_OFF and COMMANDS_OFF in panel.summary.content
-    idle_app.replay._set_active(False)
-    assert not any(h.disabled for h in handles)
+    assert idle_app.replay is None
+    assert not any(h.disabled for h in [panel.kind, panel.speed, *panel.inputs.values()])
 
 
 # --- against a real controller ------------------------------------------------------------------
@@ -203,6 +211,12 @@ def _hold(app: ConsoleApp, released: threading.Event) -> None:
         app.controls._on_hold()
 
 
+def _hold_approach(app: ConsoleApp, released: threading.Event) -> None:
+    """Holds Approach (its on_hold callback at 20 Hz) until ``released``."""
+    while not released.wait(0.05):
+        app.controls._on_approach_hold()
+
+
 @pytest.fixture(scope="module")
 def app_in_contact() -> Iterator[ConsoleApp]:
     """A console holding the lease of a simulated controller whose tool is in contact
@@ -217,10 +231,16 @@ def app_in_contact() -> Iterator[ConsoleApp]:
     link = app.link
     try:
         _wait("the controller's state", lambda: link.state is not None, 30.0)
-        _wait("the lease", lambda: link.lease("acquire").ok, 5.0)
-        reply = link.mode("approach")
-        assert reply.ok, reply.reason
-        _wait("contact (teleop)", lambda: link.state.mode == "teleop", 30.0)
+        _wait("the lease", lambda: link.lease("acquire").ok, 30.0)
+        # The approach is hold-to-run: the deadman held (zero velocities) until contact.
+        released = threading.Event()
+        holder = threading.Thread(target=_hold_approach, args=(app, released), daemon=True)
+        holder.start()
+        try:
+            _wait("contact (teleop)", lambda: link.state.mode == "teleop", 60.0)
+        finally:
+            released.set()
+            holder.join(5.0)
         yield app
     finally:
         stop.set()

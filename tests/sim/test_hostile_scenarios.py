@@ -57,18 +57,18 @@ def test_any_text_gives_a_scenario_or_a_scenario_error(text: str) -> None:
     assert isinstance(shapes, list) and isinstance(notes, list)
 
 
-def test_a_bad_mesh_line_is_named_by_number_without_echoing_the_file(tmp_path: Path) -> None:
+def test_a_bad_mesh_file_is_refused_naming_its_format_without_echoing_it(tmp_path: Path) -> None:
     from sim.errors import SurfaceError
-    from sim.surfaces.mesh_io import _read_obj, _read_stl
+    from sim.surfaces.mesh_io import parse_mesh, read_mesh_bytes
 
     secret = "token-0123456789abcdef"
     obj = tmp_path / "bad.obj"
     obj.write_text(f"v 0 0 0\nv 1 0 0\nv {secret} 0 0\nf 1 2 3\n")
-    with pytest.raises(SurfaceError, match="OBJ line 3: allowed") as exc:
-        _read_obj(obj)
+    with pytest.raises(SurfaceError, match="could not be read as OBJ") as exc:
+        parse_mesh(read_mesh_bytes(obj), obj.suffix, obj)
     assert secret not in str(exc.value)
     stl = tmp_path / "bad.stl"
     stl.write_text(f"solid x\nfacet normal 0 0 1\nouter loop\nvertex {secret} 0 0\nendloop\n")
-    with pytest.raises(SurfaceError, match="STL line 4: allowed") as exc:
-        _read_stl(stl)
+    with pytest.raises(SurfaceError, match="STL has no triangles") as exc:
+        parse_mesh(read_mesh_bytes(stl), stl.suffix, stl)
     assert secret not in str(exc.value)
