@@ -5,12 +5,20 @@ fresh context (cookies, storage) per page, closed after each test."""
 from __future__ import annotations
 
 import os
+import subprocess
+import threading
+import time
+import tomllib
 from collections.abc import Callable, Iterator
+from dataclasses import dataclass
 from typing import Any
 
 import pytest
 
 from bench.browser import CHROMIUM, CHROMIUM_ARGS
+from console.app import ConsoleApp
+from console.demo import controller_command, stop_child
+from transport.wire.session import free_tcp_endpoint
 
 
 @pytest.fixture(scope="session")
@@ -44,3 +52,44 @@ def open_page(browser: Any) -> Iterator[Callable[..., Any]]:
     yield open_
     for context in contexts:
         context.close()
+
+
+def _wait_until(what: str, pred: Callable[[], bool], timeout: float) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if pred():
+            return
+        time.sleep(0.05)
+    pytest.fail(f"timed out waiting for {what}")
+
+
+@dataclass
+class Rig:
+    app: ConsoleApp
+    child: subprocess.Popen[bytes]
+
+    def params(self) -> dict:
+        """The parameters of a fresh description reply."""
+        description = self.app.link.fetch_description()
+        assert description is not None
+        return tomllib.loads(description.params_toml)
+
+
+@pytest.fixture(scope="module")
+def rig() -> Iterator[Rig]:
+    endpoint = free_tcp_endpoint()
+    child = subprocess.Popen(controller_command(endpoint))
+    port = int(free_tcp_endpoint().rsplit(":", 1)[1])
+    app = ConsoleApp([endpoint], "sim", port=port)
+    stop = threading.Event()
+    runner = threading.Thread(target=app.run, args=(stop,), name="console-app", daemon=True)
+    runner.start()
+    try:
+        _wait_until("the description in the panel", lambda: app.tuning.params is not None, 60.0)
+        _wait_until("the lease", lambda: app.link.lease("acquire").ok, 10.0)
+        yield Rig(app, child)
+    finally:
+        stop.set()
+        runner.join(10.0)
+        code = stop_child(child)
+        assert code in (0, -2), f"the controller exited with {code}"

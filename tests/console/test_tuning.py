@@ -3,31 +3,13 @@ subprocess) and a real ConsoleApp; the panel's apply function is called directly
 
 from __future__ import annotations
 
-import subprocess
-import threading
 import time
-import tomllib
-from collections.abc import Callable, Iterator
-from dataclasses import dataclass
+from collections.abc import Callable
 
 import pytest
 
-from console.app import ConsoleApp
-from console.demo import controller_command, stop_child
 from console.tuning import PRESETS, weights_option
-from transport.wire.session import free_tcp_endpoint
-
-
-@dataclass
-class Rig:
-    app: ConsoleApp
-    child: subprocess.Popen[bytes]
-
-    def params(self) -> dict:
-        """The parameters of a fresh description reply."""
-        description = self.app.link.fetch_description()
-        assert description is not None
-        return tomllib.loads(description.params_toml)
+from tests.console.conftest import Rig
 
 
 def _wait(what: str, pred: Callable[[], bool], timeout: float) -> None:
@@ -37,26 +19,6 @@ def _wait(what: str, pred: Callable[[], bool], timeout: float) -> None:
             return
         time.sleep(0.05)
     pytest.fail(f"timed out waiting for {what}")
-
-
-@pytest.fixture(scope="module")
-def rig() -> Iterator[Rig]:
-    endpoint = free_tcp_endpoint()
-    child = subprocess.Popen(controller_command(endpoint))
-    port = int(free_tcp_endpoint().rsplit(":", 1)[1])
-    app = ConsoleApp([endpoint], "sim", port=port)
-    stop = threading.Event()
-    runner = threading.Thread(target=app.run, args=(stop,), name="console-app", daemon=True)
-    runner.start()
-    try:
-        _wait("the description in the panel", lambda: app.tuning.params is not None, 25.0)
-        _wait("the lease", lambda: app.link.lease("acquire").ok, 5.0)
-        yield Rig(app, child)
-    finally:
-        stop.set()
-        runner.join(10.0)
-        code = stop_child(child)
-        assert code in (0, -2), f"the controller exited with {code}"
 
 
 def test_panel_is_filled_from_the_description(rig: Rig) -> None:

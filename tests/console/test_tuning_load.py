@@ -4,20 +4,12 @@ upload and sends it as one parameter change: a real simulated controller (``omni
 
 from __future__ import annotations
 
-import subprocess
-import threading
-import time
-import tomllib
-from collections.abc import Callable, Iterator
-from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
 
-from console.app import ConsoleApp
-from console.demo import controller_command, stop_child
 from console.tuning import file_overrides
-from transport.wire.session import free_tcp_endpoint
+from tests.console.conftest import Rig
 
 BEST = """# omnisurf tune: trial 7, score 2.5.
 [controller.admittance]
@@ -27,47 +19,6 @@ damping = 112.5
 [controller.alignment]
 gain_ref = 1.8
 """
-
-
-@dataclass
-class Rig:
-    app: ConsoleApp
-    child: subprocess.Popen[bytes]
-
-    def params(self) -> dict:
-        """The parameters of a fresh description reply."""
-        description = self.app.link.fetch_description()
-        assert description is not None
-        return tomllib.loads(description.params_toml)
-
-
-def _wait(what: str, pred: Callable[[], bool], timeout: float) -> None:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if pred():
-            return
-        time.sleep(0.05)
-    pytest.fail(f"timed out waiting for {what}")
-
-
-@pytest.fixture(scope="module")
-def rig() -> Iterator[Rig]:
-    endpoint = free_tcp_endpoint()
-    child = subprocess.Popen(controller_command(endpoint))
-    port = int(free_tcp_endpoint().rsplit(":", 1)[1])
-    app = ConsoleApp([endpoint], "sim", port=port)
-    stop = threading.Event()
-    runner = threading.Thread(target=app.run, args=(stop,), name="console-app", daemon=True)
-    runner.start()
-    try:
-        _wait("the description in the panel", lambda: app.tuning.params is not None, 60.0)
-        _wait("the lease", lambda: app.link.lease("acquire").ok, 10.0)
-        yield Rig(app, child)
-    finally:
-        stop.set()
-        runner.join(10.0)
-        code = stop_child(child)
-        assert code in (0, -2), f"the controller exited with {code}"
 
 
 def test_a_file_is_read_as_dotted_keys_under_its_controller_table() -> None:
