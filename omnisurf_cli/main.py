@@ -12,6 +12,7 @@ from omnisurf_cli import (  # noqa: F401
     relay_commands,
     reset_commands,
     service_commands,
+    suite_commands,
     tune_commands,
 )
 from omnisurf_cli.app import app
