@@ -9,13 +9,18 @@ from typing import Any
 
 import pytest
 
+# What a page's actions without a timeout of their own (a click, a scroll) wait: chromium draws
+# the 3-D scene in software, and on a loaded machine a page may take tens of seconds to settle
+# after a click (Playwright's own default is 30 s).
+ACTION_TIMEOUT_MS = 120_000
+
 
 def hold_until(page: Any, name: str, until: Callable[[], bool], timeout: float = 60.0) -> bool:
     """Presses the button ``name`` with the mouse and keeps it down until ``until()`` holds or
     ``timeout`` [s] passed; whether it held. The button is released in any case."""
     button = page.get_by_role("button", name=name)
     button.wait_for(timeout=timeout * 1e3)
-    button.scroll_into_view_if_needed()
+    button.scroll_into_view_if_needed(timeout=timeout * 1e3)
     box = button.bounding_box()
     assert box is not None, f"button {name!r} has no box"
     page.mouse.move(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)

@@ -18,6 +18,7 @@ import pytest
 from bench.browser import CHROMIUM, CHROMIUM_ARGS
 from console.app import ConsoleApp
 from console.demo import controller_command, stop_child
+from tests.console.browser_actions import ACTION_TIMEOUT_MS
 from transport.wire.session import free_tcp_endpoint
 
 
@@ -46,6 +47,7 @@ def open_page(browser: Any) -> Iterator[Callable[..., Any]]:
 
     def open_(**options: Any) -> Any:
         context = browser.new_context(**options)
+        context.set_default_timeout(ACTION_TIMEOUT_MS)
         contexts.append(context)
         return context.new_page()
 

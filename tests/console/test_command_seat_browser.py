@@ -17,6 +17,7 @@ from bench.browser import CHROMIUM
 from console.controls import Controls
 from console.link import Reply
 from console.security import secure_viser_server
+from tests.console.browser_actions import ACTION_TIMEOUT_MS
 from transport.wire.session import free_tcp_endpoint
 
 pytestmark = pytest.mark.skipif(
@@ -120,6 +121,7 @@ def tabs(console: tuple[Controls, FakeLink, int], browser: Any) -> Iterator[tupl
     """Two tabs (pages of one browser context) on the console, each showing its GUI."""
     port = console[2]
     context = browser.new_context(viewport={"width": 1200, "height": 1000})
+    context.set_default_timeout(ACTION_TIMEOUT_MS)
     try:
         pages = []
         for _ in range(2):  # one after the other: each connects while it has the focus
