@@ -4,7 +4,8 @@ Pure: ``advance`` maps (state, what happened this tick) to the next state and th
 raised. Faults and their reactions:
 
 - force above ``force_limit`` (any mode) → protective retract, then ``STOPPED`` (latched);
-- contact lost for longer than ``contact_loss_timeout`` → event, then re-approach or hold;
+- contact lost (the force below ``loss_force``, and not back to ``contact_force`` since) for
+  longer than ``contact_loss_timeout`` → event, then re-approach or hold;
 - E-stop → ``STOPPED`` at once (latched until reset);
 - the operator lost (no operator input for ``operator_lost_after``, counted from the last sample
   or from the last mode change a request made, whichever is later) → an approach is given up
@@ -130,7 +131,8 @@ class ModeState:
     fault: latched fault (NONE unless STOPPED or retracting after a fault).
     contact_mode: TELEOP or AUTO, entered when contact is (re)established.
     travelled: tool travel along its axis since approach/retract began [m].
-    loss_since: time the pressing force fell below loss_force [s], or None.
+    loss_since: time the pressing force fell below loss_force [s], or None; cleared when it
+        is back at contact_force.
     contact_since: time the pressing force rose above contact_force while approaching, or None.
     contact_losses: count of contact-lost reactions so far.
     requested: time a request of the operator last changed the mode [s] (−inf: none yet); a
@@ -241,7 +243,10 @@ def advance(
                     loss_since=None,
                     contact_losses=s.contact_losses + 1,
                 )
-        elif s.loss_since is not None:
+        elif s.loss_since is not None and press_force >= params.contact_force:
+            # Hysteresis: a loss ends where a contact is made, at contact_force. Ending it at
+            # loss_force instead lets sensor noise (about 1 N RMS on a UR5e) crossing that
+            # line restart the clock for ever, and the tool goes on looking off the surface.
             s = replace(s, loss_since=None)
     elif mode is Mode.RETRACT:
         s = replace(s, travelled=s.travelled + axial_step)

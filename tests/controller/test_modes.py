@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from controller.description import FT_FORCE_RANGE
@@ -91,6 +92,26 @@ def test_short_contact_dips_are_forgiven():
     s, _ = run(s, press=0.2, t=1.0)
     s, _ = run(s, press=20.0, t=1.1)
     assert s.loss_since is None and s.mode is Mode.TELEOP
+
+
+def test_a_loss_ends_only_when_the_force_is_back_at_the_contact_force():
+    """Noise about zero crosses loss_force often; only a real contact ends the loss."""
+    params = ContactParams()
+    rng = np.random.default_rng(4)
+    s = ModeState(mode=Mode.AUTO)
+    events: list[str] = []
+    t = 1.0
+    while t < 1.0 + 2 * params.contact_loss_timeout and s.mode is Mode.AUTO:
+        press = float(np.clip(rng.normal(0.2, 1.0), -3.0, 0.9 * params.contact_force))
+        s, ev = advance(s, (), press, t, 0.0, False, params)
+        events += ev
+        t += 0.002
+    assert s.mode is Mode.APPROACH and s.contact_losses == 1, events
+    assert t - 1.0 == pytest.approx(params.contact_loss_timeout, abs=0.01)
+    s = ModeState(mode=Mode.AUTO)
+    s, _ = advance(s, (), 0.2, 1.0, 0.0, False, params)
+    s, _ = advance(s, (), params.contact_force, 1.1, 0.0, False, params)
+    assert s.loss_since is None and s.mode is Mode.AUTO
 
 
 def test_estop_stops_from_any_mode_at_once():
