@@ -3,7 +3,8 @@
 The in-contact phase is every tick the controller is in contact mode (teleop or auto), less the
 first ``SETTLE`` seconds after each contact is established (the approach impact, reported on its
 own as ``approach_peak_force_n``). Forces are the true contact force along the true surface
-normal; tilt is the angle between the tool axis and the true normal.
+normal; tilt is the angle between the tool axis and the true normal, from ``TILT_SETTLE`` after
+each contact (a first contact far off the normal takes about a second to turn onto it).
 """
 
 from __future__ import annotations
@@ -19,10 +20,12 @@ from controller.raster import Raster, RasterParams
 from controller.spiral import Spiral, SpiralParams
 
 SETTLE = 0.5  # [s] after contact is established, excluded from the force figures
+TILT_SETTLE = 1.0  # [s] after contact is established, excluded from the tilt figures
 
 
-def in_contact_phase(log: RunLog) -> np.ndarray:
-    """Mask of the ticks that count (see the module docstring)."""
+def in_contact_phase(log: RunLog, settle: float = SETTLE) -> np.ndarray:
+    """Mask of the ticks that count (see the module docstring), ``settle`` [s] after each
+    contact on."""
     mode = log["mode"].astype(int)
     t = log["t"]
     contact_codes = [MODES.index(Mode.TELEOP), MODES.index(Mode.AUTO)]
@@ -30,7 +33,7 @@ def in_contact_phase(log: RunLog) -> np.ndarray:
     mask = in_mode.copy()
     starts = np.flatnonzero(in_mode & ~np.concatenate(([False], in_mode[:-1])))
     for s in starts:
-        mask &= ~((t >= t[s]) & (t < t[s] + SETTLE))
+        mask &= ~((t >= t[s]) & (t < t[s] + settle))
     return mask
 
 
@@ -55,7 +58,8 @@ def compute_metrics(
     abs_error = np.abs(error)
     touching = log["in_contact_true"][phase] > 0.5
     losses = int(np.count_nonzero(touching[:-1] & ~touching[1:])) if len(touching) > 1 else 0
-    tilt = np.degrees(log["tilt_true"][phase & (log["in_contact_true"] > 0.5)])
+    tilt_phase = in_contact_phase(log, TILT_SETTLE) & (log["in_contact_true"] > 0.5)
+    tilt = np.degrees(log["tilt_true"][tilt_phase])
     sim_seconds = float(t[-1] + dt) if len(t) else 0.0
     approach = _approach_peak(log)
     metrics: dict[str, float | int | list[str]] = {

@@ -15,6 +15,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from controller.description import tool_inertial
 from controller.flags import Flag
 from controller.modes import Fault, Mode
 from controller.raster import RasterParams
@@ -286,7 +287,12 @@ class RunLog:
 
     def finalize(self, surfaces: Sequence[SurfaceQuery]) -> None:
         """Derives the truth columns (press_true, in_contact_true, surface_normal, tilt_true,
-        tangential speed and velocity) from the raw ones, vectorised over the whole run."""
+        tangential speed and velocity) from the raw ones, vectorised over the whole run.
+
+        The surface is read at the point closest to the dome pad's centre (the tip less a pad
+        radius along the tool axis): where a sphere touches, also on a sharp edge, where the
+        point closest to the tip may lie on the far side (a step's riser while the pad still
+        stands on its tread)."""
         n = self.rows
         if n == 0:
             return
@@ -298,10 +304,11 @@ class RunLog:
         in_contact = index >= 0
         normals = -z_tool.copy()
         if surfaces:
-            queries = [s.normal_at(tip) for s in surfaces]
+            centre = tip - tool_inertial().pad_radius * z_tool
+            queries = [s.normal_at(centre) for s in surfaces]
             points = np.stack([q[0] for q in queries])  # (S, n, 3)
             normal_k = np.stack([q[1] for q in queries])  # (S, n, 3)
-            dist = np.linalg.norm(points - tip[None], axis=2)  # (S, n)
+            dist = np.linalg.norm(points - centre[None], axis=2)  # (S, n)
             nearest = np.argmin(dist, axis=0)
             use = np.where(in_contact, index, nearest)
             normals = normal_k[use, np.arange(n)]

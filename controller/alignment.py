@@ -8,6 +8,12 @@ K is scheduled by the tangential speed (the paper's adaptive law): low when the 
 a high gain makes it wiggle, and high when it moves fast over curvature; bounded on both sides.
 The torque is low-pass filtered first (two first-order stages): on raw torque the loop rings at
 the tool's own inertia and at a mode of the arm near 20 Hz.
+
+The rate is bounded by speed and curvature: the torque term by ``feedback_rate``, the curvature
+feed-forward φ̇* = A v (``controller.curvature``) added on top, and the sum by ``max_rate``
+(the safety bound, set at start only). Over a pipe of radius r slid across at v the normal turns
+at v / r (0.8 rad/s at 4 cm/s on r = 5 cm): a single fixed bound either lets the torque term
+turn the tool that fast on noise, or leaves the tool behind the curve.
 """
 
 from __future__ import annotations
@@ -28,7 +34,8 @@ class AlignmentParams:
     speed_ref: tangential speed at which K = gain_ref [m/s].
     gain_min, gain_max: bounds of the scheduled K [rad/s per N·m].
     torque_cutoff_hz: cut-off of each of the two first-order low-pass stages on τ_x, τ_y [Hz].
-    max_rate: bound on |φ̇_x|, |φ̇_y| [rad/s].
+    feedback_rate: bound on the torque term K τ of each of φ̇_x, φ̇_y [rad/s].
+    max_rate: bound on |φ̇_x|, |φ̇_y|, torque term and curvature feed-forward together [rad/s].
     feedforward: add the curvature feed-forward φ̇* = A v of ``controller.curvature``.
     curvature_memory_s: forgetting time of its least-squares estimate [s].
     curvature_max: bound on each entry of A, about 1/(smallest radius of curvature) [rad/m].
@@ -40,7 +47,8 @@ class AlignmentParams:
     gain_min: float = 1.2
     gain_max: float = 4.0
     torque_cutoff_hz: float = 1.5
-    max_rate: float = 0.5
+    feedback_rate: float = 0.5
+    max_rate: float = 1.5
     feedforward: bool = True
     curvature_memory_s: float = 8.0
     curvature_max: float = 20.0
@@ -64,6 +72,11 @@ class AlignmentParams:
             )
         if not 0.0 < self.max_rate <= 3.0:
             raise ParameterError(f"alignment.max_rate = {self.max_rate} rad/s must be in (0, 3]")
+        if not 0.0 < self.feedback_rate <= self.max_rate:
+            raise ParameterError(
+                f"alignment.feedback_rate = {self.feedback_rate} rad/s must be in "
+                f"(0, max_rate = {self.max_rate}]"
+            )
         if not isinstance(self.feedforward, bool):
             raise ParameterError(
                 f"alignment.feedforward = {self.feedforward!r} must be true or false"
@@ -103,6 +116,15 @@ def alignment_rates(torque_xy: np.ndarray, gain: float, params: AlignmentParams)
 def alignment_rates_xy(
     tau_x: float, tau_y: float, gain: float, params: AlignmentParams
 ) -> tuple[float, float]:
-    """Eq. (8) on plain floats, bounded by max_rate."""
-    limit = params.max_rate
+    """Eq. (8) on plain floats, bounded by feedback_rate."""
+    limit = params.feedback_rate
     return clamp(gain * tau_x, -limit, limit), clamp(gain * tau_y, -limit, limit)
+
+
+def with_feedforward(
+    w_x: float, w_y: float, f_x: float, f_y: float, params: AlignmentParams
+) -> tuple[float, float]:
+    """The torque term's rates (bounded by feedback_rate) plus the feed-forward's [rad/s],
+    bounded by max_rate: the bound feedback_rate + |A v| the module's docstring describes."""
+    limit = params.max_rate
+    return clamp(w_x + f_x, -limit, limit), clamp(w_y + f_y, -limit, limit)

@@ -16,7 +16,7 @@ import math
 import numpy as np
 
 from controller.admittance import admittance_step
-from controller.alignment import alignment_rates_xy, scheduled_gain
+from controller.alignment import alignment_rates_xy, scheduled_gain, with_feedforward
 from controller.configuration import Configuration, RobotModel
 from controller.contact_sensing import TorqueFilter
 from controller.curvature import CurvatureState, curvature_update, feedforward_rates
@@ -144,8 +144,7 @@ class ToolTwist:
         curvature = state.curvature
         if al.feedforward:
             f_x, f_y = feedforward_rates(curvature, v_x, v_y)
-            w_x = clamp(w_x + f_x, -al.max_rate, al.max_rate)
-            w_y = clamp(w_y + f_y, -al.max_rate, al.max_rate)
+            w_x, w_y = with_feedforward(w_x, w_y, f_x, f_y, al)
             pressing = press > p.contact.contact_force
             assert measured is not None
             curvature = curvature_update(

@@ -39,7 +39,8 @@ class Truth:
         press_force: contact force on the pad along the true surface normal [N] (0 off contact).
         in_contact: the pad touches a working surface.
         contact_point: the pad tip (contact_point site) [m], (3,).
-        surface_normal: true outward normal at the closest surface point, (3,).
+        surface_normal: true outward normal at the surface point closest to the pad's centre
+            (on a sharp edge, of the face the pad stands on), (3,).
         surface_index: which surface that is.
         tilt: angle between the tool axis and the inward normal [rad].
         tangential_speed: speed of the pad tip along the surface [m/s].
@@ -203,12 +204,16 @@ class SimRobot:
         tip = d.site_xpos[w.contact_site_id].copy()
         R_tool = d.site_xmat[w.contact_site_id].reshape(3, 3)
         z_tool = R_tool[:, 2]
+        # The surface is read at the closest point to the pad's centre: where a sphere touches,
+        # also on an edge, where the point nearest the tip may lie on the far side (a step's
+        # riser while the pad still stands on its tread).
+        centre = d.geom_xpos[w.pad_geom_id]
         surface_index = self.pad_surface
         in_contact = surface_index >= 0
         if not in_contact:
-            surface_index = self._nearest_surface(tip)
+            surface_index = self._nearest_surface(centre)
         if surface_index >= 0:
-            _, normal = w.surfaces[surface_index].normal_at(tip)
+            _, normal = w.surfaces[surface_index].normal_at(centre)
         else:
             normal = -z_tool
         press = max(float(self.pad_force_world @ normal), 0.0) if in_contact else 0.0

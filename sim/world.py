@@ -22,7 +22,12 @@ velocity limits, arm position targets [rad] to the joint ranges.
 The brush's compliance is the description's ``pad_compression`` slide joint (8 kN/m, 120 N s/m):
 MuJoCo's contact stiffness is normalised by the effective mass at the contact, so a pad spring
 written as contact ``solref`` would not be 8 kN/m. The pad's own contact (``solref`` 0.02 s,
-critically damped) is soft enough not to chatter when the pad slides at 1 ms steps.
+critically damped) is soft enough not to chatter when the pad slides at 1 ms steps. Its
+impedance (``solimp`` 0.9 at no penetration, 0.99 from 3 mm) leaves the loaded pad a few tenths
+of a millimetre into the surface: with 0.95 it stood 2 µm deep on a mesh's convex pieces, and
+the micrometres by which neighbouring pieces' hulls differ threw it off for a physics step at
+each hand-over (61 one-tick losses on the hard suite's saddle, 0 now; the pipe's figures
+improved a little: 1.191 → 1.127 N RMSE).
 """
 
 from __future__ import annotations

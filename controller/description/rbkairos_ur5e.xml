@@ -116,7 +116,7 @@
                         <inertial pos="0 0 0" mass="0.2" diaginertia="0.0002 0.0002 0.0002"/>
                         <geom name="pad" type="sphere" size="0.05" rgba="0.3 0.3 0.3 1"
                               contype="1" conaffinity="1" group="2" condim="3" friction="0.3 0.005 0.0001"
-                              solref="0.02 1" solimp="0.95 0.99 0.001"/>
+                              solref="0.02 1" solimp="0.9 0.99 0.003"/>
                       </body>
                     </body>
                   </body>

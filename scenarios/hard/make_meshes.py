@@ -86,23 +86,23 @@ def ribbed(x: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 
 STEPS = (0.002, 0.005, 0.010)  # step heights [m], toward -y (the robot's right)
+RISERS = (-0.04, -0.12, -0.20)  # where each step is [m]: a raster from y = 0 toward -y crosses all
 
 
 def steps(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """Treads 8 cm wide, each step down by STEPS[i] crossing y = 0.08 i - 0.08."""
+    """Treads 8 cm wide, each step down by STEPS[i] crossing y = RISERS[i]."""
     z = np.zeros_like(y)
-    for i, h in enumerate(STEPS):
-        z -= np.where(y < 0.08 - 0.08 * i, h, 0.0)
+    for y0, h in zip(RISERS, STEPS, strict=True):
+        z -= np.where(y < y0, h, 0.0)
     return z
 
 
 def step_ys() -> np.ndarray:
     """A grid across the steps with two rows 0.2 mm apart at each riser (walls ~89 deg)."""
-    ys = list(np.linspace(-0.25, 0.25, 51))
-    for i in range(len(STEPS)):
-        y0 = 0.08 - 0.08 * i
+    ys = list(np.linspace(-0.5, 0.5, 101))
+    for y0 in RISERS:
         ys += [y0 - 1e-4, y0 + 1e-4]
-    ys = sorted(set(np.round(ys, 6)) - {round(0.08 - 0.08 * i, 6) for i in range(len(STEPS))})
+    ys = sorted(set(np.round(ys, 6)) - {round(y0, 6) for y0 in RISERS})
     return np.array(ys)
 
 
@@ -123,13 +123,17 @@ def ellipsoid(triangles: int) -> trimesh.Trimesh:
 
 def main() -> None:
     OUT.mkdir(exist_ok=True)
+    # Panels reach 0.5 m to either side (local y): a 0.3 m raster from the middle, with the
+    # base driven sideways, stays on them.
     grid = np.linspace(-0.3, 0.3, 49)
+    wide = np.linspace(-0.5, 0.5, 81)
     fine = np.linspace(-0.25, 0.25, 61)
+    wide_fine = np.linspace(-0.5, 0.5, 121)
     meshes = {
-        "saddle.stl": height_solid(saddle, grid, grid),
+        "saddle.stl": height_solid(saddle, grid, wide),
         "bowl.obj": height_solid(bowl, fine, fine),
-        "dented_panel.ply": height_solid(dented, fine, fine),
-        "ribbed_panel.glb": height_solid(ribbed, np.linspace(-0.25, 0.25, 26), fine),
+        "dented_panel.ply": height_solid(dented, fine, wide_fine),
+        "ribbed_panel.glb": height_solid(ribbed, np.linspace(-0.25, 0.25, 26), wide_fine),
         "steps_panel.obj": height_solid(steps, np.linspace(-0.25, 0.25, 11), step_ys()),
         "pipe_r050.stl": pipe(0.05, 1.0, 512),
         "pipe_r100.ply": pipe(0.10, 1.0, 256),

@@ -29,7 +29,12 @@ from sim.surfaces.height_field import (
 )
 from sim.surfaces.mesh_io import FORMATS, parse_mesh, read_mesh_bytes, weld
 from sim.surfaces.pose import _EPS, _fail, _normal_query, _pose, _positive
-from sim.surfaces.triangle_search import TriangleIndex, corner_normals
+from sim.surfaces.triangle_search import (
+    TriangleIndex,
+    corner_normals,
+    settle_creases,
+    vertex_faces,
+)
 from transport.wire.surface_schema import DEFAULTS
 
 CONCAVE = ("decompose", "heightfield", "refuse")
@@ -75,6 +80,7 @@ class MeshSurface:
     _vertices: np.ndarray = field(init=False, repr=False, compare=False)
     _faces: np.ndarray = field(init=False, repr=False, compare=False)
     _corner_normals: np.ndarray = field(init=False, repr=False, compare=False)
+    _around: tuple[np.ndarray, np.ndarray] = field(init=False, repr=False, compare=False)
     _index: TriangleIndex | None = field(init=False, repr=False, compare=False)
     _raster: _Raster | None = field(init=False, repr=False, compare=False)
     _pieces: Pieces | None = field(init=False, repr=False, compare=False)
@@ -133,6 +139,7 @@ class MeshSurface:
         if raster is None:
             index = TriangleIndex.build(vertices, faces)
             object.__setattr__(self, "_corner_normals", corner_normals(vertices, faces))
+            object.__setattr__(self, "_around", vertex_faces(faces, len(vertices)))
         object.__setattr__(self, "_vertices", vertices)
         object.__setattr__(self, "_faces", faces)
         object.__setattr__(self, "_index", index)
@@ -197,9 +204,14 @@ class MeshSurface:
             centre = r.lo + half
             return _height_closest(p, r.height, _box_clamp(half[0], half[1], *centre))
         assert self._index is not None
-        points, face, w = self._index.closest(p)
+        index = self._index
+        points, face, w = index.closest(p)
         n = np.einsum("nk,nkj->nj", w, self._corner_normals[face])
-        return points, n / np.linalg.norm(n, axis=1, keepdims=True)
+        n /= np.linalg.norm(n, axis=1, keepdims=True)
+        n = settle_creases(
+            p, points, face, w, n, self._faces, index.corners, self._corner_normals, self._around
+        )
+        return points, n
 
     def add_to(self, spec: mujoco.MjSpec, name: str) -> SurfaceGeoms:
         """Add the mesh (convex), its convex pieces or its height field to ``spec``: geom

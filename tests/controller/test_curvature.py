@@ -5,8 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from controller.alignment import lowpass_coefficient
+from controller.alignment import (
+    AlignmentParams,
+    alignment_rates_xy,
+    lowpass_coefficient,
+    with_feedforward,
+)
 from controller.curvature import CurvatureState, curvature_update, feedforward_rates
+from controller.errors import ParameterError
 
 DT = 0.002
 LEVER = 25.0 * 0.05  # F R: 25 N on the 0.05 m dome [N·m/rad]
@@ -26,10 +32,15 @@ def raster_velocity(t: float) -> tuple[float, float]:
 
 
 def run(
-    feedforward: bool, shape: np.ndarray = PIPE, seconds: float = 40.0, seed: int = 0
+    feedforward: bool,
+    shape: np.ndarray = PIPE,
+    seconds: float = 40.0,
+    seed: int = 0,
+    bounds: AlignmentParams | None = None,
 ) -> tuple[CurvatureState, np.ndarray]:
     """Eq. (8) with K = 1.5 closing the loop on a dome whose torque is F R (φ* − φ) plus white
-    noise [N·m]; returns the estimator's last state and the misalignment φ* − φ [rad] per tick."""
+    noise [N·m], its rates bounded as ``bounds`` says (none if None); returns the estimator's
+    last state and the misalignment φ* − φ [rad] per tick."""
     rng = np.random.default_rng(seed)
     a = lowpass_coefficient(1.5, DT)
     forget = 1.0 - DT / 8.0
@@ -46,8 +57,14 @@ def run(
         previous = f2.copy()
         f2 += a * (f1 - f2)
         w = 1.5 * f2
+        if bounds is not None:
+            w = np.array(alignment_rates_xy(f2[0], f2[1], 1.5, bounds))
         if feedforward:
-            w = w + np.array(feedforward_rates(state, v[0], v[1]))
+            ff = feedforward_rates(state, v[0], v[1])
+            if bounds is None:
+                w = w + np.array(ff)
+            else:
+                w = np.array(with_feedforward(w[0], w[1], ff[0], ff[1], bounds))
             rate = (f2 - previous) / DT
             state = curvature_update(
                 state, v[0], v[1], w[0], w[1], rate[0], rate[1], LEVER, a, forget, 0.01, 20.0
@@ -75,6 +92,25 @@ def test_feedforward_cuts_the_misalignment_at_the_step_overs():
     rms = np.sqrt(np.mean(without[last] ** 2))
     assert peak_ff < 0.5 * peak
     assert rms_ff < 0.7 * rms
+
+
+def test_the_rate_bound_follows_the_curvature_of_a_small_pipe():
+    """Across a pipe of r = 0.05 m at 0.05 m/s the normal turns at 1 rad/s: a fixed 0.5 rad/s
+    bound on the whole rate leaves the tool behind at every step-over, the torque term's bound
+    with the feed-forward on top (within max_rate) keeps up once the curvature is learned."""
+    small = np.array(((0.0, 0.0), (-20.0, 0.0)))
+    fixed = AlignmentParams(feedback_rate=0.5, max_rate=0.5)
+    scheduled = AlignmentParams(feedback_rate=0.5, max_rate=1.5)
+    _, behind = run(feedforward=True, shape=small, bounds=fixed)
+    _, keeps_up = run(feedforward=True, shape=small, bounds=scheduled)
+    last = slice(len(behind) // 2, None)
+    assert np.degrees(np.abs(behind[last]).max()) > 10.0
+    assert np.degrees(np.abs(keeps_up[last]).max()) < 0.5 * np.degrees(np.abs(behind[last]).max())
+
+
+def test_the_feedback_rate_is_within_the_maximum_rate():
+    with pytest.raises(ParameterError, match=r"alignment.feedback_rate = 2.0 rad/s must be in"):
+        AlignmentParams(feedback_rate=2.0, max_rate=1.5)
 
 
 def test_a_plane_leaves_the_feedforward_near_zero():

@@ -156,6 +156,31 @@ def test_true_normal_is_the_smooth_one(tmp_path: Path) -> None:
     assert np.all(np.linalg.norm(closest - [0.0, 0.0, 1.0], axis=1) <= 0.3 + 1e-9)
 
 
+def test_on_a_sharp_edge_the_normal_is_the_face_the_pad_stands_on(tmp_path: Path) -> None:
+    """A 10 mm step (tread z = 0 for y > 0, z = -0.01 beyond): a point above the edge reads the
+    tread while the direction to it is within 45 deg of the tread's normal, the riser beyond."""
+    profile = np.array(
+        [[-0.2, -0.04], [0.2, -0.04], [0.2, 0.0], [0.0, 0.0], [0.0, -0.01], [-0.2, -0.01]]
+    )
+    fan = np.array([[4, 5, 0], [4, 0, 1], [4, 1, 2], [4, 2, 3]])  # from the re-entrant corner
+    step = trimesh.creation.extrude_triangulation(profile, fan, 0.4)
+    step.vertices = step.vertices[:, [2, 0, 1]] - [0.2, 0.0, 0.0]  # (y, z, x) -> (x, y, z)
+    path = tmp_path / "step.obj"
+    step.export(path)
+    surface = MeshSurface(path=path, pos=(0.0, 0.0, 0.0))
+    angles = np.radians([5.0, 20.0, 40.0, 50.0, 70.0])
+    centre = 0.005 * np.stack([np.zeros(5), -np.sin(angles), np.cos(angles)], axis=1)
+    closest, normal = surface.normal_at(centre)
+    np.testing.assert_allclose(closest[:, 1:], 0.0, atol=1e-9)  # all on the edge
+    np.testing.assert_allclose(normal[:3], [[0.0, 0.0, 1.0]] * 3, atol=1e-9)
+    np.testing.assert_allclose(normal[3:], [[0.0, -1.0, 0.0]] * 2, atol=1e-9)
+    # Off the edge nothing changes: over the tread, over the lower tread, beside the riser.
+    _, n = surface.normal_at(
+        np.array([[0.0, 0.05, 0.03], [0.0, -0.05, 0.02], [0.0, -0.003, -0.005]])
+    )
+    np.testing.assert_allclose(n, [[0, 0, 1], [0, 0, 1], [0, -1, 0]], atol=1e-9)
+
+
 def test_closest_points_match_testing_every_triangle() -> None:
     rng = np.random.default_rng(4)
     ball = trimesh.creation.icosphere(subdivisions=3, radius=0.3)
