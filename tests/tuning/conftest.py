@@ -17,6 +17,9 @@ import tomli_w
 REPO = Path(__file__).resolve().parents[2]
 SUITE = REPO / "scenarios" / "tuning"
 DURATION = 4.5  # [s] tare 0.5 s, contact near 1.7 s, figures from 2.2 s
+# The runs step their world in their own process (the same run, bit for bit, as a world process
+# gives: sim.headless), which spares each run a process start on a busy machine.
+INLINE = ("--world", "inline")
 SPACE = """[space]
 "admittance.damping" = { low = 60.0, high = 140.0, log = true }
 "admittance.mass" = { low = 0.4, high = 1.2 }

@@ -15,7 +15,7 @@ from optuna.storages import JournalStorage
 from optuna.storages.journal import JournalFileBackend
 from optuna.trial import TrialState
 
-from tests.tuning.conftest import run_omnisurf
+from tests.tuning.conftest import INLINE, run_omnisurf
 from tuning.scoring import OBJECTIVES, score_run, summarize
 from tuning.space import load_space
 
@@ -29,7 +29,19 @@ def test_a_ray_study_matches_the_storage_and_stays_on_loopback(
 ) -> None:
     suite, _ = small_suite
     out = tmp_path / "study"
-    args = ["tune", suite, "--trials", "3", "--out", out, "--ray", "auto", "--workers", "2"]
+    args = [
+        "tune",
+        suite,
+        "--trials",
+        "3",
+        "--out",
+        out,
+        "--ray",
+        "auto",
+        "--workers",
+        "2",
+        *INLINE,
+    ]
     strace = shutil.which("strace")
     trace = tmp_path / "connect.trace"
     # every connect() of every process of the command, Ray's included

@@ -6,7 +6,7 @@ from __future__ import annotations
 import csv
 from pathlib import Path
 
-from tests.tuning.conftest import run_omnisurf
+from tests.tuning.conftest import INLINE, run_omnisurf
 
 
 def test_a_two_by_two_grid_with_two_seeds_writes_eight_rows_and_the_plots(
@@ -16,6 +16,7 @@ def test_a_two_by_two_grid_with_two_seeds_writes_eight_rows_and_the_plots(
     out = tmp_path / "sweep"
     done = run_omnisurf(
         "sweep",
+        *INLINE,
         suite / "flat_teleop.toml",
         "--grid",
         "admittance.damping=70,110",
@@ -46,6 +47,7 @@ def test_a_grid_value_the_controller_refuses_exits_2_naming_it(
     suite, _ = small_suite
     done = run_omnisurf(
         "sweep",
+        *INLINE,
         suite / "flat_teleop.toml",
         "--grid",
         "admittance.damping=70,0.5",

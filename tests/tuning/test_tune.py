@@ -17,7 +17,7 @@ from optuna.storages.journal import JournalFileBackend
 from optuna.trial import TrialState
 
 from controller.params import ControllerParams, load_params_file
-from tests.tuning.conftest import REPO, omnisurf, run_omnisurf, wait_for
+from tests.tuning.conftest import INLINE, REPO, omnisurf, run_omnisurf, wait_for
 
 
 def _study(out: Path) -> optuna.Study:
@@ -37,7 +37,7 @@ def test_a_study_reports_the_held_out_runs_next_to_the_defaults(
     out = tmp_path / "study"
     holdout = f"{held / 'dome_spiral.toml'},{held / 'cylinder_raster.toml'}"
     done = run_omnisurf(
-        "tune", suite, "--trials", "3", "--out", out, "--holdout", holdout, "--seed", "2"
+        "tune", suite, "--trials", "3", "--out", out, "--holdout", holdout, "--seed", "2", *INLINE
     )
     assert done.returncode == 0, done.stderr[-3000:]
     report = (out / "report.md").read_text()
@@ -76,7 +76,7 @@ def test_a_killed_study_continues_with_the_same_out(
 ) -> None:
     suite, _ = small_suite
     out = tmp_path / "study"
-    args = ["tune", suite, "--trials", "3", "--out", out, "--seed", "5"]
+    args = ["tune", suite, "--trials", "3", "--out", out, "--seed", "5", *INLINE]
     child = subprocess.Popen(
         omnisurf(*args), cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
     )
@@ -113,7 +113,7 @@ def test_two_workers_share_one_storage_and_stop_at_the_count(
 ) -> None:
     suite, _ = small_suite
     out = tmp_path / "study"
-    done = run_omnisurf("tune", suite, "--trials", "4", "--out", out, "--workers", "2")
+    done = run_omnisurf("tune", suite, "--trials", "4", "--out", out, "--workers", "2", *INLINE)
     assert done.returncode == 0, done.stderr[-3000:]
     states = _states(out)
     assert states["COMPLETE"] + states["PRUNED"] == 4 and states["RUNNING"] == 0
