@@ -17,7 +17,7 @@ def test_each_variant_changes_only_its_own_parameters(tmp_path):
 
     def run(scenario: Scenario, name: str) -> RunResult:
         seen[name] = scenario
-        return run_scenario(scenario)
+        return run_scenario(scenario, world="inline")  # no world process to start per variant
 
     results = ablate(
         SCENARIOS / "flat_panel.toml", tmp_path, run, ["scenario.duration=0.2"], seed=3
