@@ -5,7 +5,6 @@ refused naming its length, never its characters."""
 
 from __future__ import annotations
 
-import secrets
 from typing import Any
 
 import pytest
@@ -14,8 +13,8 @@ from transport.wire import codec, controller_messages, operator_messages
 from transport.wire import msgtypes as t
 from transport.wire.geometry import seconds
 
-TOKEN = secrets.token_hex(16)
-SECRET = secrets.token_hex(16)
+TOKEN = "5e" * 16  # fixed: a test id shows it, and parallel workers must collect the same ids
+SECRET = "c0" * 16
 
 
 def _through(msg: Any) -> Any:
