@@ -36,7 +36,7 @@ def suite(
     target: list[str] = typer.Option([], "--target", help=TARGET_HELP),
     world: str = typer.Option("process", "--world", help=WORLD_HELP),
 ) -> None:
-    """Runs every scenario of DIR headless, each run against targets.
+    """Runs a folder of scenarios headless, checked against targets.
 
     Each scenario with --seeds seeds, --jobs at once. Prints a row per run
     (the figures, PASS or FAIL and the missed targets) and a summary, and
