@@ -18,9 +18,11 @@ demo: $(STAMP)
 headless: $(STAMP)
 	$(BIN)/omnisurf run scenarios/pipe_brushing.toml --out out/pipe_brushing
 
+# Two test processes (pytest-xdist), a test file each at a time: most tests wait on other
+# processes (a controller, a browser), so two keep both cores busy.
 test: $(STAMP)
 	$(BIN)/lint-imports --no-cache
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n 2 --dist loadfile
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

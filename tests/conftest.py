@@ -1,9 +1,9 @@
 """Suite-wide set-up and checks.
 
 Controllers started by the tests (``omnisurf demo``, ``omnisurf controller``) put their local
-control socket in ``$OMNISURF_RUNTIME_DIR``: one directory per test session, so that two runs on
-one machine (or a developer's controller beside the tests) never refuse each other's robot
-names; removed at the end.
+control socket in ``$OMNISURF_RUNTIME_DIR``: one directory per test session (and per parallel
+worker), so that two runs on one machine (or a developer's controller beside the tests) never
+refuse each other's robot names; removed at the end.
 
 The tests leave no shared-memory segment behind.
 
@@ -32,7 +32,9 @@ _runtime_dir: list[str] = []
 
 def pytest_sessionstart(session: pytest.Session) -> None:
     _before.update(shm.segments())
-    if RUNTIME_DIR_ENV not in os.environ:
+    # Each parallel worker (pytest-xdist sets PYTEST_XDIST_WORKER) is a session of its own: two
+    # workers' controllers of one robot name must not meet in one directory.
+    if RUNTIME_DIR_ENV not in os.environ or "PYTEST_XDIST_WORKER" in os.environ:
         _runtime_dir.append(tempfile.mkdtemp(prefix="omnisurf-tests-"))
         os.environ[RUNTIME_DIR_ENV] = _runtime_dir[0]
 
