@@ -3,6 +3,12 @@
 1. per-DOF velocity saturation;
 2. (13)-(14): if the base command would move the tool along its normal faster than v_zLim,
    scale the whole command by v_zLim/|ż|, which keeps the operator's direction;
+2b. in contact, if the command would stretch the arm (the shoulder-to-contact distance growing
+   at ṡ) faster than the room left, m = reach margin − ``reach_floor``, allows: m / ``reach_time``
+   and √(2 a_s m), the braking curve step 3 can follow; then scale the whole command by that
+   over ṡ: the arm comes to the floor of its reach and is never pulled straight, where it
+   would leave the surface (an addition of ours: the paper
+   leaves the reach to the operator; a stick slammed along a pipe pulled the tool off it);
 3. (15): acceleration and deceleration limit, s_t = max(min(r_t, s_{t−1} + aΔt), s_{t−1} − aΔt).
 
 Each step reports whether it acted. The deadman's stop (stale or released input,
@@ -13,6 +19,7 @@ comfort settings.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -30,6 +37,9 @@ class BaseShapingParams:
     acceleration_limit: a_lim per DOF (m/s², m/s², rad/s²), (3,).
     scale_normal: apply (13)-(14).
     limit_acceleration: apply (15).
+    keep_reach: apply step 2b.
+    reach_floor: the reach margin (max reach − shoulder-to-wrist distance) step 2b keeps [m].
+    reach_time: the time constant of step 2b's approach to that floor [s].
     """
 
     max_velocity: tuple[float, float, float] = (0.3, 0.3, 0.4)
@@ -37,6 +47,9 @@ class BaseShapingParams:
     acceleration_limit: tuple[float, float, float] = (0.25, 0.25, 0.5)
     scale_normal: bool = True
     limit_acceleration: bool = True
+    keep_reach: bool = True
+    reach_floor: float = 0.03
+    reach_time: float = 0.5
 
     def __post_init__(self) -> None:
         for name in ("max_velocity", "acceleration_limit"):
@@ -54,6 +67,13 @@ class BaseShapingParams:
         for i, a in enumerate(self.acceleration_limit):
             if not 0.0 < a <= 3.0:
                 raise ParameterError(f"base.acceleration_limit[{i}] = {a} must be in (0, 3]")
+        for name in ("scale_normal", "limit_acceleration", "keep_reach"):
+            if not isinstance(getattr(self, name), bool):
+                raise ParameterError(f"base.{name} = {getattr(self, name)!r} must be true or false")
+        if not 0.0 <= self.reach_floor <= 0.2:
+            raise ParameterError(f"base.reach_floor = {self.reach_floor} m must be in [0, 0.2]")
+        if not 0.05 <= self.reach_time <= 10.0:
+            raise ParameterError(f"base.reach_time = {self.reach_time} s must be in [0.05, 10]")
 
 
 class ShapedBase(NamedTuple):
@@ -65,6 +85,7 @@ class ShapedBase(NamedTuple):
         normal_scale: the factor of step 2 (1.0 when it did not act).
         induced_normal_speed: ż the saturated command would induce [m/s].
         acceleration_limited: step 3 acted.
+        reach_scale: the factor of step 2b (1.0 when it did not act).
     """
 
     velocity: np.ndarray
@@ -72,6 +93,7 @@ class ShapedBase(NamedTuple):
     normal_scale: float
     induced_normal_speed: float
     acceleration_limited: bool
+    reach_scale: float = 1.0
 
 
 def saturate(v: np.ndarray, v_max: np.ndarray) -> tuple[np.ndarray, bool]:
@@ -111,8 +133,12 @@ def shape_base_command(
     dt: float,
     near_surface: bool = True,
     stop: tuple[float, float, float] | None = None,
+    reach: tuple[float, tuple[float, float, float]] | None = None,
 ) -> ShapedBase:
     """Applies steps 1-3 to the operator's base command (3,), given the last shaped one (3,).
+
+    ``reach``: (reach margin [m], ``Dexterity.stretch_row``) in contact, for step 2b; None (or
+    a margin not known yet) skips it.
 
     ``near_surface`` False (free space: idle, retract) skips step 2, which only matters in contact.
     ``stop``: the deadman's stop decelerations (m/s², m/s², rad/s²) to use in step 3 instead of
@@ -130,6 +156,19 @@ def shape_base_command(
     if params.scale_normal and near_surface and abs(z_dot) > params.normal_speed_limit:
         scale = params.normal_speed_limit / abs(z_dot)
         v = [x * scale for x in v]
+    reach_scale = 1.0
+    if params.keep_reach and reach is not None and math.isfinite(reach[0]):
+        margin, row = reach
+        stretching = row[0] * v[0] + row[1] * v[1] + row[2] * v[2]
+        room = max(margin - params.reach_floor, 0.0)
+        # The slower of the exponential approach and a braking curve step 3 can follow with
+        # room to spare: the stretching rate falls at half a_s = min(a_x, a_y) |row_xy|.
+        a = params.acceleration_limit
+        braking = 0.5 * min(a[0], a[1]) * math.hypot(row[0], row[1])
+        allowed = min(room / params.reach_time, math.sqrt(2.0 * braking * room))
+        if stretching > allowed:
+            reach_scale = allowed / stretching
+            v = [x * reach_scale for x in v]
     limited = False
     a = stop if stop is not None else params.acceleration_limit
     if stop is not None or params.limit_acceleration:
@@ -145,4 +184,5 @@ def shape_base_command(
         normal_scale=scale,
         induced_normal_speed=z_dot,
         acceleration_limited=limited,
+        reach_scale=reach_scale,
     )

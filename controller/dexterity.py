@@ -96,6 +96,9 @@ class Dexterity(NamedTuple):
         joint_limit_margin: the smallest distance of an arm joint to its limit [rad].
         direction: suggested base direction (x, y) in base_link, unit or zero, (2,).
         magnitude: how much the suggestion matters, [0, 1] (0 in the comfortable band).
+        stretch_row: how fast a base command (v_x, v_y, ω) stretches the arm, the contact held
+            still: the rate of the shoulder-to-contact distance per unit of each [m/s per m/s,
+            m/s per rad/s] (``controller.base_shaping``'s reach scaling).
     """
 
     reach_margin: float
@@ -103,6 +106,7 @@ class Dexterity(NamedTuple):
     joint_limit_margin: float
     direction: np.ndarray
     magnitude: float
+    stretch_row: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     @staticmethod
     def unknown() -> Dexterity:
@@ -165,7 +169,14 @@ def dexterity(
         magnitude = min(magnitude, 1.0) * horizontal / math.hypot(horizontal, rel_z)
     else:
         magnitude = 0.0
-    return Dexterity(reach.max_reach - d, ratio, joint_margin, direction, magnitude)
+    # The contact, still in the world, moves in base_link at −v − ω ẑ × p (p: it from the base's
+    # origin), and the distance along rel grows at rel̂ · that.
+    dist = math.sqrt(rel_x * rel_x + rel_y * rel_y + rel_z * rel_z)
+    stretch = (0.0, 0.0, 0.0)
+    if dist > _MIN_HORIZONTAL:
+        p_x, p_y = rel_x + sx, rel_y + sy
+        stretch = (-rel_x / dist, -rel_y / dist, (rel_x * p_y - rel_y * p_x) / dist)
+    return Dexterity(reach.max_reach - d, ratio, joint_margin, direction, magnitude, stretch)
 
 
 def assist_base_command(

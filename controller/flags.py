@@ -18,7 +18,7 @@ class Flag(StrEnum):
     DAMPING_ACTIVE = "damping_active"  # the solve's damping λ is on (eq. 4)
     NEAR_SINGULARITY = "near_singularity"  # raised with damping_active
     BASE_SATURATED = "base_saturated"  # the operator's base command was clipped (13)
-    BASE_SCALED = "base_scaled"  # the base command was scaled for its normal speed (14)
+    BASE_SCALED = "base_scaled"  # the base command was scaled for its normal speed (14) or reach
     BASE_ACCEL_LIMITED = "base_accel_limited"  # the base command's acceleration limit (15)
     JOINT_NEAR_LIMIT = "joint_near_limit"  # an arm joint's weight was raised near its limit (6)
     ARM_SPEED_LIMITED = "arm_speed_limited"  # the arm's joint rates were scaled to their limits

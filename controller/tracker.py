@@ -235,12 +235,20 @@ class SurfaceTracker:
                 if assisted is not target:
                     flags.append(Flag.DEXTERITY_ASSIST)
                     target = assisted
+        reach = (dex.reach_margin, dex.stretch_row) if mode in IN_CONTACT else None
         shaped = shape_base_command(
-            target, state.base_cmd, cfg.J_tool[2, :3], p.base, p.dt, mode in NEAR_SURFACE, stop
+            target,
+            state.base_cmd,
+            cfg.J_tool[2, :3],
+            p.base,
+            p.dt,
+            mode in NEAR_SURFACE,
+            stop,
+            reach,
         )
         if shaped.saturated:
             flags.append(Flag.BASE_SATURATED)
-        if shaped.normal_scale < 1.0:
+        if shaped.normal_scale < 1.0 or shaped.reach_scale < 1.0:
             flags.append(Flag.BASE_SCALED)
         if shaped.acceleration_limited:
             flags.append(Flag.BASE_ACCEL_LIMITED)

@@ -16,7 +16,7 @@ from analysis.run_log import FLAGS, flag_bits
 from controller.configuration import RobotModel
 from controller.flags import Flag
 from controller.modes import Request
-from controller.params import ControllerParams
+from controller.params import ControllerParams, with_overrides
 from controller.robot_io import OperatorInput
 from controller.tracker import SurfaceTracker, TrackerState
 from sim.ideal_plane import SpringPlane
@@ -110,7 +110,9 @@ def robot() -> RobotModel:
 
 
 def test_the_flags_of_a_run_are_flag_members(robot):
-    tracker = SurfaceTracker(ControllerParams(), robot)
+    # The reach scaling off, so that the base takes the arm to its edge.
+    params = with_overrides(ControllerParams(), {"base": {"keep_reach": False}})
+    tracker = SurfaceTracker(params, robot)
     world = SpringPlane(robot, np.array([-1.0, 0.0, 0.0]))
     state, seen = TrackerState(), set()
     requests: tuple[Request, ...] = (Request.APPROACH,)

@@ -272,7 +272,9 @@ def test_odometry_feedback_eq7_keeps_the_tool_still_while_the_base_lags(robot, g
 
 
 def test_near_singularity_is_flagged_and_the_base_stays_the_operators(robot):
-    tracker = SurfaceTracker(ControllerParams(), robot)
+    """The paper's choice, the reach scaling (base shaping step 2b) off."""
+    params = with_overrides(ControllerParams(), {"base": {"keep_reach": False}})
+    tracker = SurfaceTracker(params, robot)
     world = make_world(robot)
     # Drive the base along the plane until the arm cannot keep the tool where it is.
     state = approach(tracker, world, TrackerState())
@@ -293,6 +295,29 @@ def test_near_singularity_is_flagged_and_the_base_stays_the_operators(robot):
     assert settled
     for r in settled:
         np.testing.assert_allclose(r.command.base_velocity, [0.0, 0.25, 0.0], atol=1e-6)
+
+
+def test_a_base_driven_away_stops_short_of_the_arms_reach_and_keeps_the_contact(robot):
+    """The base slammed along the plane at full speed: the reach scaling slows it down to a stop
+    before the arm is straight, in the operator's direction, and the tool stays pressed."""
+    params = ControllerParams()
+    tracker = SurfaceTracker(params, robot)
+    world = make_world(robot)
+    state = approach(tracker, world, TrackerState())
+
+    def operator(t, i):
+        return OperatorInput(np.zeros(2), np.array([0.0, 0.3, 0.0]), t, 10_000 + i)
+
+    log = []
+    state, _ = run(tracker, world, state, 8.0, operator=operator, record=log)
+    margins = [r.diagnostics.reach_margin for _, _, r in log]
+    assert min(margins) > 0.5 * params.base.reach_floor
+    base = np.array([r.command.base_velocity for _, _, r in log])
+    assert np.all(base[:, 1] >= -1e-9) and np.all(base[:, 1] <= 0.3 + 1e-9)
+    assert np.abs(base[:, [0, 2]]).max() < 1e-9  # the operator's direction, scaled
+    assert base[-1, 1] < 0.01  # come to a stop
+    assert state.modes.mode is Mode.TELEOP
+    assert all(press > 10.0 for _, press, _ in log[len(log) // 2 :])
 
 
 @pytest.mark.parametrize(
