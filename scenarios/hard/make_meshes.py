@@ -80,9 +80,13 @@ def dented(x: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 
 def ribbed(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """Rounded ribs 5 mm high, 2 cm wide, every 6 cm, running along local x."""
-    phase = np.mod(y + 0.03, 0.06) - 0.03
-    return 0.005 * np.where(np.abs(phase) < 0.01, np.cos(np.pi * phase / 0.02) ** 2, 0.0)
+    """Rounded ribs 4 mm high, 10 cm wide, every 15 cm, running along local x, flat between.
+
+    Their crests and feet curve with a radius of 0.13 m, more than the 5 cm dome pad's, so the
+    pad can follow them (slopes up to 7°); a rib narrower than the pad (2 cm, 5 mm high) holds
+    it up on two points at once, where no normal is the surface's."""
+    phase = np.mod(y + 0.075, 0.15) - 0.075
+    return 0.004 * np.where(np.abs(phase) < 0.05, np.cos(np.pi * phase / 0.1) ** 2, 0.0)
 
 
 STEPS = (0.002, 0.005, 0.010)  # step heights [m], toward -y (the robot's right)
