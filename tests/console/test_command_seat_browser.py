@@ -24,7 +24,7 @@ pytestmark = pytest.mark.skipif(
     not os.path.exists(CHROMIUM), reason=f"{CHROMIUM} missing (apt-get install -y chromium)"
 )
 
-PAGE_WAIT = 30_000  # [ms] a page on a loaded machine renders the GUI in software
+PAGE_WAIT = ACTION_TIMEOUT_MS  # [ms] a page on a loaded machine renders the GUI in software
 
 
 class FakeLink:

@@ -17,7 +17,7 @@ from typing import Any
 import pytest
 
 from bench.browser import CHROMIUM
-from tests.console.browser_actions import hold_button
+from tests.console.browser_actions import ACTION_TIMEOUT_MS, hold_button
 from transport.wire import codec, keys
 from transport.wire import msgtypes as t
 from transport.wire.session import free_tcp_endpoint, open_session
@@ -126,11 +126,11 @@ def test_console_drives_the_controller_from_a_browser(open_page: Callable[..., A
         page = open_page(viewport={"width": 1200, "height": 800})
         page.goto(f"http://127.0.0.1:{port}/")
         estop = page.get_by_role("button", name="E-STOP")
-        estop.wait_for(timeout=60_000)
+        estop.wait_for(timeout=ACTION_TIMEOUT_MS)
         for label in ("Tool x [m/s]", "Tool y [m/s]", "Base x [m/s]", "Base y [m/s]"):
             assert page.get_by_text(label, exact=True).is_visible(), label
         assert page.get_by_text("Base yaw [rad/s]", exact=True).is_visible()
-        page.get_by_text("connected", exact=False).first.wait_for(timeout=60_000)
+        page.get_by_text("connected", exact=False).first.wait_for(timeout=ACTION_TIMEOUT_MS)
 
         page.get_by_role("button", name="Take control").click(force=True)
         w.wait("the lease", lambda: bool(w.status and w.status.lease_holder), timeout=30.0)

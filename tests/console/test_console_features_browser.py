@@ -8,7 +8,7 @@ import re
 from collections.abc import Callable
 from typing import Any
 
-from tests.console.browser_actions import hold_button, hold_until
+from tests.console.browser_actions import ACTION_TIMEOUT_MS, hold_button, hold_until
 from tests.console.test_console_browser import (
     ARTIFACTS,
     StateWatch,
@@ -33,7 +33,7 @@ def test_console_shows_dexterity_round_trip_coverage_and_trace(
     watch: StateWatch | None = None
     # Waits on the page are generous: chromium renders the 3D scene in software, and on a
     # loaded machine the page may take many seconds to answer.
-    page_wait = 60_000
+    page_wait = ACTION_TIMEOUT_MS
     try:
         watch = StateWatch(endpoint)
         w = watch

@@ -20,6 +20,7 @@ from typing import Any
 
 import pytest
 
+from tests.console.browser_actions import ACTION_TIMEOUT_MS
 from tests.console.scene_frames import SceneFrames
 from tests.console.test_console_browser import ARTIFACTS, CHROMIUM
 from tests.transport.recording.recorded_run import record_headless_run
@@ -185,7 +186,7 @@ def test_console_shows_a_replay_plays_and_pauses_it_and_sends_no_command(
             if time.monotonic() > deadline:
                 raise
             time.sleep(0.3)
-    page.get_by_text("REPLAY", exact=False).first.wait_for(timeout=30_000)
+    page.get_by_text("REPLAY", exact=False).first.wait_for(timeout=ACTION_TIMEOUT_MS)
     assert page.get_by_text("A recording, not the robot", exact=False).first.is_visible()
     # The robot and the panel, from the replay's answer to the description query.
     _wait_page(
@@ -193,7 +194,9 @@ def test_console_shows_a_replay_plays_and_pauses_it_and_sends_no_command(
     )
     assert scene.names("/robot/", "BoxMessage") and scene.names("/robot/", "CylinderMessage")
     _wait_page(page, "the panel", lambda: bool(scene.names("/surfaces/", "MeshMessage")))
-    page.get_by_text("Connection: replay paused", exact=False).first.wait_for(timeout=10_000)
+    page.get_by_text("Connection: replay paused", exact=False).first.wait_for(
+        timeout=ACTION_TIMEOUT_MS
+    )
     for name in ("Take control", "Approach (hold)", "Enable (hold)"):
         button = page.get_by_role("button", name=name)
         assert button.is_disabled(), f"{name} is enabled during a replay"
@@ -219,7 +222,7 @@ def test_console_shows_a_replay_plays_and_pauses_it_and_sends_no_command(
     )
     page.get_by_role("button", name="Pause").click()
     w.wait("the replay paused", lambda: w.status.paused)
-    page.get_by_role("button", name="Play").wait_for(timeout=10_000)
+    page.get_by_role("button", name="Play").wait_for(timeout=ACTION_TIMEOUT_MS)
     with w.lock:
         paused_at = w.status.position
     time.sleep(0.5)

@@ -24,10 +24,11 @@ from websockets.sync.client import connect as ws_connect
 
 from bench.browser import CHROMIUM
 from console.security import secure_viser_server
+from tests.console.browser_actions import ACTION_TIMEOUT_MS
 from tests.console.console_cli import free_port, start_console, stop, wait_output
 
 SUBPROTOCOL = f"viser-v{viser.__version__}"
-PAGE_WAIT = 30_000  # [ms]
+PAGE_WAIT = ACTION_TIMEOUT_MS  # [ms] a page on a loaded machine renders the GUI in software
 
 pytestmark = pytest.mark.skipif(
     not os.path.exists(CHROMIUM), reason=f"{CHROMIUM} missing (apt-get install -y chromium)"

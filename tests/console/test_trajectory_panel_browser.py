@@ -12,6 +12,7 @@ import pytest
 
 from bench.browser import CHROMIUM
 from console.app import ConsoleApp
+from tests.console.browser_actions import ACTION_TIMEOUT_MS
 from transport.wire.session import free_tcp_endpoint
 
 pytestmark = pytest.mark.skipif(not os.path.exists(CHROMIUM), reason=f"{CHROMIUM} missing")
@@ -43,20 +44,20 @@ def test_operator_picks_a_spiral_and_its_pitch_in_the_browser(
     panel = app.trajectory
     page = open_page(viewport={"width": 1200, "height": 1000})
     page.goto(f"http://127.0.0.1:{app.server.get_port()}/")
-    page.get_by_text("Trajectory", exact=True).click(timeout=60_000)
+    page.get_by_text("Trajectory", exact=True).click(timeout=ACTION_TIMEOUT_MS)
     width = page.get_by_label("Width [m]", exact=True)
-    width.wait_for(timeout=30_000)  # the raster's inputs first
+    width.wait_for(timeout=ACTION_TIMEOUT_MS)  # the raster's inputs first
     pattern = page.get_by_role("combobox", name="Pattern")
     pattern.click()
     page.get_by_role("option", name="spiral").click()
     _wait("spiral chosen", lambda: panel.kind.value == "spiral")
     pitch = page.get_by_label("Pitch [m]", exact=True)
-    pitch.wait_for(timeout=30_000)
-    width.wait_for(state="hidden", timeout=30_000)
+    pitch.wait_for(timeout=ACTION_TIMEOUT_MS)
+    width.wait_for(state="hidden", timeout=ACTION_TIMEOUT_MS)
     pitch.fill("0.04")
     pitch.press("Enter")
     _wait("the pitch", lambda: panel.inputs["pitch"].value == pytest.approx(0.04))
     choice = panel.choice()
     assert choice.kind == "spiral" and choice.fields["pitch"] == pytest.approx(0.04)
     shown = f"{choice.length():.2f} m, {choice.duration():.1f} s"
-    page.get_by_text(shown, exact=False).wait_for(timeout=30_000)
+    page.get_by_text(shown, exact=False).wait_for(timeout=ACTION_TIMEOUT_MS)

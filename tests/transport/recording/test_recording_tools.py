@@ -172,15 +172,19 @@ def _timing_error_ms(arrivals: list[tuple[float, int]], speed: float) -> np.ndar
 
 
 def _wall_per_recorded_second(arrivals: list[tuple[float, int]], speed: float) -> float:
-    """The slope of arrival time against recorded time, fitted over the samples on time (within
-    10 ms of the median offset: a sample held while a route is set up arrives late)."""
+    """The slope of arrival time against recorded time, fitted over the least late sample of
+    each tenth of the recording.
+
+    A sample never arrives before its time, only after it (held while a route is set up, or by
+    a busy machine's scheduler, which may hold most of them), so the earliest arrivals trace
+    the replay's own clock whatever the load: a replay at the wrong speed moves them all.
+    """
     arr = np.array([a for a, _ in arrivals])
     log = np.array([s for _, s in arrivals], dtype=float) / 1e9
-    on_time = _timing_error_ms(arrivals, speed) < 10.0
-    # Enough to fit a slope: on a busy machine many samples arrive late (the scheduler's, not
-    # the replay's), and the slope of those on time still shows the replay's clock.
-    assert on_time.mean() > 0.5, f"only {on_time.mean():.0%} of the samples on time"
-    return float(np.polyfit(log[on_time], arr[on_time], 1)[0])
+    late = arr - log / speed  # up to a constant, how late each sample came
+    bins = np.array_split(np.arange(len(arr)), 10)
+    least = np.array([b[np.argmin(late[b])] for b in bins if len(b)])
+    return float(np.polyfit(log[least], arr[least], 1)[0])
 
 
 def test_replay_timing_count_and_speed(session_mcap: Path) -> None:

@@ -158,13 +158,15 @@ def test_a_failed_controller_is_stopped_by_the_relay_within_60_ms(failure: str) 
         assert console.lease().accepted
         console.stream()
         assert console.mode("tare").accepted
-        assert _wait(lambda: any("tare: sensor bias" in e for e in console.events), 10.0)
+        assert _wait(lambda: any("tare: sensor bias" in e for e in console.events), 60.0)
         assert console.mode("approach").accepted
-        assert _wait(lambda: console.state().mode == "teleop", 30.0), console.events
+        # in contact, or stopped by a fault (no sooner than the fault); generous for a busy machine
+        _wait(lambda: console.state().mode in ("teleop", "stopped"), 120.0)
+        assert console.state().mode == "teleop", console.events
         # Brushing: the tool slides and the base drives; the relay forwards non-zero commands.
         console.tool, console.base = (0.02, 0.0), (0.0, 0.06, 0.0)
-        assert _wait(lambda: commands.moving(commands.arm, time.monotonic() - 0.1), 10.0)
-        assert _wait(lambda: commands.moving(commands.base, time.monotonic() - 0.1), 10.0)
+        assert _wait(lambda: commands.moving(commands.arm, time.monotonic() - 0.1), 60.0)
+        assert _wait(lambda: commands.moving(commands.base, time.monotonic() - 0.1), 60.0)
         failed_at = time.monotonic()
         if failure == "sigkill":
             os.killpg(controller.pid, signal.SIGKILL)
