@@ -19,6 +19,7 @@ a pipe.
 
 from __future__ import annotations
 
+import ctypes
 import gc
 import mmap
 import os
@@ -27,6 +28,7 @@ import signal
 import subprocess
 import sys
 import traceback
+from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -58,6 +60,7 @@ _SLOT_AT = (40, 40 + (_SLOT + 7) // 8 * 8)
 _SLOTS = _SLOT_AT[1] + _SLOT
 WAITS = ("spin", "block")
 _CHECK_EVERY = 4096  # spins between checks that the other process still runs
+PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
 
 def scenario_robot(scenario: Any) -> Any:
@@ -115,6 +118,25 @@ class DelayedCommands:
         pass
 
 
+def _dies_with_this_thread() -> Callable[[], None] | None:
+    """A ``preexec_fn`` by which the kernel SIGKILLs the child when the calling thread ends
+    (``PR_SET_PDEATHSIG``), set between fork and exec: a parent killed while the child still
+    imports or builds its world, or later, takes it along at once, with no interpreter shutdown
+    to wait for (seconds on a busy machine). A parent gone before the call is caught by its pid.
+    None where there is no ``prctl``: the child's own checks on its parent remain."""
+    try:
+        prctl = ctypes.CDLL(None, use_errno=True).prctl  # resolved here, not in the forked child
+    except (OSError, AttributeError):
+        return None
+    parent = os.getpid()
+
+    def die_with_parent() -> None:
+        if prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) != 0 or os.getppid() != parent:
+            os._exit(1)
+
+    return die_with_parent
+
+
 class WorldProcess:
     """``DelayedCommands`` on a world stepped by a child process, which also runs the forward
     kinematics of each reading (attached as ``Feedback.kinematics``).
@@ -127,6 +149,9 @@ class WorldProcess:
             handover, for lockstep runs that keep both cores busy; ``block``: each side sleeps
             on a pipe until the other posts (tens of µs to wake), for a loop paced in real
             time that must leave the cores to others between its ticks.
+
+    The child dies with the thread that creates this object (``PR_SET_PDEATHSIG``): create it
+    on a thread that lives as long as the world is needed (the one that steps it).
 
     Raises:
         SimError: the world could not be built, or the child stopped (its traceback included).
@@ -153,6 +178,7 @@ class WorldProcess:
             stderr=subprocess.PIPE,
             cwd=str(Path(__file__).resolve().parents[1]),
             pass_fds=(cmd_r, fb_w, self._mem_fd),
+            preexec_fn=_dies_with_this_thread(),
         )
         os.close(cmd_r)
         os.close(fb_w)

@@ -53,6 +53,28 @@ def _alive(pid: int) -> bool:
     return state != "Z"
 
 
+def _gone_after(pids: set[int], since: float, timeout: float) -> dict[int, float | None]:
+    """Seconds after ``since`` [monotonic s] at which each process was first seen gone or a zombie,
+    looked for every 2 ms: when it went, not when a slow check got round to it (None: still
+    running ``timeout`` [s] after ``since``)."""
+    gone: dict[int, float | None] = dict.fromkeys(pids)
+    while any(t is None for t in gone.values()) and time.monotonic() < since + timeout:
+        for pid in pids:
+            if gone[pid] is None and not _alive(pid):
+                gone[pid] = time.monotonic() - since
+        time.sleep(0.002)
+    return gone
+
+
+def _name(pid: int) -> str:
+    """The module a python process runs and its first argument, with its pid."""
+    try:
+        argv = Path(f"/proc/{pid}/cmdline").read_bytes().decode().split("\0")
+    except (FileNotFoundError, ProcessLookupError):
+        argv = []
+    return " ".join([*argv[2:4], str(pid)])
+
+
 def test_a_killed_demo_takes_its_controller_and_world_with_it() -> None:
     port = int(free_tcp_endpoint().rsplit(":", 1)[1])
     demo = subprocess.Popen(
@@ -77,15 +99,16 @@ def test_a_killed_demo_takes_its_controller_and_world_with_it() -> None:
             assert demo.poll() is None, "the demo ended by itself"
             time.sleep(0.05)
         assert _has_world(family), "the controller's world process never started"
-        os.kill(demo.pid, signal.SIGKILL)  # the demo alone
-        demo.wait(timeout=10)
+        names = {pid: _name(pid) for pid in family}
         killed_at = time.monotonic()
-        while any(_alive(p) for p in family) and time.monotonic() < killed_at + 10.0:
-            time.sleep(0.02)
-        gone_after = time.monotonic() - killed_at
-        left = [p for p in family if _alive(p)]
-        assert left == [], f"left running after the demo's SIGKILL: {left}"
-        assert gone_after < 2.0, f"the demo's children took {gone_after:.2f} s to go"
+        os.kill(demo.pid, signal.SIGKILL)  # the demo alone
+        gone = _gone_after(family, killed_at, 10.0)
+        demo.wait(timeout=10)
+        left = [names[p] for p, t in gone.items() if t is None]
+        assert left == [], f"left running 10 s after the demo's SIGKILL: {left}"
+        took = {names[p]: round(t, 3) for p, t in gone.items() if t is not None}
+        print(f"gone after the demo's SIGKILL [s]: {took}")
+        assert max(took.values()) < 2.0, f"the demo's children took this long to go [s]: {took}"
     finally:
         with contextlib.suppress(ProcessLookupError):
             os.killpg(demo.pid, signal.SIGKILL)  # leave nothing behind a failed test
