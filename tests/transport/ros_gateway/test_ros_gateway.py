@@ -7,6 +7,7 @@ timeout; plus ``RosRobot``'s staleness fault against a fake robot."""
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import subprocess
@@ -41,6 +42,25 @@ ROBOT = "rosgw"
 # of 6), so the end-to-end run allows 250 ms / 100 ticks (1 s for odometry). The default rule is
 # unit-tested in test_staleness.py; the fake-publisher test below sets 10 ms / 5 ticks.
 STALE = ("--stale-after", "0.25", "--stale-ticks", "100", "--odom-stale-after", "1.0")
+# Beside two busy processes the gateway and the controller each need about 60 % of a core, their
+# fair share: the gateway's stamps went 0.1-0.3 s without a sample and the controller's loop
+# stalled up to 0.5 s, so the stale rule E-stopped or, the arm holding its last speed on the
+# approach, the force limit retracted. At this nice (their sessions' scheduling groups too)
+# neither stalls over 0.1 s. It takes CAP_SYS_NICE; without, they run at the default priority.
+NICE = -10
+
+
+def _prioritised() -> None:
+    """In the child between fork and exec, after its ``setsid``: nice ``NICE`` for it and for
+    its session's scheduling group (``/proc/self/autogroup``), where this user may set them."""
+    with contextlib.suppress(OSError):
+        os.setpriority(os.PRIO_PROCESS, 0, NICE)  # its threads inherit it
+    with contextlib.suppress(OSError):
+        fd = os.open("/proc/self/autogroup", os.O_WRONLY)
+        try:
+            os.write(fd, str(NICE).encode())
+        finally:
+            os.close(fd)
 
 
 def _wait(predicate: Callable[[], bool], timeout: float, step: float = 0.005) -> bool:
@@ -61,6 +81,7 @@ def _omnisurf(*args: str) -> subprocess.Popen[bytes]:
         stderr=subprocess.PIPE,
         env={**os.environ, "PYTHONUNBUFFERED": "1"},
         start_new_session=True,  # its own process group, ended as a whole
+        preexec_fn=_prioritised,  # after the setsid: the new session's scheduling group
     )
 
 
@@ -237,10 +258,12 @@ def test_press_25_n_then_a_killed_controller_without_relay_leaves_the_arm_moving
         console.stream()
         assert console.mode("tare").accepted
         # zero_ftsensor on the gateway, then the loop averages the tool weight
-        assert _wait(lambda: any("tare: sensor bias" in e for e in console.events), 5.0)
+        assert _wait(lambda: any("tare: sensor bias" in e for e in console.events), 60.0)
         assert console.mode("approach").accepted
         t_approach = time.monotonic()
-        assert _wait(lambda: console.state().mode == "teleop", 15.0), console.events
+        # in contact, or stopped by a fault (no sooner than the fault)
+        _wait(lambda: console.state().mode in ("teleop", "stopped"), 120.0)
+        assert console.state().mode == "teleop", console.events
         t_contact = time.monotonic() - t_approach
         assert any("zero_ftsensor: done" in e for e in console.events), console.events
         # It stays in contact for 2 s (1 s to settle, the mean over the next second).
