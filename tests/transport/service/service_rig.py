@@ -248,17 +248,22 @@ def running_rig() -> Iterator[Rig]:
         shutil.rmtree(runtime_dir, ignore_errors=True)
 
 
-def into_contact(c: Console) -> float:
-    """Lease, tare, approach; returns the seconds from the approach request to teleop."""
+def into_contact(c: Console) -> int:
+    """Lease, tare, approach; returns the approach's length in loop ticks, from the first state in
+    approach to the first in teleop: the controller's own time, which a busy machine stretches
+    in wall-clock seconds but not in ticks (the world steps one period per tick)."""
     assert c.lease("acquire").accepted
     assert c.mode("tare").accepted
-    c.stream((0.0, 0.0, 0.0))  # keeps the lease while the tare averages (0.5 s)
-    time.sleep(0.7)
+    c.stream((0.0, 0.0, 0.0))  # keeps the lease while the tare averages (2 s)
+    assert wait_for(lambda: any("tare: sensor bias" in e for e in c.events), 60.0), c.events
     reply = c.mode("approach")
     assert reply.accepted and reply.reason == "" and reply.mode == "idle"
-    start = time.monotonic()
-    assert wait_for(lambda: c.state().mode == "teleop", 4.0), c.events
-    return time.monotonic() - start
+    # In contact, or stopped by a fault: no longer to wait then.
+    wait_for(lambda: c.state().mode in ("teleop", "stopped"), 120.0)
+    assert c.state().mode == "teleop", c.events
+    states = [m for _, m in list(c.states)]
+    start = next(m.tick for m in states if m.mode == "approach")
+    return int(next(m.tick for m in states if m.mode == "teleop") - start)
 
 
 def base_command_of(s: Any) -> np.ndarray:

@@ -85,11 +85,11 @@ def test_silence_zeroes_the_base_and_tool_commands_within_the_timeout_and_half_a
         and abs(c.state().tool_twist.linear.x - TOOL[0]) < 1e-3
     )
     try:
-        assert wait_for(moving, 3.0), (c.state().mode, c.events[-5:])
+        assert wait_for(moving, 30.0), (c.state().mode, c.events[-5:])
     finally:
         last = stream.stop()
     deadline = last + params.operator_timeout + STOP_WITHIN
-    assert wait_for(lambda: bool(stamped_states(c, deadline + 0.2)), 3.0)
+    assert wait_for(lambda: bool(stamped_states(c, deadline + 0.2)), 30.0)
     after = stamped_states(c, last)
     zero_at = next(s for s, m in after if not base_command_of(m).any())
     print(f"base and tool commands zero {zero_at - last:.3f} s after the last operator sample")

@@ -29,49 +29,73 @@ from tests.transport.service.service_rig import (
 from transport.service.lease import Lease
 from transport.service.operator_gate import OperatorGate
 from transport.wire import keys, operator_messages
+from transport.wire.geometry import seconds
 from transport.wire.params_toml import params_to_toml
 from transport.wire.session import free_tcp_endpoint, open_session
 
 
 def test_description_and_publication_rates(rig: Rig) -> None:
+    """The state every 10th tick (50 Hz at 500 Hz), counted against the loop's own ticks, and the
+    status every 0.1 s of the controller's clock (its stamps): a busy machine slows the loop
+    below 500 Hz in wall-clock time, but not the state's share of its ticks."""
     c = rig.console
     d = c.description()
     assert d.robot == ROBOT and "<mujoco" in d.mjcf
     assert d.scenario_toml == rig.target.scenario_toml and "pipe" in d.scenario_toml
     assert from_dict(tomllib.loads(d.params_toml)) == rig.target.loop.tracker.params
-    assert wait_for(lambda: len(c.status) > 0, 2.0)
+    assert wait_for(lambda: len(c.status) > 0, 60.0)
     n_state, n_status = len(c.states), len(c.status)
-    time.sleep(2.0)
-    state_hz, status_hz = (len(c.states) - n_state) / 2.0, (len(c.status) - n_status) / 2.0
-    print(f"state {state_hz:.1f} Hz, status {status_hz:.1f} Hz")
-    assert state_hz >= 40.0
-    assert 7.0 <= status_hz <= 13.0
+    assert wait_for(lambda: len(c.status) - n_status > 20, 60.0)  # over 2 s of the status
+    window, statuses = c.states[n_state:], c.status[n_status:]
+    ticks = np.array([m.tick for _, m in window])
+    stamps = np.array([seconds(m.header.stamp) for m in statuses])
+    # each status's loop rate against its ticks and stamp and the previous status's
+    rates = np.array([m.loop_rate_hz for m in statuses[1:]])
+    derived = np.diff([m.ticks for m in statuses]) / np.diff(stamps)
+    decimation = rig.service.state_decimation
+    spacing = np.diff(ticks)  # ticks from one state to the next: the decimation, or a lost one
+    period = float(np.median(np.diff(stamps)))
+    wall = (window[-1][0] - window[0][0]) or 1.0  # arrival times [s]
+    print(
+        f"state every {np.median(spacing):.0f} ticks, {len(ticks)} of the "
+        f"{(ticks[-1] - ticks[0]) // decimation + 1} a {decimation}-tick decimation gives "
+        f"({len(ticks) / wall:.1f} Hz wall-clock); status every {period:.3f} s, "
+        f"loop {np.median(rates):.0f} Hz"
+    )
+    assert decimation == 10  # the service's default: 50 Hz at 500 Hz
+    assert np.all(ticks % decimation == 0) and np.median(spacing) == decimation, spacing
+    assert len(ticks) >= 0.8 * ((ticks[-1] - ticks[0]) // decimation + 1)  # best effort: few lost
+    assert 0.07 <= period <= 0.13
     s, st = c.state(), c.status[-1]
     assert s.mode == "idle" and s.header.frame_id == "odom" and len(s.joint_positions) == 9
-    assert s.tick % 10 == 0
     assert st.robot == ROBOT and st.target == "sim" and st.ticks > 500
-    assert st.loop_rate_hz > 300.0 and st.tick_p99_us >= st.tick_p50_us > 0.0
+    assert 0.8 <= float(np.median(rates / derived)) <= 1.25, (rates, derived)
+    assert st.tick_p99_us >= st.tick_p50_us > 0.0
     assert st.controller_id == rig.service.controller_id and st.lease_holder == ""
 
 
 def test_approach_teleop_base_following_and_deadman(rig: Rig) -> None:
-    c = rig.console
+    c, params = rig.console, rig.target.loop.tracker.params
     c.stream((0.0, 0.05, 0.0))  # along the pipe, streamed before and through the approach
-    seconds = into_contact(c)
+    ticks = into_contact(c)
     c.stream((0.0, 0.05, 0.0))
     modes = [m.mode for _, m in c.states]
     assert "approach" in modes and modes.index("approach") < modes.index("teleop")
-    assert seconds < 3.0 and any("contact established" in e for e in c.events)
-    assert wait_for(lambda: abs(c.state().base_command.linear.y - 0.05) < 0.003, 1.5)
+    # The pipe is about 2 cm beyond the tool at 2 cm/s: about 1 s of the loop's own time.
+    print(f"contact {ticks * params.dt:.2f} s of loop time ({ticks} ticks) into the approach")
+    assert ticks * params.dt < 1.7 and any("contact established" in e for e in c.events)
+    assert wait_for(lambda: abs(c.state().base_command.linear.y - 0.05) < 0.003, 30.0)
     s = c.state()
     assert s.operator_base_command.linear.y == pytest.approx(0.05) and s.press_force > 5.0
     assert "stale_input" not in s.flags
 
     last_put = c.stop_stream()  # the deadman: no more input
-    assert wait_for(lambda: abs(c.state().base_command.linear.y) < 1e-3, 1.0)
-    arrival, s = c.states[-1]
-    print(f"base command zero {arrival - last_put:.3f} s after the last operator command")
-    assert arrival - last_put < 0.6
+    assert wait_for(lambda: abs(c.state().base_command.linear.y) < 1e-3, 30.0)
+    # Stamps are the controller's clock, on which the rig in this process puts its commands too.
+    stopped = [m for _, m in list(c.states) if seconds(m.header.stamp) > last_put]
+    s = next(m for m in stopped if abs(m.base_command.linear.y) < 1e-3)
+    print(f"base command zero {seconds(s.header.stamp) - last_put:.3f} s after the last command")
+    assert seconds(s.header.stamp) - last_put < 0.6
     assert "stale_input" in s.flags and s.mode == "teleop"
     assert np.allclose(s.joint_velocity_command[:3], 0.0, atol=1e-3)
 
