@@ -15,7 +15,9 @@ import pytest
 ACTION_TIMEOUT_MS = 120_000
 
 
-def hold_until(page: Any, name: str, until: Callable[[], bool], timeout: float = 60.0) -> bool:
+def hold_until(
+    page: Any, name: str, until: Callable[[], bool], timeout: float = ACTION_TIMEOUT_MS / 1e3
+) -> bool:
     """Presses the button ``name`` with the mouse and keeps it down until ``until()`` holds or
     ``timeout`` [s] passed; whether it held. The button is released in any case."""
     button = page.get_by_role("button", name=name)
@@ -37,7 +39,11 @@ def hold_until(page: Any, name: str, until: Callable[[], bool], timeout: float =
 
 
 def hold_button(
-    page: Any, name: str, what: str, until: Callable[[], bool], timeout: float = 60.0
+    page: Any,
+    name: str,
+    what: str,
+    until: Callable[[], bool],
+    timeout: float = ACTION_TIMEOUT_MS / 1e3,
 ) -> None:
     """``hold_until``, failing the test naming ``what`` when ``until()`` never held."""
     if not hold_until(page, name, until, timeout):
