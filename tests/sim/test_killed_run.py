@@ -27,6 +27,18 @@ def _group_members(pgid: int) -> list[int]:
     return out
 
 
+def _world_in(pgid: int) -> bool:
+    """A world process (``python -m sim.world_process``) is among the group's members."""
+    for pid in _group_members(pgid):
+        try:
+            argv = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
+        except (FileNotFoundError, ProcessLookupError):
+            continue
+        if b"sim.world_process" in argv:
+            return True
+    return False
+
+
 def test_a_killed_process_group_of_a_run_leaves_nothing_behind(tmp_path: Path) -> None:
     before = shm.segments()
     run = subprocess.Popen(
@@ -45,12 +57,13 @@ def test_a_killed_process_group_of_a_run_leaves_nothing_behind(tmp_path: Path) -
         process_group=0,
     )
     try:
-        # Running: the world process is up beside it in the group.
+        # Running: the world process is up beside it in the group (other children come and go:
+        # a library probing its shared object's version in a python -c of its own, at import).
         deadline = time.monotonic() + 120.0
-        while len(_group_members(run.pid)) < 2 and time.monotonic() < deadline:
+        while not _world_in(run.pid) and time.monotonic() < deadline:
             assert run.poll() is None, "the run ended before it was killed"
             time.sleep(0.05)
-        assert len(_group_members(run.pid)) >= 2, "the world process never started"
+        assert _world_in(run.pid), "the world process never started"
     finally:
         os.killpg(run.pid, signal.SIGKILL)
         run.wait(timeout=30)
