@@ -7,7 +7,6 @@ from __future__ import annotations
 import os
 import subprocess
 import threading
-import time
 import tomllib
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
@@ -19,6 +18,7 @@ from bench.browser import CHROMIUM, CHROMIUM_ARGS
 from console.app import ConsoleApp
 from console.demo import controller_command, stop_child
 from tests.console.browser_actions import ACTION_TIMEOUT_MS
+from tests.waits import wait_until
 from transport.wire.session import free_tcp_endpoint
 
 
@@ -56,15 +56,6 @@ def open_page(browser: Any) -> Iterator[Callable[..., Any]]:
         context.close()
 
 
-def _wait_until(what: str, pred: Callable[[], bool], timeout: float) -> None:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if pred():
-            return
-        time.sleep(0.05)
-    pytest.fail(f"timed out waiting for {what}")
-
-
 @dataclass
 class Rig:
     app: ConsoleApp
@@ -87,8 +78,8 @@ def rig() -> Iterator[Rig]:
     runner = threading.Thread(target=app.run, args=(stop,), name="console-app", daemon=True)
     runner.start()
     try:
-        _wait_until("the description in the panel", lambda: app.tuning.params is not None, 60.0)
-        _wait_until("the lease", lambda: app.link.lease("acquire").ok, 10.0)
+        wait_until("the description in the panel", lambda: app.tuning.params is not None, 60.0)
+        wait_until("the lease", lambda: app.link.lease("acquire").ok, 10.0)
         yield Rig(app, child)
     finally:
         stop.set()

@@ -8,8 +8,7 @@ from __future__ import annotations
 import math
 import subprocess
 import threading
-import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 
 import pytest
 
@@ -26,6 +25,7 @@ from console.trajectory_panel import (
 )
 from controller.raster import Raster
 from controller.spiral import Spiral
+from tests.waits import wait_until
 from transport.service import operator_requests
 from transport.wire import codec
 from transport.wire import msgtypes as t
@@ -196,15 +196,6 @@ def test_a_live_console_has_the_panel_enabled(idle_app: ConsoleApp) -> None:
 # --- against a real controller ------------------------------------------------------------------
 
 
-def _wait(what: str, pred: Callable[[], bool], timeout: float) -> None:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if pred():
-            return
-        time.sleep(0.02)
-    pytest.fail(f"timed out waiting for {what}")
-
-
 def _hold(app: ConsoleApp, released: threading.Event) -> None:
     """Holds Enable (its on_hold callback at 20 Hz, the sliders at 0) until ``released``."""
     while not released.wait(0.05):
@@ -230,14 +221,14 @@ def app_in_contact() -> Iterator[ConsoleApp]:
     runner.start()
     link = app.link
     try:
-        _wait("the controller's state", lambda: link.state is not None, 30.0)
-        _wait("the lease", lambda: link.lease("acquire").ok, 30.0)
+        wait_until("the controller's state", lambda: link.state is not None, 30.0)
+        wait_until("the lease", lambda: link.lease("acquire").ok, 30.0)
         # The approach is hold-to-run: the deadman held (zero velocities) until contact.
         released = threading.Event()
         holder = threading.Thread(target=_hold_approach, args=(app, released), daemon=True)
         holder.start()
         try:
-            _wait("contact (teleop)", lambda: link.state.mode == "teleop", 60.0)
+            wait_until("contact (teleop)", lambda: link.state.mode == "teleop", 60.0)
         finally:
             released.set()
             holder.join(5.0)
@@ -261,7 +252,7 @@ def test_out_of_range_spiral_is_refused_with_the_reason_and_auto_not_asked(
     assert reason in panel.summary.content
     assert app.controls.last_result == f"auto: not asked: {reason}"
     tick = app.link.state.tick
-    _wait("50 more ticks", lambda: app.link.state.tick > tick + 50, 5.0)
+    wait_until("50 more ticks", lambda: app.link.state.tick > tick + 50, 5.0)
     assert app.link.state.mode == "teleop"
 
 
@@ -280,19 +271,19 @@ def test_spiral_from_the_panel_runs_in_auto(app_in_contact: ConsoleApp) -> None:
     assert started in panel.summary.content
     assert any(f"trajectory set by console {link.console_id!r}: spiral" in e for e in link.events)
     assert link.wait_event("trajectory started", seen, timeout=0.0)
-    _wait("auto", lambda: link.state.mode == "auto", 5.0)
+    wait_until("auto", lambda: link.state.mode == "auto", 5.0)
     # The path advances while the operator holds Enable (the deadman): hold it.
     holding = threading.Event()
     holder = threading.Thread(target=_hold, args=(app, holding), daemon=True)
     holder.start()
     try:
-        _wait("progress along the spiral", lambda: link.state.trajectory_progress > 0.01, 10.0)
+        wait_until("progress along the spiral", lambda: link.state.trajectory_progress > 0.01, 10.0)
     finally:
         holding.set()
         holder.join()
     assert app.controls.last_result.startswith("auto: accepted"), app.controls.last_result
     app.controls._toggle_auto()  # and back
-    _wait("teleop", lambda: link.state.mode == "teleop", 5.0)
+    wait_until("teleop", lambda: link.state.mode == "teleop", 5.0)
 
 
 def test_without_the_lease_the_refusal_is_shown(app_in_contact: ConsoleApp) -> None:

@@ -3,22 +3,8 @@ subprocess) and a real ConsoleApp; the panel's apply function is called directly
 
 from __future__ import annotations
 
-import time
-from collections.abc import Callable
-
-import pytest
-
 from console.tuning import PRESETS, weights_option
 from tests.console.conftest import Rig
-
-
-def _wait(what: str, pred: Callable[[], bool], timeout: float) -> None:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if pred():
-            return
-        time.sleep(0.05)
-    pytest.fail(f"timed out waiting for {what}")
 
 
 def test_panel_is_filled_from_the_description(rig: Rig) -> None:

@@ -6,13 +6,14 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
-import time
 import tomllib
 from collections.abc import Callable
 from pathlib import Path
 
 import pytest
 import tomli_w
+
+from tests.waits import wait_until
 
 REPO = Path(__file__).resolve().parents[2]
 SUITE = REPO / "scenarios" / "tuning"
@@ -72,9 +73,4 @@ def run_omnisurf(
 
 def wait_for(what: str, condition: Callable[[], bool], timeout: float) -> None:
     """Polls ``condition`` until it holds; fails naming ``what`` after ``timeout`` [s]."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if condition():
-            return
-        time.sleep(0.2)
-    pytest.fail(f"timed out after {timeout} s waiting for {what}")
+    wait_until(what, condition, timeout, poll=0.2)
