@@ -182,7 +182,8 @@ def _wall_per_recorded_second(arrivals: list[tuple[float, int]], speed: float) -
     arr = np.array([a for a, _ in arrivals])
     log = np.array([s for _, s in arrivals], dtype=float) / 1e9
     late = arr - log / speed  # up to a constant, how late each sample came
-    bins = np.array_split(np.arange(len(arr)), 10)
+    # The first tenth is left out: its samples may all be held while the routes are set up.
+    bins = np.array_split(np.arange(len(arr)), 10)[1:]
     least = np.array([b[np.argmin(late[b])] for b in bins if len(b)])
     return float(np.polyfit(log[least], arr[least], 1)[0])
 
