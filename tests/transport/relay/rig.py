@@ -1,10 +1,12 @@
-"""The relay's test rig: a bridge stand-in (a Zenoh session that listens, as the bridge does, and
-records every sample on the profile's arm and base command keys and the relay's events), the
-relay (``omnisurf relay``) and a stand-in controller (``fake_controller``), each a subprocess in
-a process group of its own, killed and checked gone at the end."""
+"""The relay's test rig: a bridge stand-in (``bridge_standin``: a Zenoh session that listens, as
+the bridge does, and reports every sample on the profile's arm and base command keys and the
+relay's events), the relay (``omnisurf relay``) and a stand-in controller (``fake_controller``),
+each a subprocess in a process group of its own, at the deployed real-time priority
+(``tests.priority``), killed and checked gone at the end."""
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -17,12 +19,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import zenoh
-
-from transport.wire import codec, keys
-from transport.wire import msgtypes as t
+from tests import priority
 from transport.wire.robot_profile import RobotProfile, load_profile
-from transport.wire.session import free_tcp_endpoint, open_session
+from transport.wire.session import free_tcp_endpoint
 
 REPO = Path(__file__).resolve().parents[3]
 STOP_BOUND = 0.060  # the relay's safety requirement: zeros within this of the last command [s]
@@ -54,31 +53,37 @@ class Seen:
 
 @dataclass
 class Bridge:
-    """The bridge stand-in's records (appended from Zenoh threads)."""
+    """The bridge stand-in's records, appended as its lines arrive (``bridge_standin``)."""
 
     profile: RobotProfile
     arm: list[Seen] = field(default_factory=list)
     base: list[Seen] = field(default_factory=list)
     events: list[tuple[float, str, str]] = field(default_factory=list)
     relay_alive: threading.Event = field(default_factory=threading.Event)
+    ready: threading.Event = field(default_factory=threading.Event)
 
-    def on_arm(self, sample: Any) -> None:
-        now = time.monotonic()
-        msg = codec.decode(sample.payload.to_bytes(), t.FLOAT64_MULTI_ARRAY)
-        self.arm.append(Seen(now, tuple(float(v) for v in msg.data)))
-
-    def on_base(self, sample: Any) -> None:
-        now = time.monotonic()
-        msg = codec.decode(sample.payload.to_bytes(), self.profile.base.command_type)
-        tw = msg.twist if self.profile.base.stamped else msg
-        self.base.append(Seen(now, (tw.linear.x, tw.linear.y, tw.angular.z)))
-
-    def on_event(self, sample: Any) -> None:
-        msg = codec.decode(sample.payload.to_bytes(), t.CONTROLLER_EVENT)
-        self.events.append((time.monotonic(), msg.level, msg.text))
+    def read(self, lines: Iterator[bytes]) -> None:
+        """Appends every record of the stand-in's stdout until it closes."""
+        for line in lines:
+            rec = json.loads(line)
+            kind, now, value = rec["k"], rec["t"], rec["v"]
+            if kind == "arm":
+                self.arm.append(Seen(now, tuple(value)))
+            elif kind == "base":
+                self.base.append(Seen(now, tuple(value)))
+            elif kind == "event":
+                self.events.append((now, value[0], value[1]))
+            elif kind == "relay_alive":
+                self.relay_alive.set()
+            elif kind == "ready":
+                self.ready.set()
 
     def texts(self, level: str | None = None) -> list[str]:
         return [text for _, lv, text in list(self.events) if level is None or lv == level]
+
+    def first_forwarded(self) -> float:
+        """Arrival [s, monotonic] of the first non-zero command on the arm key."""
+        return next(s.t for s in list(self.arm) if not s.zero)
 
     def forwarding(self) -> bool:
         """The newest sample on both keys is a non-zero command."""
@@ -129,8 +134,9 @@ class Group:
             time.sleep(0.01)
 
 
-def spawn(args: list[str], log: Path) -> Group:
-    """``python ARGS`` in a new session (its own process group), from the repository."""
+def spawn(args: list[str], log: Path, *, prioritised: bool = False) -> Group:
+    """``python ARGS`` in a new session (its own process group), from the repository; at the
+    deployed real-time priority (``tests.priority``) when ``prioritised``."""
     with log.open("wb") as err:
         proc = subprocess.Popen(
             [sys.executable, *args],
@@ -140,6 +146,7 @@ def spawn(args: list[str], log: Path) -> Group:
             stdout=subprocess.DEVNULL,
             stderr=err,
             start_new_session=True,
+            preexec_fn=priority.prioritised if prioritised else None,
         )
     return Group(proc, log)
 
@@ -167,6 +174,7 @@ class Rig:
                 *args,
             ],
             self.tmp / f"controller{len(self.groups)}.log",
+            prioritised=True,  # a stand-in for the 500 Hz controller: starved, it stops the relay
         )
         self.groups.append(g)
         return g
@@ -182,40 +190,46 @@ def running_rig(tmp: Path, *relay_args: str, profile_path: Path | None = None) -
     controller), its token seen; everything killed and checked gone at the end."""
     profile = load_profile(profile_path)
     bridge_ep, relay_ep = free_tcp_endpoint(), free_tcp_endpoint()
-    session = open_session(listen=[bridge_ep])
+    profile_args = ["--robot-profile", str(profile_path)] if profile_path else []
     bridge = Bridge(profile)
     groups: list[Group] = []
     try:
-        session.declare_subscriber(profile.key(profile.arm.command_topic), bridge.on_arm)
-        session.declare_subscriber(profile.key(profile.base.command_topic), bridge.on_base)
-        session.declare_subscriber(keys.relay_events(profile.name), bridge.on_event)
-        session.liveliness().declare_subscriber(
-            keys.relay_alive(profile.name),
-            lambda s: bridge.relay_alive.set() if s.kind == zenoh.SampleKind.PUT else None,
-            history=True,
-        )
-        profile_args = ["--robot-profile", str(profile_path)] if profile_path else []
+        with (tmp / "bridge.log").open("wb") as err:
+            standin = subprocess.Popen(
+                [sys.executable, "-m", "tests.transport.relay.bridge_standin",
+                 "--listen", bridge_ep, *profile_args],
+                cwd=REPO, env={**os.environ, "PYTHONUNBUFFERED": "1"},
+                stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=err,
+                start_new_session=True, preexec_fn=priority.prioritised,
+            )  # fmt: skip
+        groups.append(Group(standin, tmp / "bridge.log"))
+        assert standin.stdout is not None
+        threading.Thread(target=bridge.read, args=(standin.stdout,), daemon=True).start()
+        if not bridge.ready.wait(60.0):
+            raise AssertionError(f"no bridge stand-in\n{groups[0].stderr()[-3000:]}")
         relay = spawn(
-            [
-                "-m",
-                "omnisurf_cli.main",
-                "relay",
-                "--connect",
-                bridge_ep,
-                "--listen",
-                relay_ep,
-                *profile_args,
-                *relay_args,
-            ],
+            ["-m", "omnisurf_cli.main", "relay", "--connect", bridge_ep, "--listen", relay_ep,
+             *profile_args, *relay_args],
             tmp / "relay.log",
-        )
+            prioritised=True,  # the 60 ms stop is the relay's real-time bound
+        )  # fmt: skip
         groups.append(relay)
         rig = Rig(bridge, relay, relay_ep, tmp, groups)
         assert bridge.relay_alive.wait(30.0), f"no relay token\n{rig.why()}"
         yield rig
     finally:
-        try:
-            for g in groups:
-                g.kill()
-        finally:
-            session.close()
+        if len(groups) > 1:
+            _print_relay_stats(groups[1])
+        for g in groups:
+            g.kill()
+
+
+def _print_relay_stats(relay: Group) -> None:
+    """SIGTERM to the relay, whose last line (forwarded, stops, the watchdog's latest wake-up)
+    goes to the test's output; a failing test shows it."""
+    with suppress(ProcessLookupError):
+        os.killpg(relay.pgid, signal.SIGTERM)
+    with suppress(subprocess.TimeoutExpired):
+        relay.proc.wait(10.0)
+    lines = relay.stderr().strip().splitlines()
+    print(f"\n{lines[-1] if lines else 'the relay wrote nothing'}")

@@ -113,7 +113,10 @@ def test_a_bad_command_stops_the_robot_with_its_reason(
 ) -> None:
     with running_rig(tmp_path) as rig:
         rig.controller("--bad", bad, "--bad-after", "1.0")
-        start = _forwarding(rig)
+        _forwarding(rig)
+        # The bad command goes 1 s after the stand-in's start; on a loaded machine that can be
+        # before this test sees forwarding, and forwarding may have resumed since.
+        start = rig.bridge.first_forwarded()
         text = _fault(rig, *needles)
         for samples in (rig.bridge.arm, rig.bridge.base):
             assert wait_for(lambda s=samples: stop_gap(s, start), 10.0, "zeros")

@@ -7,7 +7,6 @@ timeout; plus ``RosRobot``'s staleness fault against a fake robot."""
 
 from __future__ import annotations
 
-import contextlib
 import os
 import signal
 import subprocess
@@ -23,6 +22,7 @@ import zenoh
 
 from controller.description import ARM_JOINTS
 from controller.robot_io import Command
+from tests.priority import prioritised
 from transport.ros_gateway.latched import latched_publisher
 from transport.ros_gateway.robot import RosRobot, RosRobotConfig
 from transport.service.robot_health import RobotFault
@@ -45,22 +45,7 @@ STALE = ("--stale-after", "0.25", "--stale-ticks", "100", "--odom-stale-after", 
 # Beside two busy processes the gateway and the controller each need about 60 % of a core, their
 # fair share: the gateway's stamps went 0.1-0.3 s without a sample and the controller's loop
 # stalled up to 0.5 s, so the stale rule E-stopped or, the arm holding its last speed on the
-# approach, the force limit retracted. At this nice (their sessions' scheduling groups too)
-# neither stalls over 0.1 s. It takes CAP_SYS_NICE; without, they run at the default priority.
-NICE = -10
-
-
-def _prioritised() -> None:
-    """In the child between fork and exec, after its ``setsid``: nice ``NICE`` for it and for
-    its session's scheduling group (``/proc/self/autogroup``), where this user may set them."""
-    with contextlib.suppress(OSError):
-        os.setpriority(os.PRIO_PROCESS, 0, NICE)  # its threads inherit it
-    with contextlib.suppress(OSError):
-        fd = os.open("/proc/self/autogroup", os.O_WRONLY)
-        try:
-            os.write(fd, str(NICE).encode())
-        finally:
-            os.close(fd)
+# approach, the force limit retracted. At tests.priority's nice neither stalls over 0.1 s.
 
 
 def _wait(predicate: Callable[[], bool], timeout: float, step: float = 0.005) -> bool:
@@ -81,7 +66,7 @@ def _omnisurf(*args: str) -> subprocess.Popen[bytes]:
         stderr=subprocess.PIPE,
         env={**os.environ, "PYTHONUNBUFFERED": "1"},
         start_new_session=True,  # its own process group, ended as a whole
-        preexec_fn=_prioritised,  # after the setsid: the new session's scheduling group
+        preexec_fn=prioritised,  # after the setsid: the new session's scheduling group
     )
 
 
