@@ -26,6 +26,7 @@ from sim.base_drive import BaseDrive
 from sim.disturbances import Disturbances
 from sim.ft_sensor import FtSensor
 from sim.noise import NormalStream
+from sim.pad_contact import PadContact
 from sim.world import World
 
 PAD_BODY = "pad_body"
@@ -118,6 +119,7 @@ class SimRobot:
         self._force6 = np.zeros(6)
         self._velocity6 = np.zeros(6)
         self._pad_geom = world.pad_geom_id
+        self._pad_contact = PadContact(self.model, self.data, world.surfaces, world.pad_geom_id)
         self._surface_of_geom = {g: k for k, ids in enumerate(world.surface_geom_ids) for g in ids}
         self.pad_force_world = np.zeros(3)
         self.pad_normal_force = 0.0
@@ -170,8 +172,11 @@ class SimRobot:
         self._apply_tool_disturbance()
         ctrl, arm = d.ctrl, self._arm_ctrl
         servo_step, physics_dt = self.servo.step, self.physics_dt
+        planes = self._pad_contact
         for _ in range(self.substeps):
             ctrl[arm] = servo_step(qd_arm, physics_dt)
+            if planes:
+                planes.update(d)
             mujoco.mj_step(m, d)
         self._update_contact()
         # After this period's physics, on floats (three axes): the true chassis twist, the

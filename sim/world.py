@@ -5,6 +5,8 @@ masses and pad contact parameters are not restated here). What the builder adds:
 
 * a floor plane at z = 0 and the surfaces (static world geoms, contype = conaffinity = 1, so they
   collide with the pad, the only collidable robot geom, and never with each other or the floor);
+  a mesh touched exactly (``concave = "exact"``) is drawn only, and its contact planes
+  (``sim.pad_contact``) collide with the pad alone;
 * ``velocity`` actuators on ``base_x``, ``base_y`` (world axes) and ``base_yaw``: the base tracks
   a world-frame velocity target with the time constant :data:`BASE_TIME_CONSTANT`;
 * ``position`` actuators on the six arm joints (:data:`ARM_KP`, critically damped per joint),
@@ -52,7 +54,8 @@ from controller.description import (
     joint_limits,
 )
 from sim.errors import SimError, SurfaceError, WorldError
-from sim.surfaces import Surface, SurfaceGeoms
+from sim.surfaces import MeshSurface, Surface, SurfaceGeoms
+from sim.surfaces.contact_planes import PROXY_BIT
 
 ARM_HOME = (0.0, -math.pi / 2, math.pi / 2, -math.pi / 2, -math.pi / 2, 0.0)
 """UR's home pose [rad], tool pointing down in front of the base (scenarios start elsewhere:
@@ -91,7 +94,8 @@ class World:
             tool body and wrist_3_link, expressed in the tool0 frame.
         floor_geom_id: the floor plane.
         surface_geom_ids: per surface, the geoms of its working surface (a decomposed mesh:
-            one per convex piece; ``sim.robot`` adds the pad's contacts with them into one).
+            one per convex piece; an exact one: its contact planes; ``sim.robot`` adds the
+            pad's contacts with them into one).
         fixture_geom_ids: per surface, its other collidable geoms (e.g. pipe supports).
     """
 
@@ -209,6 +213,8 @@ def build_world(
         body.gravcomp = 1.0
 
     added: list[SurfaceGeoms] = [s.add_to(spec, f"surface{k}") for k, s in enumerate(surfaces)]
+    if any(isinstance(s, MeshSurface) and s.exact_contact for s in surfaces):
+        spec.geom(PAD_GEOM).conaffinity |= PROXY_BIT  # the contact planes collide with it alone
 
     for name, limit in zip(BASE_JOINTS, limits.base_velocity, strict=True):
         act = spec.add_actuator()

@@ -1,9 +1,10 @@
 """A surface loaded from a mesh file (STL, OBJ, PLY, GLB / glTF).
 
-A convex mesh becomes one MuJoCo mesh geom. A concave or open one becomes convex pieces, each a
-mesh geom (``concave="decompose"``, the default), or a height field (``"heightfield"``), or is
-refused (``"refuse"``). The true surface (``normal_at``, for the metrics) is the mesh itself with
-smooth normals, never a piece's hull or a facet.
+A convex mesh becomes one MuJoCo mesh geom. A concave or open one is touched by the pad itself
+(``concave="exact"``, the default: ``sim.pad_contact``), or becomes convex pieces, each a mesh
+geom (``"decompose"``), or a height field (``"heightfield"``), or is refused (``"refuse"``).
+The true surface (``normal_at``, for the metrics) is the mesh itself with smooth normals, never
+a piece's hull or a facet.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import numpy as np
 
 from sim.errors import SurfaceError
 from sim.surfaces import convexity
+from sim.surfaces.contact_planes import add_proxies
 from sim.surfaces.decomposition import Pieces, decompose, thicken
 from sim.surfaces.decomposition_cache import cache_key, cached_pieces
 from sim.surfaces.geoms import _SURFACE_RGBA, SurfaceGeoms, _add_geom
@@ -37,7 +39,7 @@ from sim.surfaces.triangle_search import (
 )
 from transport.wire.surface_schema import DEFAULTS
 
-CONCAVE = ("decompose", "heightfield", "refuse")
+CONCAVE = ("decompose", "exact", "heightfield", "refuse")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -50,6 +52,10 @@ class MeshSurface:
     * ``"decompose"``: convex pieces within ``tolerance`` of the surface (CoACD), each a mesh
       geom of the world body, cached beside the file (``sim.surfaces.decomposition_cache``).
       A sheet is first thickened by ``thickness`` behind the side its winding faces.
+    * ``"exact"``: the pad touches the mesh itself: ``sim.pad_contact`` places contact planes
+      where a sphere of the pad's radius meets the triangles (``sim.surfaces.sphere_contact``),
+      before every physics step. The mesh is drawn, never collided as a hull. Only the pad
+      collides with it (the only collidable geom of the robot).
     * ``"heightfield"``: the top surface seen along the mesh's local +z, rasterised every
       ``resolution`` into a height field (overhangs filled in; grid nodes outside the footprint
       at the mesh's lowest z). ``normal_at`` then answers for that height field.
@@ -71,7 +77,7 @@ class MeshSurface:
     pos: tuple[float, float, float]
     scale: float = DEFAULTS["mesh"]["scale"]
     rpy: tuple[float, float, float] = DEFAULTS["mesh"]["rpy"]
-    concave: Literal["decompose", "heightfield", "refuse"] = DEFAULTS["mesh"]["concave"]
+    concave: Literal["decompose", "exact", "heightfield", "refuse"] = DEFAULTS["mesh"]["concave"]
     resolution: float = DEFAULTS["mesh"]["resolution"]
     tolerance: float = DEFAULTS["mesh"]["tolerance"]
     thickness: float = DEFAULTS["mesh"]["thickness"]
@@ -84,6 +90,7 @@ class MeshSurface:
     _index: TriangleIndex | None = field(init=False, repr=False, compare=False)
     _raster: _Raster | None = field(init=False, repr=False, compare=False)
     _pieces: Pieces | None = field(init=False, repr=False, compare=False)
+    _is_concave: bool = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         owner = "MeshSurface"
@@ -127,13 +134,20 @@ class MeshSurface:
                 raise SurfaceError(
                     f"MeshSurface(path='{path}'): the mesh is not convex ({why}) and MuJoCo "
                     "would collide its convex hull, not this surface. Pass "
-                    'concave="decompose" (the default) to collide it as convex pieces, '
-                    'concave="heightfield" to rasterise its top surface (seen along the '
-                    "mesh's local +z) into a height field, or split it into closed convex "
-                    "parts, one MeshSurface each."
+                    'concave="exact" (the default) for the pad to touch the mesh itself, '
+                    'concave="decompose" to collide it as convex pieces, concave="heightfield" '
+                    "to rasterise its top surface (seen along the mesh's local +z) into a "
+                    "height field, or split it into closed convex parts, one MeshSurface each."
                 )
             if self.concave == "heightfield":
                 raster = _rasterise_top(vertices, faces, self.resolution)
+            elif self.concave == "exact":
+                if not convexity.consistently_wound(faces):
+                    raise SurfaceError(
+                        f"MeshSurface(path='{path}'): neighbouring faces are wound opposite "
+                        "ways, so the mesh has no outside for the pad to touch; export it with "
+                        'consistent normals (or pass concave="heightfield")'
+                    )
             else:
                 pieces = self._pieces_of(raw, vertices, faces)
         if raster is None:
@@ -145,6 +159,7 @@ class MeshSurface:
         object.__setattr__(self, "_index", index)
         object.__setattr__(self, "_raster", raster)
         object.__setattr__(self, "_pieces", pieces)
+        object.__setattr__(self, "_is_concave", why is not None)
 
     def _pieces_of(self, raw: bytes, vertices: np.ndarray, faces: np.ndarray) -> Pieces:
         closed = convexity.open_edges(faces) == 0
@@ -171,12 +186,43 @@ class MeshSurface:
     @property
     def is_convex(self) -> bool:
         """Whether the mesh is convex (then it is collided exactly as one mesh geom)."""
-        return self._raster is None and self._pieces is None
+        return self._raster is None and self._pieces is None and not self.exact_contact
+
+    @property
+    def exact_contact(self) -> bool:
+        """Whether the pad touches this (concave or open) mesh itself (``concave="exact"``)."""
+        return (
+            self.concave == "exact"
+            and self._raster is None
+            and self._pieces is None
+            and (self._is_concave)
+        )
+
+    @property
+    def local_vertices(self) -> np.ndarray:
+        """Vertices in the mesh's own frame (times ``scale``) [m], (V, 3)."""
+        return self._vertices
+
+    @property
+    def local_faces(self) -> np.ndarray:
+        """Triangles, wound outward where that can be told, (F, 3)."""
+        return self._faces
+
+    @property
+    def local_corner_normals(self) -> np.ndarray:
+        """The smooth normal at each face corner, mesh frame, (F, 3, 3)."""
+        return self._corner_normals
+
+    @property
+    def frame(self) -> tuple[np.ndarray, np.ndarray]:
+        """The mesh frame in the world: origin [m] (3,) and rotation (3, 3), local to world."""
+        return self._origin, self._rot
 
     @property
     def collision_pieces(self) -> int:
-        """Number of convex mesh geoms it is collided as (0: a height field)."""
-        if self._raster is not None:
+        """Number of convex mesh geoms it is collided as (0: a height field or the exact
+        contact)."""
+        if self._raster is not None or self.exact_contact:
             return 0
         return 1 if self._pieces is None else len(self._pieces)
 
@@ -223,6 +269,10 @@ class MeshSurface:
                 spec, name, r.heights, half[0], half[1], r.lo + half, self._origin, self._rot
             )
             return SurfaceGeoms((geom,))
+        if self.exact_contact:
+            drawn = self._add_mesh(spec, f"{name}/drawn", self._vertices, self._faces)
+            spec.geom(drawn).contype = spec.geom(drawn).conaffinity = 0
+            return SurfaceGeoms(add_proxies(spec, name))
         if self._pieces is None:
             return SurfaceGeoms((self._add_mesh(spec, name, self._vertices, self._faces),))
         return SurfaceGeoms(

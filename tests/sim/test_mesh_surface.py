@@ -51,7 +51,7 @@ def trough(path: Path) -> Path:
 def trough_file(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """The trough's file, decomposed once for the module (its cache beside it)."""
     path = trough(tmp_path_factory.mktemp("trough") / "trough.stl")
-    MeshSurface(path=path, pos=(0, 0, 0))
+    MeshSurface(path=path, pos=(0, 0, 0), concave="decompose")
     return path
 
 
@@ -203,7 +203,7 @@ def test_closest_points_match_testing_every_triangle() -> None:
 
 
 def test_concave_mesh_decomposes_into_convex_pieces(trough_file: Path) -> None:
-    surface = MeshSurface(path=trough_file, pos=(0, 0, 0))
+    surface = MeshSurface(path=trough_file, pos=(0, 0, 0), concave="decompose")
     assert not surface.is_convex and surface.collision_pieces >= 3
     world = build_world([surface])
     names = [world.model.geom(g).name for g in world.surface_geom_ids[0]]
@@ -219,7 +219,9 @@ def test_pad_slides_across_pieces_without_losing_contact(trough_file: Path) -> N
     (0.05 m/s): it touches at every physics step and meets several pieces."""
     probe = build_world([])
     tip = probe.data.site_xpos[probe.contact_site_id].copy()
-    surface = MeshSurface(path=trough_file, pos=(tip[0], tip[1] + 0.04, tip[2] + 0.002))
+    surface = MeshSurface(
+        path=trough_file, pos=(tip[0], tip[1] + 0.04, tip[2] + 0.002), concave="decompose"
+    )
     world = build_world([surface], arm_start=ARM_HOME)
     m, d = world.model, world.data
     pieces: set[int] = set()
@@ -246,13 +248,13 @@ def test_cache_is_reused_and_a_corrupt_one_rebuilt(
         return real(*args)  # type: ignore[arg-type]
 
     monkeypatch.setattr("sim.surfaces.mesh.decompose", counting)
-    first = MeshSurface(path=trough_file, pos=(0, 0, 0))
+    first = MeshSurface(path=trough_file, pos=(0, 0, 0), concave="decompose")
     assert calls == []  # the module's fixture decomposed it: this load reads the cache
     (cached,) = (trough_file.parent / CACHE_DIR).glob(f"{trough_file.name}.*.npz")
     cached.write_bytes(b"PK\x03\x04 not a zip")
-    rebuilt = MeshSurface(path=trough_file, pos=(0, 0, 0))
+    rebuilt = MeshSurface(path=trough_file, pos=(0, 0, 0), concave="decompose")
     assert calls == [1] and rebuilt.collision_pieces == first.collision_pieces
-    MeshSurface(path=trough_file, pos=(0, 0, 0))
+    MeshSurface(path=trough_file, pos=(0, 0, 0), concave="decompose")
     assert calls == [1]  # the rebuilt cache serves again
     # another file or other parameters are another key
     raw = trough_file.read_bytes()
@@ -278,7 +280,7 @@ def test_open_sheet_is_thickened_and_decomposed(tmp_path: Path) -> None:
     )
     path = tmp_path / "sheet.obj"
     sheet.export(path)
-    surface = MeshSurface(path=path, pos=(0, 0, 0), tolerance=0.004)
+    surface = MeshSurface(path=path, pos=(0, 0, 0), tolerance=0.004, concave="decompose")
     assert surface.collision_pieces >= 1
     _, normal = surface.normal_at(np.array([0.0, 0.0, 0.03]))
     assert normal[2] > 0.999  # the winding's side, up (within a facet's turn)
@@ -293,7 +295,7 @@ def test_bad_decomposition_fields_are_named(tmp_path: Path) -> None:
         MeshSurface(path=path, pos=(0, 0, 0), tolerance=-1)
     with pytest.raises(SurfaceError, match=r"MeshSurface\.thickness = 0"):
         MeshSurface(path=path, pos=(0, 0, 0), thickness=0)
-    with pytest.raises(SurfaceError, match=r"'decompose', 'heightfield', 'refuse'"):
+    with pytest.raises(SurfaceError, match=r"'decompose', 'exact', 'heightfield', 'refuse'"):
         MeshSurface(path=path, pos=(0, 0, 0), concave="hull")  # type: ignore[arg-type]
 
 

@@ -53,7 +53,7 @@ DEFAULTS: Mapping[str, Mapping[str, Any]] = MappingProxyType(
             {
                 "scale": 1.0,
                 "rpy": ZERO_RPY,
-                "concave": "decompose",
+                "concave": "exact",
                 "resolution": 0.005,
                 "tolerance": 0.005,
                 "thickness": 0.02,
