@@ -50,3 +50,35 @@ def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
     if reporter is not None:
         reporter.write_line(text, red=True)
     session.exitstatus = pytest.ExitCode.TESTS_FAILED
+
+
+# The longest files, longest first (a CI run's `--durations`, summed per file). The two test
+# processes take whole files in collection order (`--dist loadfile`), so a long file collected
+# last ran on alone for minutes after the rest had finished; started first, it runs beside them.
+LONGEST_FIRST = (
+    "tests/console/test_console_features_browser.py",
+    "tests/console/test_console_browser.py",
+    "tests/console/test_console_replay_browser.py",
+    "tests/tuning/test_ray.py",
+    "tests/tuning/test_tune.py",
+    "tests/transport/relay/test_relay_end_to_end.py",
+    "tests/transport/service/test_recording_disk_full.py",
+    "tests/cli/test_reset_command.py",
+    "tests/transport/ros_gateway/test_preflight.py",
+    "tests/console/test_command_seat_browser.py",
+)
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Puts the files of ``LONGEST_FIRST`` first, in its order; the rest keep theirs."""
+    rank = {path: k for k, path in enumerate(LONGEST_FIRST)}
+    root = config.rootpath
+
+    def key(item: pytest.Item) -> int:
+        try:
+            rel = item.path.relative_to(root).as_posix()
+        except ValueError:
+            return len(rank)
+        return rank.get(rel, len(rank))
+
+    items.sort(key=key)  # stable: within a file and among the rest, the collected order
