@@ -125,11 +125,17 @@ def test_a_killed_console_process_stops_the_base_within_the_deadman(
         print(f"base command below 1e-3 {stop_time:.3f} s after SIGKILL (peak {peak:.4f} m/s)")
         assert stop_time < 1.0
         assert peak <= 0.05 + 1e-3  # it only ramps down
-        s = c.state()
+        # The deadman stopped it, in teleop; 1 s after the last input (``operator_lost_after``)
+        # the controller may also have retracted, on a loaded machine before this looks.
+        s = next(m for a, m in after if np.abs(base_command_of(m)).max() < 1e-3)
         assert s.mode == "teleop" and "stale_input" in s.flags
         assert np.allclose(s.joint_velocity_command[:3], 0.0, atol=1e-3)
         assert_alive(rig, c)
-        assert np.abs(base_command_of(c.state())).max() < 1e-3  # stays stopped
+        later = [m for a, m in list(c.states) if a >= arrival]
+        assert all(np.abs(base_command_of(m)).max() < 1e-3 for m in later)  # stays stopped
+        assert {m.mode for m in later} <= {"teleop", "retract"}
+        if any(m.mode == "retract" for m in later):
+            assert any("operator lost" in text for text in list(c.events)), c.events[-5:]
         assert wait_for(lambda: c.status[-1].lease_holder == "", 1.5)  # silent holder: expired
     finally:
         if proc.poll() is None:
