@@ -6,19 +6,13 @@ ahead of the rest. Beside two busy processes and the other test worker, a proces
 priority gets its fair share of a core and no more, and went 80 ms without being scheduled
 (the relay's stop gap) or ran its loop at 320 Hz. At nice ``NICE`` (and its session's
 scheduling group too) they keep their bounds. Raising a priority takes CAP_SYS_NICE; without
-it they run at the default, as a user's own unprivileged run does.
-
-The console's browser stands for the operator's own computer: beside two busy processes a
-software-rendered page went over 120 s without answering a click, so it runs raised too, and so
-does the demo it drives (console server, controller and world)."""
+it they run at the default, as a user's own unprivileged run does."""
 
 from __future__ import annotations
 
 import contextlib
 import os
-import sys
 from collections.abc import Callable
-from pathlib import Path
 
 NICE = -10
 
@@ -44,24 +38,3 @@ def prioritised_and(then: Callable[[], None]) -> Callable[[], None]:
         then()
 
     return preexec
-
-
-def prioritised_executable(program: str, directory: Path) -> str:
-    """A wrapper of ``program`` in ``directory`` that raises its own priority (as
-    ``prioritised``), then execs ``program`` with its arguments; its path.
-
-    For a program another library starts (Playwright's chromium), where no ``preexec_fn`` can
-    be given. Where the priority cannot be raised, ``program`` runs at the default."""
-    wrapper = directory / f"prioritised-{Path(program).name}"
-    wrapper.write_text(
-        f"#!{sys.executable}\n"
-        "import contextlib, os, sys\n"
-        "with contextlib.suppress(OSError):\n"
-        f"    os.setpriority(os.PRIO_PROCESS, 0, {NICE})\n"
-        "with contextlib.suppress(OSError):\n"
-        "    with open('/proc/self/autogroup', 'w') as f:\n"
-        f"        f.write('{NICE}')\n"
-        f"os.execv({program!r}, [{program!r}, *sys.argv[1:]])\n"
-    )
-    wrapper.chmod(0o755)
-    return str(wrapper)

@@ -18,22 +18,19 @@ from bench.browser import CHROMIUM, CHROMIUM_ARGS
 from console.app import ConsoleApp
 from console.demo import controller_command, stop_child
 from tests.console.browser_actions import ACTION_TIMEOUT_MS
-from tests.priority import prioritised_executable
 from tests.waits import wait_until
 from transport.wire.session import free_tcp_endpoint
 
 
 @pytest.fixture(scope="session")
-def browser(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Any]:
-    """The session's chromium (at a raised priority: ``tests.priority``); skips the test when
-    chromium or Playwright is missing."""
+def browser() -> Iterator[Any]:
+    """The session's chromium; skips the test when chromium or Playwright is missing."""
     if not os.path.exists(CHROMIUM):
         pytest.skip(f"{CHROMIUM} missing (apt-get install -y chromium)")
     sync_api = pytest.importorskip("playwright.sync_api", reason="playwright not installed")
-    executable = prioritised_executable(CHROMIUM, tmp_path_factory.mktemp("chromium"))
     pw = sync_api.sync_playwright().start()
     try:
-        b = pw.chromium.launch(executable_path=executable, args=CHROMIUM_ARGS)
+        b = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
         try:
             yield b
         finally:

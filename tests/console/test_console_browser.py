@@ -18,7 +18,6 @@ import pytest
 
 from bench.browser import CHROMIUM
 from tests.console.browser_actions import ACTION_TIMEOUT_MS, hold_button
-from tests.priority import prioritised
 from transport.wire import codec, keys
 from transport.wire import msgtypes as t
 from transport.wire.session import free_tcp_endpoint, open_session
@@ -89,8 +88,6 @@ def _start_demo(port: int) -> tuple[subprocess.Popen[str], str]:
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         text=True,
-        start_new_session=True,  # its own scheduling group, raised as the browser is
-        preexec_fn=prioritised,
     )
     deadline = time.monotonic() + 120.0  # a loaded machine imports slowly
     assert demo.stdout is not None

@@ -88,7 +88,10 @@ def test_a_full_disk_is_a_fault_event_within_1_s_and_the_loop_keeps_its_rate(
         print(f"loop rate before {statistics.median(before):.0f} Hz, after "
               f"{statistics.median(rates):.0f} Hz (median)")  # fmt: skip
         assert len(before) >= 3, before
-        assert statistics.median(rates) >= 0.85 * statistics.median(before), (before, rates)
+        # A loop the failure stalled or slowed would show here; the machine's own load moves
+        # both medians (212-443 Hz beside two busy processes and another test), so the bound
+        # is loose.
+        assert statistics.median(rates) >= 0.6 * statistics.median(before), (before, rates)
         assert after[-1].recording_dropped > after[0].recording_dropped
         # The status carries the failure too (the console shows it as a line of its own).
         assert str(path) in after[-1].recording_error, after[-1].recording_error
