@@ -1,12 +1,13 @@
 """Real-time processes under test at the priority their deployment gives them.
 
-The relay's 60 ms stop, the controller's 500 Hz loop and the gateway's 500 Hz stream are
-real-time properties: on the robot's computer they hold because those processes are scheduled
-ahead of the rest. Beside two busy processes and the other test worker, a process at the default
-priority gets its fair share of a core and no more, and went 80 ms without being scheduled
-(the relay's stop gap) or ran its loop at 320 Hz. At nice ``NICE`` (and its session's
-scheduling group too) they keep their bounds. Raising a priority takes CAP_SYS_NICE; without
-it they run at the default, as a user's own unprivileged run does."""
+The relay's 60 ms stop, the controller's 500 Hz loop, the gateway's 500 Hz stream and a
+replay's pacing are real-time properties: on the robot's computer they hold because those
+processes are scheduled ahead of the rest. Beside two busy processes and the other test
+worker, a process at the default priority gets its fair share of a core and no more: the
+relay's bridge stand-in went 50 ms unscheduled, a controller's loop ran at 320 Hz, a replay
+fell 5 % behind its clock. At nice ``NICE`` (and its session's scheduling group too) they keep
+their bounds. Raising a priority takes CAP_SYS_NICE; without it they run at the default, as a
+user's own unprivileged run does."""
 
 from __future__ import annotations
 

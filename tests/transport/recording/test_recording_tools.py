@@ -17,6 +17,7 @@ mcap_ros2_decoder = pytest.importorskip("mcap_ros2.decoder")
 
 from mcap.reader import make_reader  # noqa: E402
 
+from tests.priority import prioritised  # noqa: E402
 from tests.transport.recording.recorded_run import record_headless_run  # noqa: E402
 from transport.recording.reader import recording_info  # noqa: E402
 from transport.replay.routes import ReplayError, check_not_command, command_keys, routes  # noqa: E402
@@ -156,6 +157,7 @@ def _replay_and_listen(
             [sys.executable, "-m", "omnisurf_cli.main", "replay", str(path), "--speed", str(speed),
              "--connect", endpoint, "--robot", ROBOT, "--robot-feedback", "--wait", "10"],
             cwd=REPO, capture_output=True, text=True, timeout=60,
+            start_new_session=True, preexec_fn=prioritised,  # it paces 500 Hz: real time
         )  # fmt: skip
         assert proc.returncode == 0, proc.stderr
         deadline = time.monotonic() + 30.0  # the last samples in flight
