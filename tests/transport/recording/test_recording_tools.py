@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import json
 import subprocess
 import sys
 import threading
@@ -21,9 +22,8 @@ from tests.priority import prioritised  # noqa: E402
 from tests.transport.recording.recorded_run import record_headless_run  # noqa: E402
 from transport.recording.reader import recording_info  # noqa: E402
 from transport.replay.routes import ReplayError, check_not_command, command_keys, routes  # noqa: E402
-from transport.wire import codec, keys  # noqa: E402
-from transport.wire import msgtypes as t  # noqa: E402
-from transport.wire.session import free_tcp_endpoint, open_session  # noqa: E402
+from transport.wire import keys  # noqa: E402
+from transport.wire.session import free_tcp_endpoint  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[3]
 ROBOT = "replaybot"
@@ -128,31 +128,36 @@ def test_routes_never_reach_command_keys() -> None:
 def _replay_and_listen(
     path: Path, speed: float, expected: int
 ) -> tuple[list[tuple[float, int]], set[str], str]:
-    """Runs ``omnisurf replay`` in a subprocess connected to a session of this test; returns the
-    state samples' (arrival [s], header stamp [ns]), every key seen, and the replay's stderr,
-    once ``expected`` states have arrived (or 30 s after the replay ended)."""
+    """Runs ``omnisurf replay`` in a subprocess connected to a listener of this test
+    (``replay_listener``, a process of its own); returns the state samples' (arrival [s],
+    header stamp [ns]), every key seen, and the replay's stderr, once ``expected`` states
+    have arrived (or 30 s after the replay ended)."""
     endpoint = free_tcp_endpoint()
-    session = open_session(listen=[endpoint])
     arrivals: list[tuple[float, int]] = []
     seen: set[str] = set()
-    lock = threading.Lock()
+    ready = threading.Event()
+    listener = subprocess.Popen(
+        [sys.executable, "-m", "tests.transport.recording.replay_listener", "--listen", endpoint,
+         "--state-key", keys.state(ROBOT, keys.REPLAY_ROOT)],
+        cwd=REPO, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
+        start_new_session=True, preexec_fn=prioritised,  # its arrival stamps: real time
+    )  # fmt: skip
 
-    def on_state(sample: object) -> None:
-        now = time.perf_counter()
-        msg = codec.decode(bytes(sample.payload), t.CONTROLLER_STATE)  # type: ignore[attr-defined]
-        assert str(sample.encoding) == codec.encoding_of(t.CONTROLLER_STATE)  # type: ignore[attr-defined]
-        with lock:
-            arrivals.append((now, msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec))
+    def read() -> None:
+        assert listener.stdout is not None
+        for line in listener.stdout:
+            rec = json.loads(line)
+            if rec["k"] == "state":
+                assert rec["encoding_ok"], rec
+                arrivals.append((rec["t"], rec["stamp"]))
+            elif rec["k"] == "key":
+                seen.add(rec["key"])
+            elif rec["k"] == "ready":
+                ready.set()
 
-    def on_any(sample: object) -> None:
-        with lock:
-            seen.add(str(sample.key_expr))  # type: ignore[attr-defined]
-
-    subs = [
-        session.declare_subscriber(keys.state(ROBOT, keys.REPLAY_ROOT), on_state),
-        session.declare_subscriber("**", on_any),
-    ]
+    threading.Thread(target=read, daemon=True).start()
     try:
+        assert ready.wait(60.0), "the listener never started"
         proc = subprocess.run(
             [sys.executable, "-m", "omnisurf_cli.main", "replay", str(path), "--speed", str(speed),
              "--connect", endpoint, "--robot", ROBOT, "--robot-feedback", "--wait", "10"],
@@ -164,10 +169,9 @@ def _replay_and_listen(
         while len(arrivals) < expected and time.monotonic() < deadline:
             time.sleep(0.01)
     finally:
-        for sub in subs:
-            sub.undeclare()
-        session.close()
-    return arrivals, seen, proc.stderr
+        listener.kill()
+        listener.wait(10.0)
+    return list(arrivals), set(seen), proc.stderr
 
 
 PACED_MS = 100.0  # [ms]: the median timing error of a paced replay, on a loaded machine too
@@ -183,19 +187,26 @@ def _timing_error_ms(arrivals: list[tuple[float, int]], speed: float) -> np.ndar
 
 def _wall_per_recorded_second(arrivals: list[tuple[float, int]], speed: float) -> float:
     """The slope of arrival time against recorded time, fitted over the least late sample of
-    each tenth of the recording.
+    each tenth of the recording, of the tenths whose least late sample came on time.
 
     A sample never arrives before its time, only after it (held while a route is set up, or by
     a busy machine's scheduler, which may hold most of them), so the earliest arrivals trace
-    the replay's own clock whatever the load: a replay at the wrong speed moves them all.
+    the replay's own clock whatever the load. A tenth whose every sample was held (the first
+    ones while the routes are set up: up to 0.25 s) is left out: its least late sample is more
+    than ``ON_TIME_S`` behind the earliest of all. A replay at the wrong speed drifts from its
+    clock by seconds, leaving too few tenths on time to fit, and fails.
     """
     arr = np.array([a for a, _ in arrivals])
     log = np.array([s for _, s in arrivals], dtype=float) / 1e9
     late = arr - log / speed  # up to a constant, how late each sample came
-    # The first tenth is left out: its samples may all be held while the routes are set up.
-    bins = np.array_split(np.arange(len(arr)), 10)[1:]
+    bins = np.array_split(np.arange(len(arr)), 10)
     least = np.array([b[np.argmin(late[b])] for b in bins if len(b)])
-    return float(np.polyfit(log[least], arr[least], 1)[0])
+    on_time = least[late[least] <= late[least].min() + ON_TIME_S]
+    assert len(on_time) >= 5, f"{len(on_time)} tenths on time of {len(least)}: {late[least]}"
+    return float(np.polyfit(log[on_time], arr[on_time], 1)[0])
+
+
+ON_TIME_S = 0.02  # [s]: a tenth's least late sample within this of the earliest is on time
 
 
 def test_replay_timing_count_and_speed(session_mcap: Path) -> None:
