@@ -155,7 +155,7 @@ def test_a_killed_parent_leaves_neither_the_world_process_nor_its_mailbox(wait: 
         if when == "running":
             child = int(line[0])
         else:
-            deadline = time.monotonic() + 10.0
+            deadline = time.monotonic() + 60.0  # its imports, on a loaded machine
             while (found := _world_child(holder.pid)) is None and time.monotonic() < deadline:
                 time.sleep(0.005)
             assert found is not None, "the world process did not start"

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import signal
 import time
 
 from transport.wire import codec, keys, qos, ros_messages
@@ -30,6 +31,7 @@ def main() -> None:
     p.add_argument("--stamped", action="store_true", help="the base as TwistStamped")
     p.add_argument("--bad", choices=BAD, default="none")
     p.add_argument("--bad-after", type=float, default=1.0, help="[s] after the first command")
+    p.add_argument("--bad-on-signal", action="store_true", help="the bad command on SIGUSR1")
     p.add_argument("--cut-after", type=float, default=0.0, help="close the session after [s]")
     a = p.parse_args()
     session = open_session(connect=[a.connect])
@@ -47,6 +49,8 @@ def main() -> None:
     start = time.monotonic()
     next_t = start
     bad_sent = a.bad == "none"
+    bad_asked: list[bool] = []
+    signal.signal(signal.SIGUSR1, lambda _s, _f: bad_asked.append(True))
     while True:
         now = time.monotonic()
         if a.cut_after and now - start >= a.cut_after:
@@ -54,7 +58,8 @@ def main() -> None:
             del token
             while True:
                 time.sleep(1.0)
-        if not bad_sent and now - start >= a.bad_after:
+        due = bool(bad_asked) if a.bad_on_signal else now - start >= a.bad_after
+        if not bad_sent and due:
             bad_sent = True
             if a.bad == "malformed":
                 arm_pub.put(b"\x00\x01\x00\x00\xff\xff\xff\x7fnot a Float64MultiArray")

@@ -81,10 +81,6 @@ class Bridge:
     def texts(self, level: str | None = None) -> list[str]:
         return [text for _, lv, text in list(self.events) if level is None or lv == level]
 
-    def first_forwarded(self) -> float:
-        """Arrival [s, monotonic] of the first non-zero command on the arm key."""
-        return next(s.t for s in list(self.arm) if not s.zero)
-
     def forwarding(self) -> bool:
         """The newest sample on both keys is a non-zero command."""
         arm, base = self.arm[-1:], self.base[-1:]

@@ -112,11 +112,9 @@ def test_a_bad_command_stops_the_robot_with_its_reason(
     tmp_path: Path, bad: str, needles: tuple[str, ...]
 ) -> None:
     with running_rig(tmp_path) as rig:
-        rig.controller("--bad", bad, "--bad-after", "1.0")
-        _forwarding(rig)
-        # The bad command goes 1 s after the stand-in's start; on a loaded machine that can be
-        # before this test sees forwarding, and forwarding may have resumed since.
-        start = rig.bridge.first_forwarded()
+        ctl = rig.controller("--bad", bad, "--bad-on-signal")
+        start = _forwarding(rig)
+        ctl.signal(signal.SIGUSR1)  # the bad command, once forwarding (a stop, not a hold)
         text = _fault(rig, *needles)
         for samples in (rig.bridge.arm, rig.bridge.base):
             assert wait_for(lambda s=samples: stop_gap(s, start), 10.0, "zeros")
