@@ -21,8 +21,10 @@ def hold_until(
     """Presses the button ``name`` with the mouse and keeps it down until ``until()`` holds or
     ``timeout`` [s] passed; whether it held. The button is released in any case."""
     button = page.get_by_role("button", name=name)
-    button.wait_for(timeout=timeout * 1e3)
-    button.scroll_into_view_if_needed(timeout=timeout * 1e3)
+    # Finding and scrolling to the button wait as long as any action of the page (a loaded
+    # machine's software-rendered page may take that); ``timeout`` bounds the hold alone.
+    button.wait_for(timeout=ACTION_TIMEOUT_MS)
+    button.scroll_into_view_if_needed(timeout=ACTION_TIMEOUT_MS)
     box = button.bounding_box()
     assert box is not None, f"button {name!r} has no box"
     page.mouse.move(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
