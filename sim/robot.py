@@ -119,7 +119,9 @@ class SimRobot:
         self._force6 = np.zeros(6)
         self._velocity6 = np.zeros(6)
         self._pad_geom = world.pad_geom_id
-        self._pad_contact = PadContact(self.model, self.data, world.surfaces, world.pad_geom_id)
+        # None without an exact mesh: the substep loop then tests one reference, nothing more.
+        planes = PadContact(self.model, self.data, world.surfaces, world.pad_geom_id)
+        self._pad_contact = planes if planes else None
         self._surface_of_geom = {g: k for k, ids in enumerate(world.surface_geom_ids) for g in ids}
         self.pad_force_world = np.zeros(3)
         self.pad_normal_force = 0.0
@@ -175,7 +177,7 @@ class SimRobot:
         planes = self._pad_contact
         for _ in range(self.substeps):
             ctrl[arm] = servo_step(qd_arm, physics_dt)
-            if planes:
+            if planes is not None:
                 planes.update(d)
             mujoco.mj_step(m, d)
         self._update_contact()

@@ -46,7 +46,9 @@ class Contact(NamedTuple):
     dist: float
 
 
-def _regions(faces: np.ndarray, crease: np.ndarray) -> np.ndarray:
+def _regions(
+    faces: np.ndarray, crease: np.ndarray, pairs: list[tuple[int, int, int]]
+) -> np.ndarray:
     """Connected components of the faces across their non-crease edges, shape (F,)."""
     n = len(faces)
     parent = np.arange(n)
@@ -57,7 +59,6 @@ def _regions(faces: np.ndarray, crease: np.ndarray) -> np.ndarray:
             i = int(parent[i])
         return i
 
-    pairs = _edge_pairs(faces)
     for f, k, g in pairs:
         if not crease[f, k]:
             a, b = find(f), find(g)
@@ -85,7 +86,9 @@ def _edge_pairs(faces: np.ndarray) -> list[tuple[int, int, int]]:
     return out
 
 
-def crease_edges(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+def crease_edges(
+    vertices: np.ndarray, faces: np.ndarray, pairs: list[tuple[int, int, int]] | None = None
+) -> np.ndarray:
     """Whether each face's edge k (corner k to k + 1) is sharp: an open border, shared by more
     than two faces, or between faces turning by more than CREASE; shape (F, 3)."""
     tri = vertices[faces]
@@ -94,7 +97,7 @@ def crease_edges(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     crease = np.ones((len(faces), 3), dtype=bool)
     shared = np.zeros((len(faces), 3), dtype=np.int64)
     cos_crease = math.cos(CREASE)
-    for f, k, g in _edge_pairs(faces):
+    for f, k, g in _edge_pairs(faces) if pairs is None else pairs:
         shared[f, k] += 1
         if float(n[f] @ n[g]) >= cos_crease:
             crease[f, k] = False
@@ -136,12 +139,12 @@ class SphereContacts:
         inward = np.cross(n[:, None, :], d)
         self._inward = inward
         self._inward_off = np.einsum("fkj,fkj->fk", inward, starts)
-        self._edge_start = starts
         self._edge_dir = d
         self._edge_len2 = np.maximum(np.einsum("fkj,fkj->fk", d, d), 1e-300)
         self._corner_normal = corner_normal
-        self._crease = crease_edges(vertices, faces)
-        self._region = _regions(faces, self._crease)
+        pairs = _edge_pairs(faces)
+        self._crease = crease_edges(vertices, faces, pairs)
+        self._region = _regions(faces, self._crease, pairs)
         on_crease = np.zeros(len(vertices), dtype=bool)
         for k in range(3):
             sharp = self._crease[:, k]
@@ -172,7 +175,7 @@ class SphereContacts:
         self._q_n_off = self._n_off[near]
         self._q_inward = self._inward[near].reshape(-1, 3)
         self._q_inward_off = self._inward_off[near].ravel()
-        start = self._edge_start[near].reshape(-1, 3)
+        start = self._tri[near].reshape(-1, 3)
         direction = self._edge_dir[near].reshape(-1, 3)
         self._q_start = start
         self._q_dir = direction
