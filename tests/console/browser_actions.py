@@ -14,6 +14,28 @@ import pytest
 # after a click (Playwright's own default is 30 s).
 ACTION_TIMEOUT_MS = 120_000
 
+# The 3-D view's pixel ratio under test: chromium draws the scene in software (SwiftShader), and
+# at the full ratio one frame of a 1200 x 1400 page takes most of a core on a loaded machine, so a
+# click or a query waits behind the drawing. A quarter of the pixels keeps every control and
+# text as an operator sees it (the panel is not part of the 3-D canvas).
+TEST_PIXEL_RATIO = 0.5
+
+
+def console_url(port: int, scheme: str = "http", **query: str) -> str:
+    """The console's page on this machine, its 3-D view drawn at ``TEST_PIXEL_RATIO`` (viser's
+    ``fixedDpr`` parameter, which also turns its adaptive ratio off)."""
+    params = "&".join(f"{k}={v}" for k, v in {**query, "fixedDpr": TEST_PIXEL_RATIO}.items())
+    return f"{scheme}://127.0.0.1:{port}/?{params}"
+
+
+def press(page: Any, name: str, exact: bool = False, force: bool = True) -> None:
+    """Clicks the button ``name``. The click returns once it is delivered: the console's buttons
+    never navigate, and Playwright's wait for "scheduled navigations" after a click is a round
+    trip to the page's main thread, which a software-drawn frame can hold past any timeout (what
+    a test looks for after a click it waits for on its own deadline). ``force`` skips the wait for
+    the button to be visible and still (a 3-D page may not settle); a dialog's buttons want it."""
+    page.get_by_role("button", name=name, exact=exact).click(force=force, no_wait_after=True)
+
 
 def hold_until(
     page: Any, name: str, until: Callable[[], bool], timeout: float = ACTION_TIMEOUT_MS / 1e3

@@ -17,7 +17,7 @@ from bench.browser import CHROMIUM
 from console.controls import Controls
 from console.link import Reply
 from console.security import secure_viser_server
-from tests.console.browser_actions import ACTION_TIMEOUT_MS
+from tests.console.browser_actions import ACTION_TIMEOUT_MS, console_url, press
 from transport.wire.session import free_tcp_endpoint
 
 pytestmark = pytest.mark.skipif(
@@ -126,7 +126,7 @@ def tabs(console: tuple[Controls, FakeLink, int], browser: Any) -> Iterator[tupl
         pages = []
         for _ in range(2):  # one after the other: each connects while it has the focus
             page = context.new_page()
-            page.goto(f"http://127.0.0.1:{port}/")
+            page.goto(console_url(port))
             page.get_by_role("button", name="E-STOP").wait_for(timeout=PAGE_WAIT)
             pages.append(page)
         yield pages[0], pages[1]
@@ -175,7 +175,7 @@ def test_a_second_tab_cannot_move_the_robot_while_the_first_commands_and_take_ov
     _text(a, "no tab yet")
 
     # A presses Take control first: A commands, B watches and is offered Take over.
-    a.get_by_role("button", name="Take control").click(force=True)
+    press(a, "Take control")
     _wait("the lease request", lambda: link.leases == ["acquire"])
     _text(a, "this tab commands")
     _text(b, "another tab commands")
@@ -208,13 +208,13 @@ def test_a_second_tab_cannot_move_the_robot_while_the_first_commands_and_take_ov
         _wait("B's approach hold ignored", lambda: seat.ignored >= held + 3)
     finally:
         b.mouse.up()
-    b.get_by_role("button", name="Release").click(force=True)
+    press(b, "Release")
     _wait("B's presses ignored", lambda: seat.ignored >= held + 4)
     assert link.moves() == [] and link.modes == [] and link.leases == ["acquire"]
     assert link.commands(), "no hands-off heartbeat while A holds the lease"
     assert all(_is(c, (0.0, 0.0), False) for c in link.commands())
     # E-STOP works from every tab.
-    b.get_by_role("button", name="E-STOP").click(force=True)
+    press(b, "E-STOP")
     _wait("B's E-STOP", lambda: link.modes == ["estop"])
 
     # A holds Enable: its slider's values go out. While it holds, B takes over: the motion is
@@ -229,7 +229,7 @@ def test_a_second_tab_cannot_move_the_robot_while_the_first_commands_and_take_ov
     _press(a, "Enable (hold)")
     try:
         _wait("A's commands", lambda: len(link.moves()) >= 5)
-        b.get_by_role("button", name="Take over").click(force=True)
+        press(b, "Take over")
         _wait("the stop of the take-over", stopped_after_a_move)
         ignored = seat.ignored
         _wait("A's hold ticks ignored", lambda: seat.ignored >= ignored + 5)
@@ -267,20 +267,20 @@ def test_reset_asks_the_tab_to_confirm_showing_the_latched_cause(
 ) -> None:
     controls, link, _ = console
     a, b = tabs
-    a.get_by_role("button", name="Reset", exact=True).click(force=True)  # A claims the seat
+    press(a, "Reset", exact=True)  # A claims the seat
     a.get_by_text("Reset the controller?").wait_for(timeout=PAGE_WAIT)
     _text(a, "controller fault force_limit (mode stopped)")
     assert b.get_by_text("Reset the controller?").count() == 0  # only the tab that asked
-    a.get_by_role("button", name="Cancel").click()
+    press(a, "Cancel", force=False)
     a.get_by_text("Reset the controller?").wait_for(state="detached", timeout=PAGE_WAIT)
     assert link.modes == []
 
     ignored = controls.seat.ignored
-    b.get_by_role("button", name="Reset", exact=True).click(force=True)  # B watches: no dialog
+    press(b, "Reset", exact=True)  # B watches: no dialog
     _wait("B's Reset ignored", lambda: controls.seat.ignored > ignored)
     assert b.get_by_text("Reset the controller?").count() == 0
 
-    a.get_by_role("button", name="Reset", exact=True).click(force=True)
-    a.get_by_role("button", name="Confirm reset").click()
+    press(a, "Reset", exact=True)
+    press(a, "Confirm reset", force=False)
     _wait("the reset", lambda: link.modes == ["reset"])
     a.get_by_text("Reset the controller?").wait_for(state="detached", timeout=PAGE_WAIT)

@@ -17,7 +17,7 @@ from typing import Any
 import pytest
 
 from bench.browser import CHROMIUM
-from tests.console.browser_actions import ACTION_TIMEOUT_MS, hold_button
+from tests.console.browser_actions import ACTION_TIMEOUT_MS, console_url, hold_button, press
 from transport.wire import codec, keys
 from transport.wire import msgtypes as t
 from transport.wire.session import free_tcp_endpoint, open_session
@@ -124,7 +124,7 @@ def test_console_drives_the_controller_from_a_browser(open_page: Callable[..., A
         w = watch
         w.wait("the first state", lambda: w.state is not None, timeout=60.0)
         page = open_page(viewport={"width": 1200, "height": 800})
-        page.goto(f"http://127.0.0.1:{port}/")
+        page.goto(console_url(port))
         estop = page.get_by_role("button", name="E-STOP")
         estop.wait_for(timeout=ACTION_TIMEOUT_MS)
         for label in ("Tool x [m/s]", "Tool y [m/s]", "Base x [m/s]", "Base y [m/s]"):
@@ -132,7 +132,7 @@ def test_console_drives_the_controller_from_a_browser(open_page: Callable[..., A
         assert page.get_by_text("Base yaw [rad/s]", exact=True).is_visible()
         page.get_by_text("connected", exact=False).first.wait_for(timeout=ACTION_TIMEOUT_MS)
 
-        page.get_by_role("button", name="Take control").click(force=True)
+        press(page, "Take control")
         w.wait("the lease", lambda: bool(w.status and w.status.lease_holder), timeout=30.0)
 
         # Hold-to-run: the approach goes on while its button is held.

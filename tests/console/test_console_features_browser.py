@@ -8,7 +8,13 @@ import re
 from collections.abc import Callable
 from typing import Any
 
-from tests.console.browser_actions import ACTION_TIMEOUT_MS, hold_button, hold_until
+from tests.console.browser_actions import (
+    ACTION_TIMEOUT_MS,
+    console_url,
+    hold_button,
+    hold_until,
+    press,
+)
 from tests.console.test_console_browser import (
     ARTIFACTS,
     StateWatch,
@@ -39,7 +45,7 @@ def test_console_shows_dexterity_round_trip_coverage_and_trace(
         w = watch
         w.wait("the first state", lambda: w.state is not None, timeout=60.0)
         page = open_page(viewport={"width": 1200, "height": 1400})
-        page.goto(f"http://127.0.0.1:{port}/")
+        page.goto(console_url(port))
         page.get_by_role("button", name="E-STOP").wait_for(timeout=page_wait)
         page.get_by_text("connected", exact=False).first.wait_for(timeout=page_wait)
         assert page.get_by_text("Trace on the surface", exact=False).count() >= 1
@@ -48,7 +54,7 @@ def test_console_shows_dexterity_round_trip_coverage_and_trace(
         # the lease.
         page.get_by_text(re.compile(r"Round trip:\s*[0-9.]+ ms")).wait_for(timeout=page_wait)
 
-        page.get_by_role("button", name="Take control").click(force=True)
+        press(page, "Take control")
         w.wait("the lease", lambda: bool(w.status and w.status.lease_holder), timeout=30.0)
         hold_button(
             page, "Approach (hold)", "teleop (in contact)", lambda: w.state.mode == "teleop"
@@ -108,10 +114,10 @@ def test_console_shows_dexterity_round_trip_coverage_and_trace(
         ARTIFACTS.mkdir(exist_ok=True)
         page.screenshot(path=str(ARTIFACTS / "console_features.png"), full_page=True)
 
-        page.get_by_role("button", name="Reset coverage").click(force=True)
+        press(page, "Reset coverage")
         page.get_by_text("nothing worked yet", exact=False).first.wait_for(timeout=page_wait)
 
-        page.get_by_role("button", name="E-STOP").click(force=True)
+        press(page, "E-STOP")
         w.wait("mode stopped", lambda: w.state.mode == "stopped", timeout=30.0)
     finally:
         if watch is not None:

@@ -20,7 +20,7 @@ from typing import Any
 
 import pytest
 
-from tests.console.browser_actions import ACTION_TIMEOUT_MS
+from tests.console.browser_actions import ACTION_TIMEOUT_MS, console_url, press
 from tests.console.scene_frames import SceneFrames
 from tests.console.test_console_browser import ARTIFACTS, CHROMIUM
 from tests.transport.recording.recorded_run import record_headless_run
@@ -180,7 +180,7 @@ def test_console_shows_a_replay_plays_and_pauses_it_and_sends_no_command(
     deadline = time.monotonic() + 30.0
     while True:  # the console's web server takes a moment to come up
         try:
-            page.goto(f"http://127.0.0.1:{port}/")
+            page.goto(console_url(port))
             break
         except sync_api.Error:
             if time.monotonic() > deadline:
@@ -204,8 +204,8 @@ def test_console_shows_a_replay_plays_and_pauses_it_and_sends_no_command(
     assert page.get_by_role("button", name="E-STOP").is_enabled()
 
     # Try anyway: clicks and a held Enable must not produce a command.
-    page.get_by_role("button", name="Take control").click(force=True)
-    page.get_by_role("button", name="Approach (hold)").click(force=True)
+    press(page, "Take control")
+    press(page, "Approach (hold)")
     enable = page.get_by_role("button", name="Enable (hold)")
     box = enable.bounding_box()
     assert box is not None
@@ -215,12 +215,12 @@ def test_console_shows_a_replay_plays_and_pauses_it_and_sends_no_command(
     page.mouse.up()
 
     assert w.status.paused
-    page.get_by_role("button", name="Play").click()
+    press(page, "Play", force=False)
     w.wait("a playing replay", lambda: not w.status.paused and w.status.position > 0.6)
     _wait_page(  # the states pose the robot
         page, "robot poses", lambda: bool(scene.names("/robot/", "SetPositionMessage"))
     )
-    page.get_by_role("button", name="Pause").click()
+    press(page, "Pause", force=False)
     w.wait("the replay paused", lambda: w.status.paused)
     page.get_by_role("button", name="Play").wait_for(timeout=ACTION_TIMEOUT_MS)
     with w.lock:

@@ -25,7 +25,7 @@ from websockets.sync.client import connect as ws_connect
 from bench.browser import CHROMIUM
 from console.handshake import SECURITY_HEADERS
 from console.security import secure_viser_server
-from tests.console.browser_actions import ACTION_TIMEOUT_MS
+from tests.console.browser_actions import ACTION_TIMEOUT_MS, console_url
 from tests.console.console_cli import free_port, run_console, start_console, stop, wait_output
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -82,7 +82,7 @@ def test_hostile_page_is_refused_own_page_connects(
         page.goto(f"http://127.0.0.1:{hostile.server_address[1]}/")
         page.wait_for_function("document.title !== 'pending'", timeout=ACTION_TIMEOUT_MS)
         assert page.title() == "closed"
-        page.goto(f"http://127.0.0.1:{console_port}/")
+        page.goto(console_url(console_port))
         page.get_by_role("button", name="E-STOP").wait_for(timeout=ACTION_TIMEOUT_MS)
         page.close()
     finally:
@@ -177,7 +177,7 @@ def test_credential_is_required_on_the_websocket(open_page: Callable[..., Any]) 
         assert _status_of(url, origin=origin, additional_headers={"Cookie": session}) == 101
 
         page = open_page()
-        page.goto(f"http://127.0.0.1:{port}/")  # no token: the GUI never arrives
+        page.goto(console_url(port))  # no token: the GUI never arrives
         page.wait_for_timeout(1500)
         assert page.get_by_role("button", name="E-STOP").count() == 0
         page.goto(f"http://127.0.0.1:{port}/?token={TOKEN}")  # the session cookie, a redirect

@@ -24,7 +24,7 @@ from websockets.sync.client import connect as ws_connect
 
 from bench.browser import CHROMIUM
 from console.security import secure_viser_server
-from tests.console.browser_actions import ACTION_TIMEOUT_MS
+from tests.console.browser_actions import ACTION_TIMEOUT_MS, console_url
 from tests.console.console_cli import free_port, start_console, stop, wait_output
 
 SUBPROTOCOL = f"viser-v{viser.__version__}"
@@ -103,7 +103,7 @@ def test_a_page_of_another_local_origin_that_frames_the_console_gets_no_websocke
         page.close()
 
         page = open_page()  # the console opened directly connects
-        page.goto(f"http://127.0.0.1:{port}/")
+        page.goto(console_url(port))
         deadline = time.monotonic() + 30.0
         while not server.get_clients() and time.monotonic() < deadline:
             time.sleep(0.05)

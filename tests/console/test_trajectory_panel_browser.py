@@ -12,7 +12,7 @@ import pytest
 
 from bench.browser import CHROMIUM
 from console.app import ConsoleApp
-from tests.console.browser_actions import ACTION_TIMEOUT_MS
+from tests.console.browser_actions import ACTION_TIMEOUT_MS, console_url
 from transport.wire.session import free_tcp_endpoint
 
 pytestmark = pytest.mark.skipif(not os.path.exists(CHROMIUM), reason=f"{CHROMIUM} missing")
@@ -43,7 +43,7 @@ def test_operator_picks_a_spiral_and_its_pitch_in_the_browser(
 ) -> None:
     panel = app.trajectory
     page = open_page(viewport={"width": 1200, "height": 1000})
-    page.goto(f"http://127.0.0.1:{app.server.get_port()}/")
+    page.goto(console_url(app.server.get_port()))
     page.get_by_text("Trajectory", exact=True).click(timeout=ACTION_TIMEOUT_MS)
     width = page.get_by_label("Width [m]", exact=True)
     width.wait_for(timeout=ACTION_TIMEOUT_MS)  # the raster's inputs first

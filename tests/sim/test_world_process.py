@@ -109,8 +109,13 @@ from pathlib import Path
 from sim.scenario import load_scenario
 from sim.world_process import WorldProcess
 scenario = load_scenario(Path("scenarios/flat_panel.toml"))
-if sys.argv[2] == "while-building":  # killed while the child still builds its world
-    threading.Thread(target=WorldProcess, args=(scenario,), kwargs={"wait": sys.argv[1]}).start()
+def build_and_keep():
+    # The child dies with the thread that made it (PR_SET_PDEATHSIG): the thread stays.
+    world = WorldProcess(scenario, wait=sys.argv[1])
+    time.sleep(60)
+
+if sys.argv[2] == "while-building":  # killed as soon as the child has its mailbox
+    threading.Thread(target=build_and_keep).start()
     print("started", flush=True)
 else:
     world = WorldProcess(scenario, wait=sys.argv[1])
@@ -160,11 +165,12 @@ def test_a_killed_parent_leaves_neither_the_world_process_nor_its_mailbox(wait: 
                 time.sleep(0.005)
             assert found is not None, "the world process did not start"
             child, _cmdline = found
-            # Killed once the child has its scenario and its mailbox, before it has its world.
+            # Killed once the child has its scenario and its mailbox, most often before it has
+            # its world (a flat panel builds in tens of milliseconds).
             maps = Path(f"/proc/{child}/maps")
-            while MAILBOX not in maps.read_text() and time.monotonic() < deadline:
+            while not (mapped := MAILBOX in maps.read_text()) and time.monotonic() < deadline:
                 time.sleep(0.005)
-            assert MAILBOX in maps.read_text(), "the world process did not open its mailbox"
+            assert mapped, "the world process did not open its mailbox"
     finally:
         holder.send_signal(signal.SIGKILL)
         holder.wait(timeout=10)
