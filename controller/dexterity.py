@@ -15,6 +15,15 @@ is (base motion does not help an arm stretched straight down).
 
 ``assist_base_command`` blends the suggestion into the operator's base command before it is
 shaped; it only acts while the operator drives the base, so the base never moves by itself.
+
+``keep_tool_reach`` is the tool's side of the base shaping's reach step (``controller.base_shaping``
+step 2b, an addition of ours): in contact, the part of the tool's tangential command that would
+stretch the arm toward its straight pose faster than the room left allows (reach margin −
+``base.reach_floor``, over ``base.reach_time``) is taken out; the rest of the command, along the
+workspace's edge or back into it, is kept. A straight arm cannot follow the surface's normal (its
+last singular direction is the one the tool presses along), and an operator holding the tool's
+stick, or a raster wider than the arm's room, would otherwise pull the arm straight and the tool
+off the surface.
 """
 
 from __future__ import annotations
@@ -29,6 +38,8 @@ from controller.errors import ParameterError
 
 _MIN_HORIZONTAL = 1e-3  # [m] shoulder-to-contact horizontal distance below which no direction
 _OPERATOR_DRIVING = 1e-3  # [m/s] operator base speed above which the operator drives the base
+_E_ELBOW = np.eye(6)[2]  # the elbow among the arm's joints
+_STRETCH_EPS = 1e-6  # [m/s] stretching rate within which a tool command passes (rounding)
 
 
 @dataclass(frozen=True, slots=True)
@@ -39,6 +50,8 @@ class DexterityParams:
     folded_ratio: reach ratio below which the arm counts as folded [-].
     assist: share of the suggestion blended into the operator's base command, 0 = off [-].
     assist_speed: base speed added at full assist and full magnitude [m/s].
+    keep_tool_reach: in contact, cut the tool's tangential command where it would stretch the
+        arm past ``base.reach_floor`` (``keep_tool_reach``).
     """
 
     every: int = 10
@@ -46,6 +59,7 @@ class DexterityParams:
     folded_ratio: float = 0.35
     assist: float = 0.0
     assist_speed: float = 0.05
+    keep_tool_reach: bool = True
 
     def __post_init__(self) -> None:
         if isinstance(self.every, bool) or not 1 <= self.every <= 500:
@@ -60,6 +74,10 @@ class DexterityParams:
             v = getattr(self, name)
             if not (math.isfinite(v) and lo <= v <= hi):
                 raise ParameterError(f"dexterity.{name} = {v}: allowed [{lo}, {hi}]")
+        if not isinstance(self.keep_tool_reach, bool):
+            raise ParameterError(
+                f"dexterity.keep_tool_reach = {self.keep_tool_reach!r} must be true or false"
+            )
         if self.folded_ratio >= self.stretched_ratio:
             raise ParameterError(
                 f"dexterity.folded_ratio = {self.folded_ratio} must stay below"
@@ -99,6 +117,9 @@ class Dexterity(NamedTuple):
         stretch_row: how fast a base command (v_x, v_y, ω) stretches the arm, the contact held
             still: the rate of the shoulder-to-contact distance per unit of each [m/s per m/s,
             m/s per rad/s] (``controller.base_shaping``'s reach scaling).
+        twist_stretch: how fast each part of the tool's twist (v_x, v_y, v_z, φ̇_x, φ̇_y, φ̇_z),
+            tool frame, stretches the arm, the base still: the rate of the shoulder-to-wrist
+            distance per unit of each [m/s per m/s, m/s per rad/s] (``keep_tool_reach``).
     """
 
     reach_margin: float
@@ -107,6 +128,7 @@ class Dexterity(NamedTuple):
     direction: np.ndarray
     magnitude: float
     stretch_row: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    twist_stretch: tuple[float, ...] = (0.0,) * 6
 
     @staticmethod
     def unknown() -> Dexterity:
@@ -128,6 +150,7 @@ def dexterity(
     lower: np.ndarray,
     upper: np.ndarray,
     params: DexterityParams,
+    J_tool: np.ndarray | None = None,
 ) -> Dexterity:
     """The assistant's figures and suggestion.
 
@@ -137,6 +160,8 @@ def dexterity(
         p_odom_contact: contact point in odom [m], (3,).
         lower, upper: arm joint limits [rad], (6,).
         params: the assistant's parameters.
+        J_tool: the contact twist's Jacobian, tool-frame rows (6, 9), for
+            ``Dexterity.twist_stretch``; None leaves it zero.
     """
     # Plain floats: a handful of scalars is cheaper in Python than in small numpy calls.
     x, y, yaw, *q_arm = q.tolist()
@@ -176,7 +201,54 @@ def dexterity(
     if dist > _MIN_HORIZONTAL:
         p_x, p_y = rel_x + sx, rel_y + sy
         stretch = (-rel_x / dist, -rel_y / dist, (rel_x * p_y - rel_y * p_x) / dist)
-    return Dexterity(reach.max_reach - d, ratio, joint_margin, direction, magnitude, stretch)
+    twist_stretch = (0.0,) * 6
+    if J_tool is not None and d > 0.0:
+        # d depends on the elbow alone: ḋ = (∂d/∂q_elbow) q̇_elbow, and with the base still the
+        # arm's rates are J_arm⁻¹ times the twist, so q̇_elbow is the elbow's row of J_arm⁻¹
+        # (J_armᵀ g = e_elbow) times it. Near the straight arm the row grows as ∂d/∂q falls.
+        dd = -reach.upper_arm * reach.forearm * math.sin(q_arm[2]) / d
+        try:
+            g = np.linalg.solve(J_tool[:, 3:].T, _E_ELBOW)
+        except np.linalg.LinAlgError:  # exactly singular: no figure this time
+            g = None
+        if g is not None and np.all(np.isfinite(g)):
+            twist_stretch = tuple((dd * g).tolist())
+    return Dexterity(
+        reach.max_reach - d, ratio, joint_margin, direction, magnitude, stretch, twist_stretch
+    )
+
+
+def keep_tool_reach(
+    twist: tuple[float, float, float, float, float],
+    dex: Dexterity,
+    reach_floor: float,
+    reach_time: float,
+    max_speed: float,
+) -> tuple[float, float, bool]:
+    """The tool's tangential command with the part that would stretch the arm faster than
+    (reach margin − ``reach_floor``) / ``reach_time`` taken out, the rest kept.
+
+    ``twist`` is this tick's (v_x, v_y, v_z [m/s], φ̇_x, φ̇_y [rad/s]), tool frame (φ̇_z is held):
+    on a curved surface the turning the alignment follows it with may stretch the arm more than
+    the sliding does. Only v_x, v_y are changed (the force and the alignment are left whole),
+    and by at most what turns the sliding back into the workspace at ``max_speed``. Returns
+    (v_x, v_y, whether it cut). Unchanged while the margin is not known."""
+    v_x, v_y, v_z, w_x, w_y = twist
+    k = dex.twist_stretch
+    margin = dex.reach_margin
+    n2 = k[0] * k[0] + k[1] * k[1]
+    if not math.isfinite(margin) or n2 < 1e-12:
+        return v_x, v_y, False
+    others = k[2] * v_z + k[3] * w_x + k[4] * w_y
+    sliding = k[0] * v_x + k[1] * v_y
+    allowed = max(margin - reach_floor, 0.0) / reach_time
+    if sliding + others <= allowed + _STRETCH_EPS:
+        return v_x, v_y, False
+    target = max(allowed - others, -max_speed * math.sqrt(n2))
+    if target >= sliding:
+        return v_x, v_y, False
+    excess = (sliding - target) / n2
+    return v_x - excess * k[0], v_y - excess * k[1], True
 
 
 def assist_base_command(

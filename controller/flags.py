@@ -27,6 +27,7 @@ class Flag(StrEnum):
     STALE_INPUT = "stale_input"  # no operator input within operator_timeout
     CONTACT_LOST = "contact_lost"  # in contact, the pressing force fell below loss_force
     DEXTERITY_ASSIST = "dexterity_assist"  # the dexterity assistant changed the base command
+    TOOL_REACH_LIMITED = "tool_reach_limited"  # the tool's command was cut at the arm's reach
 
 
 __all__ = ["Flag"]

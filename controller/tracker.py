@@ -24,7 +24,7 @@ from controller.base_shaping import ShapedBase, shape_base_command
 from controller.bias_observer import BiasObserverState
 from controller.configuration import Configuration, RobotModel
 from controller.contact_sensing import ContactSensing, TorqueFilter
-from controller.dexterity import Dexterity, assist_base_command, dexterity
+from controller.dexterity import Dexterity, assist_base_command, dexterity, keep_tool_reach
 from controller.flags import Flag
 from controller.joint_rates import JointRates, JointRateSolver
 from controller.modes import IN_CONTACT, NEAR_SURFACE, Fault, Mode, ModeState, Request, advance
@@ -74,9 +74,10 @@ class SurfaceTracker:
         """One control period: feedback in, command and diagnostics out.
 
         The stages, in order: the contact sensing; the operator's input and the mode machine
-        (stopped: a zero command, and done); the tool twist axis by axis and the drift
-        observer; the dexterity assistant and the base command's shaping; the odometry feedback
-        and the joint-rate solve; the next state and the diagnostics.
+        (stopped: a zero command, and done); the tool twist axis by axis (its tangential part
+        kept within the arm's reach by the dexterity assistant's figures) and the drift
+        observer; the base command's shaping; the odometry feedback and the joint-rate solve;
+        the next state and the diagnostics.
         """
         cfg = feedback.kinematics
         if cfg is None:
@@ -110,11 +111,20 @@ class SurfaceTracker:
         w_x, w_y, gain, curvature = tt.alignment(
             state, in_contact, press, torque_xy, v_x, v_y, measured
         )
+        dex, dex_due = self._dexterity(state, cfg)
+        if in_contact and self.params.dexterity.keep_tool_reach:
+            p = self.params
+            b = p.base
+            v_x, v_y, cut = keep_tool_reach(
+                (v_x, v_y, v_z, w_x, w_y), dex, b.reach_floor, b.reach_time, p.tool_max_speed
+            )
+            if cut:
+                flags.append(Flag.TOOL_REACH_LIMITED)
+                tool_xy = np.array((v_x, v_y))
         drift = self._sensing.drift(state, in_contact, cw, press, measured)
         twist = np.array((v_x, v_y, v_z, w_x, w_y, 0.0))
 
         # The base: the operator's command shaped (13)-(15), carried by the null space (10).
-        dex, dex_due = self._dexterity(state, cfg)
         shaped = self._base_command(state, mode, halted, op, dex, cfg, flags)
         rd, p_ref = tt.with_odometry(
             state, feedback, cfg, in_contact, twist, tool_xy, shaped.velocity
@@ -209,6 +219,7 @@ class SurfaceTracker:
             limits.lower,
             limits.upper,
             p.dexterity,
+            cfg.J_tool,
         )
         return dex, p.dexterity.every
 

@@ -133,14 +133,16 @@ def main() -> None:
     wide = np.linspace(-0.5, 0.5, 81)
     fine = np.linspace(-0.25, 0.25, 61)
     wide_fine = np.linspace(-0.5, 0.5, 121)
+    # Pipes are 2 m long, 1 m to either side: a teleoperated stretch, the base slammed along
+    # them and a raster after it stay on the pipe, off its end caps.
     meshes = {
         "saddle.stl": height_solid(saddle, grid, wide),
         "bowl.obj": height_solid(bowl, fine, fine),
         "dented_panel.ply": height_solid(dented, fine, wide_fine),
         "ribbed_panel.glb": height_solid(ribbed, np.linspace(-0.25, 0.25, 26), wide_fine),
         "steps_panel.obj": height_solid(steps, np.linspace(-0.25, 0.25, 11), step_ys()),
-        "pipe_r050.stl": pipe(0.05, 1.0, 512),
-        "pipe_r100.ply": pipe(0.10, 1.0, 256),
+        "pipe_r050.stl": pipe(0.05, 2.0, 512),
+        "pipe_r100.ply": pipe(0.10, 2.0, 256),
         "ellipsoid_10k.stl": ellipsoid(10_000),
         "ellipsoid_50k.stl": ellipsoid(50_000),
         "panel_box.obj": trimesh.creation.box(extents=[0.6, 0.6, 0.03]),

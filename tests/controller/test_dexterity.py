@@ -13,6 +13,7 @@ from controller.dexterity import (
     DexterityParams,
     assist_base_command,
     dexterity,
+    keep_tool_reach,
     shoulder_to_wrist,
 )
 from controller.errors import ParameterError
@@ -161,3 +162,100 @@ def test_tracker_blends_the_suggestion_only_when_assist_is_on(robot):
     gained = float(np.dot(state1.base_cmd[:2] - state0.base_cmd[:2], direction))
     # assist 1 x magnitude x the default assist speed 0.05 m/s (below the shaping's limits).
     assert gained == pytest.approx(on.diagnostics.dexterity_magnitude * 0.05, rel=0.1)
+
+
+# --- the tool's reach (``keep_tool_reach``) ----------------------------------------------------
+
+
+def _reach_dex(margin: float, stretch=(1.0, 0.0, 0.0, 0.0, 0.0, 0.0)) -> Dexterity:
+    return Dexterity(margin, 0.95, 1.0, np.zeros(2), 0.0, (0.0, 0.0, 0.0), stretch)
+
+
+def test_tool_stretch_predicts_the_rate_the_reach_margin_falls(robot):
+    """With the base still, the margin's rate is −(twist_stretch · the tool's twist), against a
+    finite difference of the kinematics, from a folded arm to a nearly straight one."""
+    rng = np.random.default_rng(4)
+    for q_arm in (STRETCHED, COMFORTABLE, FOLDED):
+        q = np.concatenate((np.array([0.2, -0.1, 0.3]), q_arm))
+        cfg = robot.configuration(q)
+        dex = dexterity(
+            robot.arm_reach,
+            q,
+            cfg.T_odom_contact[:3, 3],
+            robot.limits.lower,
+            robot.limits.upper,
+            DexterityParams(),
+            cfg.J_tool,
+        )
+        for _ in range(5):
+            twist = rng.normal(size=6) * 0.05
+            qd_arm = np.linalg.solve(cfg.J_tool[:, 3:], twist)
+            h = 1e-6
+            after = robot.configuration(np.concatenate((q[:3], q_arm + h * qd_arm)))
+            d_after = shoulder_to_wrist(robot.arm_reach, after.q[5])
+            rate = -(d_after - shoulder_to_wrist(robot.arm_reach, q[5])) / h
+            predicted = -float(np.dot(dex.twist_stretch, twist))
+            assert rate == pytest.approx(predicted, abs=1e-5 + 1e-3 * abs(rate))
+
+
+def test_tool_reach_keeps_a_command_within_the_room_left():
+    """Room 0.10 m over 0.5 s allows 0.2 m/s of stretching: a 0.1 m/s command passes whole."""
+    dex = _reach_dex(0.13)
+    assert keep_tool_reach((0.1, 0.05, 0.0, 0.0, 0.0), dex, 0.03, 0.5, 0.15) == (0.1, 0.05, False)
+    nan = _reach_dex(float("nan"))
+    assert keep_tool_reach((0.1, 0.05, 0.0, 0.0, 0.0), nan, 0.03, 0.5, 0.15) == (0.1, 0.05, False)
+
+
+def test_tool_reach_takes_out_the_stretching_part_only():
+    """At the floor, sliding along the stretch direction stops; sliding across it is kept, and
+    so is sliding back into the workspace."""
+    dex = _reach_dex(0.03, stretch=(0.6, 0.8, 0.0, 0.0, 0.0, 0.0))
+    v_x, v_y, cut = keep_tool_reach((0.1, 0.0, 0.0, 0.0, 0.0), dex, 0.03, 0.5, 0.15)
+    assert cut and 0.6 * v_x + 0.8 * v_y == pytest.approx(0.0, abs=1e-12)
+    across = (0.8 * 0.1, -0.6 * 0.1)  # perpendicular to the stretch direction
+    assert keep_tool_reach((*across, 0.0, 0.0, 0.0), dex, 0.03, 0.5, 0.15)[2] is False
+    back = (-0.06, -0.08)
+    assert keep_tool_reach((*back, 0.0, 0.0, 0.0), dex, 0.03, 0.5, 0.15) == (*back, False)
+    # Half-way to the floor: the stretching rate allowed is the room over reach_time.
+    v_x, v_y, _ = keep_tool_reach((0.1, 0.0, 0.0, 0.0, 0.0), _reach_dex(0.04), 0.03, 0.5, 0.15)
+    assert (v_x, v_y) == pytest.approx((0.02, 0.0))
+
+
+def test_tool_reach_counts_the_turning_that_moves_the_wrist():
+    """A tool turning at φ̇y with the wrist 0.2 m behind the contact stretches the arm at
+    −0.2 φ̇y: the sliding is cut to leave room for it, back into the workspace if needed (never
+    faster than the tool's speed bound)."""
+    dex = _reach_dex(0.04, stretch=(1.0, 0.0, 0.0, 0.0, -0.2, 0.0))
+    # φ̇y = 0.5 rad/s: −0.1 m/s, this turning folds the arm.
+    assert keep_tool_reach((0.1, 0.0, 0.0, 0.0, 0.5), dex, 0.03, 0.5, 0.15)[2] is False
+    v_x, _, cut = keep_tool_reach((0.1, 0.0, 0.0, 0.0, -0.5), dex, 0.03, 0.5, 0.15)
+    assert cut and v_x == pytest.approx(0.02 - 0.1)  # allowed 0.02 minus the turning's 0.1
+    v_x, _, _ = keep_tool_reach((0.1, 0.0, 0.0, 0.0, -2.0), dex, 0.03, 0.5, 0.15)
+    assert v_x == pytest.approx(-0.15)
+
+
+def _slide_off(robot, keep: bool) -> tuple[float, set[str]]:
+    """In contact on the spring plane, the operator holds the tool's stick along tool −y at
+    0.1 m/s for 8 s, past the arm's reach: the smallest reach margin seen, and the flags."""
+    params = with_overrides(ControllerParams(), {"dexterity.keep_tool_reach": keep})
+    tracker = SurfaceTracker(params, robot)
+    world = make_world(robot)
+    state = approach(tracker, world, TrackerState())
+    def operator(t, i):
+        return OperatorInput(np.array([0.0, -0.1]), np.zeros(3), t, 10_000 + i)
+
+    record: list = []
+    run(tracker, world, state, 8.0, operator=operator, record=record)
+    assert all(r.mode is Mode.TELEOP for _, _, r in record)
+    margins = [r.diagnostics.reach_margin for _, _, r in record]
+    flags = {f for _, _, r in record for f in r.diagnostics.flags}
+    return min(margins), flags
+
+
+def test_the_tool_stick_held_never_pulls_the_arm_straight(robot):
+    floor = ControllerParams().base.reach_floor
+    kept, flags = _slide_off(robot, True)
+    free, free_flags = _slide_off(robot, False)
+    assert free < floor - 0.02  # the stick does stretch the arm past the floor
+    assert kept > floor - 0.005
+    assert "tool_reach_limited" in flags and "tool_reach_limited" not in free_flags

@@ -35,6 +35,7 @@ RECORDED_ORDER = (
     "stale_input",
     "contact_lost",
     "dexterity_assist",
+    "tool_reach_limited",
 )
 
 
