@@ -241,6 +241,7 @@ def _slide_off(robot, keep: bool) -> tuple[float, set[str]]:
     tracker = SurfaceTracker(params, robot)
     world = make_world(robot)
     state = approach(tracker, world, TrackerState())
+
     def operator(t, i):
         return OperatorInput(np.array([0.0, -0.1]), np.zeros(3), t, 10_000 + i)
 
