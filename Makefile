@@ -19,10 +19,11 @@ headless: $(STAMP)
 	$(BIN)/omnisurf run scenarios/pipe_brushing.toml --out out/pipe_brushing
 
 # Two test processes (pytest-xdist), a test file each at a time: most tests wait on other
-# processes (a controller, a browser), so two keep both cores busy.
+# processes (a controller, a browser), so two keep both cores busy. The slowest ten are listed
+# at the end.
 test: $(STAMP)
 	$(BIN)/lint-imports --no-cache
-	$(BIN)/python -m pytest -q -n 2 --dist loadfile
+	$(BIN)/python -m pytest -q -n 2 --dist loadfile --durations=10
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
