@@ -40,6 +40,10 @@ class AlignmentParams:
     curvature_memory_s: forgetting time of its least-squares estimate [s].
     curvature_max: bound on each entry of A, about 1/(smallest radius of curvature) [rad/m].
     feedforward_min_speed: tangential speed below which A is not updated [m/s].
+    edge_factor: an apparent turning of the normal faster than edge_factor × curvature_max ×
+        the speed is an edge, over which the tool's orientation is held
+        (``controller.edge_hold``; with the feed-forward only); 0 turns it off [-].
+    edge_hold_distance: the most the tool slides while such a hold lasts [m].
     """
 
     gain_ref: float = 1.5
@@ -53,6 +57,8 @@ class AlignmentParams:
     curvature_memory_s: float = 8.0
     curvature_max: float = 20.0
     feedforward_min_speed: float = 0.01
+    edge_factor: float = 1.5
+    edge_hold_distance: float = 0.05
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.gain_ref <= 100.0:
@@ -93,6 +99,14 @@ class AlignmentParams:
             raise ParameterError(
                 f"alignment.feedforward_min_speed = {self.feedforward_min_speed} m/s "
                 "must be in (0, 1]"
+            )
+        if not (math.isfinite(self.edge_factor) and 0.0 <= self.edge_factor <= 100.0):
+            raise ParameterError(
+                f"alignment.edge_factor = {self.edge_factor} must be in [0, 100] (0: off)"
+            )
+        if not (math.isfinite(self.edge_hold_distance) and 0.001 <= self.edge_hold_distance <= 1.0):
+            raise ParameterError(
+                f"alignment.edge_hold_distance = {self.edge_hold_distance} m must be in [0.001, 1]"
             )
 
 

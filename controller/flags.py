@@ -28,6 +28,7 @@ class Flag(StrEnum):
     CONTACT_LOST = "contact_lost"  # in contact, the pressing force fell below loss_force
     DEXTERITY_ASSIST = "dexterity_assist"  # the dexterity assistant changed the base command
     TOOL_REACH_LIMITED = "tool_reach_limited"  # the tool's command was cut at the arm's reach
+    EDGE_HOLD = "edge_hold"  # the alignment holds the tool's orientation over an edge
 
 
 __all__ = ["Flag"]

@@ -20,6 +20,7 @@ from controller.alignment import alignment_rates_xy, scheduled_gain, with_feedfo
 from controller.configuration import Configuration, RobotModel
 from controller.contact_sensing import TorqueFilter
 from controller.curvature import CurvatureState, curvature_update, feedforward_rates
+from controller.edge_hold import NO_HOLD, EdgeHold, edge_hold_update
 from controller.hybrid_task import odometry_correction, ramp_vector
 from controller.modes import IN_CONTACT, Mode
 from controller.params import ControllerParams
@@ -129,39 +130,75 @@ class ToolTwist:
         v_x: float,
         v_y: float,
         measured: list[float] | None,
-    ) -> tuple[float, float, float, CurvatureState]:
+    ) -> tuple[float, float, float, CurvatureState, EdgeHold]:
         """Tool φx, φy in contact: the torque alignment (8), its gain scheduled by the
         tangential speed, plus the curvature feed-forward, learned from what the tool did, not
         what it was told (speed limits, damping, the odometry correction and the base's slip
-        all sit in between). Out of contact none, and the curvature is forgotten (a new contact
-        may be on another surface). Returns (φ̇x, φ̇y [rad/s], gain, curvature)."""
+        all sit in between), both held over an edge (``controller.edge_hold``). Out of contact
+        none, and the curvature is forgotten (a new contact may be on another surface).
+        Returns (φ̇x, φ̇y [rad/s], gain, curvature, edge hold)."""
         if not in_contact:
-            return 0.0, 0.0, 0.0, _NO_CURVATURE
+            return 0.0, 0.0, 0.0, _NO_CURVATURE, NO_HOLD
         p, al = self.params, self.params.alignment
         tau_x, tau_y = torque_xy[2], torque_xy[3]
         gain = scheduled_gain(math.hypot(v_x, v_y), al)
         w_x, w_y = alignment_rates_xy(tau_x, tau_y, gain, al)
-        curvature = state.curvature
+        curvature, edge = state.curvature, state.edge
         if al.feedforward:
             f_x, f_y = feedforward_rates(curvature, v_x, v_y)
-            w_x, w_y = with_feedforward(w_x, w_y, f_x, f_y, al)
             pressing = press > p.contact.contact_force
+            lever = self.robot.tool.pad_radius * press if pressing else 0.0
+            tau_rate_x = (tau_x - state.torque_xy[2]) / p.dt
+            tau_rate_y = (tau_y - state.torque_xy[3]) / p.dt
             assert measured is not None
-            curvature = curvature_update(
+            updated = curvature_update(
                 curvature,
                 measured[0],
                 measured[1],
                 measured[3],
                 measured[4],
-                (tau_x - state.torque_xy[2]) / p.dt,
-                (tau_y - state.torque_xy[3]) / p.dt,
-                self.robot.tool.pad_radius * press if pressing else 0.0,
+                tau_rate_x,
+                tau_rate_y,
+                lever,
                 self._torque_lowpass,
                 self._forget,
                 al.feedforward_min_speed,
                 al.curvature_max,
             )
-        return w_x, w_y, gain, curvature
+            edge = self._edge(edge, updated, state.torque_xy, tau_x, tau_y, lever)
+            if edge.left > 0.0:  # over an edge: hold, and learn no curvature from it
+                w_x = w_y = f_x = f_y = 0.0
+                updated = _keep_estimate(updated, curvature)
+            w_x, w_y = with_feedforward(w_x, w_y, f_x, f_y, al)
+            curvature = updated
+        return w_x, w_y, gain, curvature, edge
+
+    def _edge(
+        self,
+        edge: EdgeHold,
+        updated: CurvatureState,
+        before: TorqueFilter,
+        tau_x: float,
+        tau_y: float,
+        lever: float,
+    ) -> EdgeHold:
+        """The edge hold after this tick (none while not pressing or switched off)."""
+        p, al = self.params, self.params.alignment
+        if al.edge_factor <= 0.0 or lever <= 0.0:
+            return NO_HOLD
+        speed = math.hypot(updated.vx, updated.vy)
+        misalignment = math.hypot(tau_x, tau_y) / lever
+        growth = (misalignment - math.hypot(before[2], before[3]) / lever) / p.dt
+        return edge_hold_update(
+            edge,
+            misalignment,
+            growth,
+            speed,
+            speed >= al.feedforward_min_speed,
+            al.edge_factor * al.curvature_max,
+            al.edge_hold_distance,
+            p.dt,
+        )
 
     def with_odometry(
         self,
@@ -191,6 +228,19 @@ class ToolTwist:
         )
         v_x, v_y, v_z, w_x, w_y, _ = twist.tolist()
         return np.array((v_x + c_x, v_y + c_y, v_z, w_x, w_y, 0.0)), p_ref
+
+
+def _keep_estimate(updated: CurvatureState, before: CurvatureState) -> CurvatureState:
+    """``updated`` (its filters moved on) with the estimate and covariance of ``before``."""
+    return updated._replace(
+        a11=before.a11,
+        a12=before.a12,
+        a21=before.a21,
+        a22=before.a22,
+        p11=before.p11,
+        p12=before.p12,
+        p22=before.p22,
+    )
 
 
 __all__ = ["ToolTwist"]

@@ -25,6 +25,7 @@ from controller.bias_observer import BiasObserverState
 from controller.configuration import Configuration, RobotModel
 from controller.contact_sensing import ContactSensing, TorqueFilter
 from controller.dexterity import Dexterity, assist_base_command, dexterity, keep_tool_reach
+from controller.edge_hold import NO_HOLD
 from controller.flags import Flag
 from controller.joint_rates import JointRates, JointRateSolver
 from controller.modes import IN_CONTACT, NEAR_SURFACE, Fault, Mode, ModeState, Request, advance
@@ -108,9 +109,11 @@ class SurfaceTracker:
         )
         v_x, v_y = float(tool_xy[0]), float(tool_xy[1])
         measured = tt.measured(feedback, cfg) if in_contact and self._measure else None
-        w_x, w_y, gain, curvature = tt.alignment(
+        w_x, w_y, gain, curvature, edge = tt.alignment(
             state, in_contact, press, torque_xy, v_x, v_y, measured
         )
+        if edge.left > 0.0:
+            flags.append(Flag.EDGE_HOLD)
         dex, dex_due = self._dexterity(state, cfg)
         if in_contact and self.params.dexterity.keep_tool_reach:
             p = self.params
@@ -158,6 +161,7 @@ class SurfaceTracker:
             dex_due,  # dexterity_due
             curvature,
             drift,
+            edge,
         )
         diag = self._diagnostics(
             cw, press, torque_xy, twist, rates, shaped, gain, progress, flags, dex, drift
@@ -333,6 +337,7 @@ class SurfaceTracker:
             p_ref=None,
             dexterity=Dexterity.unknown(),
             dexterity_due=0,
+            edge=NO_HOLD,
         )
         diag = Diagnostics(
             press_force=press,

@@ -9,6 +9,7 @@ import numpy as np
 from controller.bias_observer import BiasObserverState
 from controller.curvature import CurvatureState
 from controller.dexterity import Dexterity
+from controller.edge_hold import NO_HOLD, EdgeHold
 from controller.modes import Mode, ModeState
 from controller.robot_io import Command, OperatorInput
 from controller.trajectory import Trajectory
@@ -28,7 +29,7 @@ class TrackerState(NamedTuple):
 
     Immutable (a tuple: a tick builds the next state, ``_replace`` changes fields); the default
     arrays are shared and read-only. A named tuple rather than a frozen dataclass: one is built
-    per tick, and a frozen dataclass sets each of its 19 fields through ``object.__setattr__``.
+    per tick, and a frozen dataclass sets each of its fields through ``object.__setattr__``.
     ``SurfaceTracker.step`` builds it (and ``Diagnostics``) positionally: a new field goes at
     the end, or into step's constructor call in its place."""
 
@@ -52,6 +53,7 @@ class TrackerState(NamedTuple):
     dexterity_due: int = 0  # ticks until the dexterity assistant is computed again
     curvature: CurvatureState = CurvatureState()  # the alignment's curvature feed-forward
     drift: BiasObserverState = BiasObserverState()  # the F/T lateral force drift observer
+    edge: EdgeHold = NO_HOLD  # the alignment's hold over an edge
 
 
 class Diagnostics(NamedTuple):

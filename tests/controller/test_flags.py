@@ -36,6 +36,7 @@ RECORDED_ORDER = (
     "contact_lost",
     "dexterity_assist",
     "tool_reach_limited",
+    "edge_hold",
 )
 
 

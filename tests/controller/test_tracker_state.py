@@ -36,6 +36,7 @@ def test_the_field_order_step_builds_in():
         "dexterity_due",
         "curvature",
         "drift",
+        "edge",
     )
     assert Diagnostics._fields == (
         "press_force",
