@@ -1,11 +1,17 @@
 """Closest points on a triangle mesh and its smooth normal there, fast enough for a whole run.
 
 The triangles are grouped into leaves of at most :data:`LEAF` by median splits of their
-centroids (a flat bounding-volume hierarchy), each leaf bounded by a sphere. A query measures
-the exact distance to the triangles of the leaf whose sphere centre is nearest, which bounds its
-answer, and then tests only the leaves whose sphere comes closer than that bound. Queries are
-vectorised over points and chunked, so memory stays bounded: a run's 42 000 pad positions
-against 50 000 triangles take about a second instead of the hours of testing every triangle.
+centroids (a flat bounding-volume hierarchy), each leaf bounded by a sphere and a box, and the
+leaves into groups of :data:`GROUP` with spheres of their own. A query needs an upper bound on
+its answer: the distance to the surface point found for a point beside it (a run's pad
+positions come in time order, :meth:`TriangleIndex.closest`), or else to the triangles of the
+leaf whose centre is nearest. It then tests only the triangles of the leaves whose group sphere
+and box come closer than that bound. The pad's centre is 5 cm off the surface: a sphere around
+a leaf's few millimetres of triangles lets in every leaf within centimetres of the foot, a box
+only those within a few millimetres. Queries are vectorised over points and chunked, so memory
+stays bounded: a 30 s run's 15 000 pad positions take 0.9-1.2 s against 9 600 triangles and
+1.6-2.1 s against 49 000 (four to five times less than with spheres and the nearest leaf's
+bound), instead of the hours of testing every triangle.
 
 The normal at the closest point interpolates the triangle's corner normals with the barycentric
 weights. A corner's normal averages, weighted by their angle at the vertex, the normals of the
@@ -26,10 +32,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-LEAF = 16  # triangles per leaf
-GROUP = 32  # leaves per group
+LEAF = 4  # triangles per leaf
+GROUP = 8  # leaves per group
 CREASE = math.radians(30.0)  # faces turning more than this from a corner's face keep their edge
 _CHUNK = 1 << 21  # elements per temporary array (points x leaves, pairs x LEAF)
+SEED_EVERY = 32  # the first pass of a query of many points answers one in this many
 
 
 def _closest_pairwise(
@@ -185,6 +192,8 @@ class TriangleIndex:
         corners: triangle corners [m], shape (F, 3, 3).
         leaves: triangle indices per leaf, shape (K, LEAF) (short leaves repeat a triangle).
         centres, radii: leaf sphere centres [m] (K, 3) and radii [m] (K,).
+        lows, highs: leaf boxes' corners [m], (K, 3) each: a thin leaf's box comes much closer
+            to its triangles than its sphere does, so a tight bound leaves few leaves in.
         group_centres, group_radii: group spheres [m], (K / GROUP, 3) and (K / GROUP,);
             group g holds leaves g * GROUP to (g + 1) * GROUP - 1.
     """
@@ -193,6 +202,8 @@ class TriangleIndex:
     leaves: np.ndarray
     centres: np.ndarray
     radii: np.ndarray
+    lows: np.ndarray
+    highs: np.ndarray
     group_centres: np.ndarray
     group_radii: np.ndarray
 
@@ -214,7 +225,9 @@ class TriangleIndex:
             stack += [idx[part[half:]], idx[part[:half]]]
         leaves += [leaves[-1]] * (-len(leaves) % GROUP)
         table = np.array(leaves)
-        centres, radii = _spheres(corners[table].reshape(len(table), -1, 3))
+        leaf_points = corners[table].reshape(len(table), -1, 3)
+        centres, radii = _spheres(leaf_points)
+        lows, highs = leaf_points.min(axis=1), leaf_points.max(axis=1)
         grouped = centres.reshape(-1, GROUP, 3)
         lo = (grouped - radii.reshape(-1, GROUP, 1)).min(axis=1)
         hi = (grouped + radii.reshape(-1, GROUP, 1)).max(axis=1)
@@ -222,10 +235,16 @@ class TriangleIndex:
         group_radii = (
             np.linalg.norm(grouped - group_centres[:, None, :], axis=2) + radii.reshape(-1, GROUP)
         ).max(axis=1)
-        return cls(corners, table, centres, radii, group_centres, group_radii)
+        return cls(corners, table, centres, radii, lows, highs, group_centres, group_radii)
 
     def closest(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The closest surface point to each point.
+
+        Many points (a run's pad positions, in time order) are answered in two passes: every
+        :data:`SEED_EVERY`-th first, then each point with the distance to the answer of the
+        seeds beside it as its bound. That is a surface point, so the bound holds whatever the
+        order, and for points in time order it is within a fraction of a millimetre of the
+        answer: far fewer leaves come within it than within the nearest leaf's.
 
         Args:
             p: points [m], shape (N, 3).
@@ -234,30 +253,46 @@ class TriangleIndex:
             closest points [m] (N, 3), their triangle (N,), barycentric weights (N, 3).
         """
         n = len(p)
+        bound = None
+        if n >= 4 * SEED_EVERY:
+            seeds, _, _ = self.closest(p[::SEED_EVERY])
+            i = np.arange(n) // SEED_EVERY
+            after = np.minimum(i + 1, len(seeds) - 1)
+            bound = np.minimum(
+                np.linalg.norm(p - seeds[i], axis=1), np.linalg.norm(p - seeds[after], axis=1)
+            )
         points, face, weights = np.empty((n, 3)), np.empty(n, dtype=np.int64), np.empty((n, 3))
         step = max(1, _CHUNK // (len(self.group_centres) + GROUP))
         for lo in range(0, n, step):
             sl = slice(lo, min(lo + step, n))
-            points[sl], face[sl], weights[sl] = self._closest_chunk(p[sl])
+            points[sl], face[sl], weights[sl] = self._closest_chunk(
+                p[sl], None if bound is None else bound[sl]
+            )
         return points, face, weights
 
-    def _closest_chunk(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _closest_chunk(
+        self, p: np.ndarray, known: np.ndarray | None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         m = len(p)
-        # An upper bound on each answer: the triangles of the nearest leaf of the nearest group.
         group_d2 = _squared_distances(p, self.group_centres)  # (m, G)
-        near_group = np.argmin(group_d2, axis=1)
-        members = near_group[:, None] * GROUP + np.arange(GROUP)  # (m, GROUP)
-        leaf_d2 = ((p[:, None, :] - self.centres[members]) ** 2).sum(axis=2)
-        near_leaf = members[np.arange(m), np.argmin(leaf_d2, axis=1)]
-        d2, _, _ = self._test(np.arange(m), near_leaf, p)
-        bound = np.sqrt(d2.reshape(m, LEAF).min(axis=1)) * (1.0 + 1e-9) + 1e-9
+        if known is None:
+            # An upper bound on each answer: the triangles of the nearest leaf of the nearest
+            # group.
+            near_group = np.argmin(group_d2, axis=1)
+            members = near_group[:, None] * GROUP + np.arange(GROUP)  # (m, GROUP)
+            leaf_d2 = ((p[:, None, :] - self.centres[members]) ** 2).sum(axis=2)
+            near_leaf = members[np.arange(m), np.argmin(leaf_d2, axis=1)]
+            d2, _, _ = self._test(np.arange(m), near_leaf, p)
+            known = np.sqrt(d2.reshape(m, LEAF).min(axis=1))
+        bound = known * (1.0 + 1e-9) + 1e-9
         # Groups, then leaves, whose sphere comes within the bound can hold the answer.
         reach = bound[:, None] + self.group_radii[None, :]
         rows, groups = np.nonzero(group_d2 <= reach * reach)
         members = groups[:, None] * GROUP + np.arange(GROUP)  # (P, GROUP)
-        leaf_d2 = ((p[rows, None, :] - self.centres[members]) ** 2).sum(axis=2)
-        reach = bound[rows, None] + self.radii[members]
-        hit_row, hit_col = np.nonzero(leaf_d2 <= reach * reach)
+        q = p[rows, None, :]
+        outside = np.maximum(self.lows[members] - q, 0.0) + np.maximum(q - self.highs[members], 0.0)
+        box_d2 = (outside * outside).sum(axis=2)  # to each leaf's box, a lower bound
+        hit_row, hit_col = np.nonzero(box_d2 <= (bound * bound)[rows, None])
         rows, leaves = rows[hit_row], members[hit_row, hit_col]
         best_d2 = np.full(m, np.inf)
         best_face = np.zeros(m, dtype=np.int64)
