@@ -196,6 +196,7 @@ class TriangleIndex:
             to its triangles than its sphere does, so a tight bound leaves few leaves in.
         group_centres, group_radii: group spheres [m], (K / GROUP, 3) and (K / GROUP,);
             group g holds leaves g * GROUP to (g + 1) * GROUP - 1.
+        group_lows, group_highs: group boxes' corners [m], (K / GROUP, 3) each.
     """
 
     corners: np.ndarray
@@ -206,6 +207,8 @@ class TriangleIndex:
     highs: np.ndarray
     group_centres: np.ndarray
     group_radii: np.ndarray
+    group_lows: np.ndarray
+    group_highs: np.ndarray
 
     @classmethod
     def build(cls, vertices: np.ndarray, faces: np.ndarray) -> TriangleIndex:
@@ -235,7 +238,20 @@ class TriangleIndex:
         group_radii = (
             np.linalg.norm(grouped - group_centres[:, None, :], axis=2) + radii.reshape(-1, GROUP)
         ).max(axis=1)
-        return cls(corners, table, centres, radii, lows, highs, group_centres, group_radii)
+        group_lows = lows.reshape(-1, GROUP, 3).min(axis=1)
+        group_highs = highs.reshape(-1, GROUP, 3).max(axis=1)
+        return cls(
+            corners,
+            table,
+            centres,
+            radii,
+            lows,
+            highs,
+            group_centres,
+            group_radii,
+            group_lows,
+            group_highs,
+        )
 
     def closest(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The closest surface point to each point.
@@ -288,10 +304,12 @@ class TriangleIndex:
         # Groups, then leaves, whose sphere comes within the bound can hold the answer.
         reach = bound[:, None] + self.group_radii[None, :]
         rows, groups = np.nonzero(group_d2 <= reach * reach)
+        keep = (
+            _box_d2(p[rows], self.group_lows[groups], self.group_highs[groups]) <= bound[rows] ** 2
+        )
+        rows, groups = rows[keep], groups[keep]
         members = groups[:, None] * GROUP + np.arange(GROUP)  # (P, GROUP)
-        q = p[rows, None, :]
-        outside = np.maximum(self.lows[members] - q, 0.0) + np.maximum(q - self.highs[members], 0.0)
-        box_d2 = (outside * outside).sum(axis=2)  # to each leaf's box, a lower bound
+        box_d2 = _box_d2(p[rows, None, :], self.lows[members], self.highs[members])
         hit_row, hit_col = np.nonzero(box_d2 <= (bound * bound)[rows, None])
         rows, leaves = rows[hit_row], members[hit_row, hit_col]
         best_d2 = np.full(m, np.inf)
@@ -326,6 +344,13 @@ def _spheres(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Bounding spheres (centre of the box, farthest point) of point sets (K, P, 3)."""
     centres = 0.5 * (points.min(axis=1) + points.max(axis=1))
     return centres, np.linalg.norm(points - centres[:, None, :], axis=2).max(axis=1)
+
+
+def _box_d2(p: np.ndarray, lows: np.ndarray, highs: np.ndarray) -> np.ndarray:
+    """Squared distances of points to boxes (broadcast over the leading axes), a lower bound on
+    the distance to anything inside."""
+    outside = np.maximum(lows - p, 0.0) + np.maximum(p - highs, 0.0)
+    return (outside * outside).sum(axis=-1)
 
 
 def _squared_distances(p: np.ndarray, centres: np.ndarray) -> np.ndarray:
