@@ -9,9 +9,9 @@ leaf whose centre is nearest. It then tests only the triangles of the leaves who
 and box come closer than that bound. The pad's centre is 5 cm off the surface: a sphere around
 a leaf's few millimetres of triangles lets in every leaf within centimetres of the foot, a box
 only those within a few millimetres. Queries are vectorised over points and chunked, so memory
-stays bounded: a 30 s run's 15 000 pad positions take 0.9-1.2 s against 9 600 triangles and
-1.6-2.1 s against 49 000 (four to five times less than with spheres and the nearest leaf's
-bound), instead of the hours of testing every triangle.
+stays bounded: a 30 s run's 15 000 pad positions take 0.7-1.1 s against 9 600 triangles and
+1.2-2.0 s against 49 000 (five to six times less than with spheres and the nearest leaf's
+bound: 5.9 and 7.3 s), instead of the hours of testing every triangle.
 
 The normal at the closest point interpolates the triangle's corner normals with the barycentric
 weights. A corner's normal averages, weighted by their angle at the vertex, the normals of the
