@@ -40,9 +40,9 @@ class AlignmentParams:
     curvature_memory_s: forgetting time of its least-squares estimate [s].
     curvature_max: bound on each entry of A, about 1/(smallest radius of curvature) [rad/m].
     feedforward_min_speed: tangential speed below which A is not updated [m/s].
-    edge_factor: an apparent turning of the normal faster than edge_factor × curvature_max ×
-        the speed is an edge, over which the tool's orientation is held
-        (``controller.edge_hold``; with the feed-forward only); 0 turns it off [-].
+    edge_factor: a misalignment growing faster than edge_factor × curvature_max × the speed
+        is an edge, over which the tool's orientation is held (``controller.edge_hold``; with
+        the feed-forward only); 0 turns it off [-].
     edge_hold_distance: the most the tool slides while such a hold lasts [m].
     """
 

@@ -301,7 +301,8 @@ class TriangleIndex:
             d2, _, _ = self._test(np.arange(m), near_leaf, p)
             known = np.sqrt(d2.reshape(m, LEAF).min(axis=1))
         bound = known * (1.0 + 1e-9) + 1e-9
-        # Groups, then leaves, whose sphere comes within the bound can hold the answer.
+        # Groups whose sphere and box, then leaves whose box, come within the bound can hold
+        # the answer.
         reach = bound[:, None] + self.group_radii[None, :]
         rows, groups = np.nonzero(group_d2 <= reach * reach)
         keep = (
