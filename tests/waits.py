@@ -20,3 +20,14 @@ def wait_until(
             return
         time.sleep(poll)
     pytest.fail(f"timed out after {timeout} s waiting for {what}")
+
+
+def holds_within(condition: Callable[[], bool], timeout: float, poll: float = 0.01) -> bool:
+    """Polls ``condition`` every ``poll`` [s] for up to ``timeout`` [s]; whether it held (for a
+    test that also looks at the failure, or leaves the failing to its caller)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if condition():
+            return True
+        time.sleep(poll)
+    return condition()

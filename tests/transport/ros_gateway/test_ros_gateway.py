@@ -23,6 +23,7 @@ import zenoh
 from controller.description import ARM_JOINTS
 from controller.robot_io import Command
 from tests.priority import prioritised
+from tests.waits import holds_within
 from transport.ros_gateway.latched import latched_publisher
 from transport.ros_gateway.robot import RosRobot, RosRobotConfig
 from transport.service.robot_health import RobotFault
@@ -48,13 +49,8 @@ STALE = ("--stale-after", "0.25", "--stale-ticks", "100", "--odom-stale-after", 
 # approach, the force limit retracted. At tests.priority's nice neither stalls over 0.1 s.
 
 
-def _wait(predicate: Callable[[], bool], timeout: float, step: float = 0.005) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if predicate():
-            return True
-        time.sleep(step)
-    return predicate()
+def _wait(predicate: Callable[[], bool], timeout: float) -> bool:
+    return holds_within(predicate, timeout, 0.005)
 
 
 def _omnisurf(*args: str) -> subprocess.Popen[bytes]:

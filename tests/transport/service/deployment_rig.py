@@ -16,6 +16,7 @@ from pathlib import Path
 import pytest
 import zenoh
 
+from tests.waits import holds_within
 from transport.deploy import Site, render, write_files
 from transport.wire import keys
 from transport.wire.robot_profile import load_profile
@@ -142,12 +143,8 @@ def running_router(configs: Path, certs: Path, port: int | None = None) -> Itera
 
 
 def wait_for(predicate: Callable[[], bool], timeout: float = 5.0) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if predicate():
-            return True
-        time.sleep(0.01)
-    return predicate()
+    """Whether ``predicate`` holds within ``timeout`` [s] (polled every 10 ms)."""
+    return holds_within(predicate, timeout, 0.01)
 
 
 def open_connected(config: zenoh.Config) -> zenoh.Session:

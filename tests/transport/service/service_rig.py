@@ -19,6 +19,7 @@ import zenoh
 
 from controller.raster import RasterParams
 from sim.service_target import DEFAULT_SCENARIO, SimTarget, build_sim_target
+from tests.waits import holds_within
 from transport.service import operator_requests
 from transport.service.controller_service import ControllerService
 from transport.wire import codec, keys, operator_messages, qos
@@ -30,12 +31,8 @@ REPO = Path(__file__).resolve().parents[3]
 
 
 def wait_for(predicate: Callable[[], bool], timeout: float) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if predicate():
-            return True
-        time.sleep(0.005)
-    return predicate()
+    """Whether ``predicate`` holds within ``timeout`` [s] (polled every 5 ms)."""
+    return holds_within(predicate, timeout, 0.005)
 
 
 class Console:
