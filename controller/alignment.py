@@ -44,6 +44,14 @@ class AlignmentParams:
         is an edge, over which the tool's orientation is held (``controller.edge_hold``; with
         the feed-forward only); 0 turns it off [-].
     edge_hold_distance: the most the tool slides while such a hold lasts [m].
+    normal_map: learn a map of the normal the tool felt and turn the tool ahead of it on the
+        passes that follow (``controller.normal_map``; with the feed-forward only).
+    map_cell: the map's cell [m].
+    map_radius: how far across the path the map's cells are read [m] (the kernel's sigma is
+        half of it; a raster's step-over should be under it).
+    map_min_age_s: cells younger than this are not read (the tool's own wake) [s].
+    map_memory_s: cells older than this are not read [s].
+    map_lead_s: the map's feed-forward is read this far ahead of the tool [s].
     """
 
     gain_ref: float = 1.5
@@ -59,6 +67,12 @@ class AlignmentParams:
     feedforward_min_speed: float = 0.01
     edge_factor: float = 1.5
     edge_hold_distance: float = 0.05
+    normal_map: bool = False
+    map_cell: float = 0.01
+    map_radius: float = 0.04
+    map_min_age_s: float = 1.0
+    map_memory_s: float = 300.0
+    map_lead_s: float = 0.05
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.gain_ref <= 100.0:
@@ -108,6 +122,30 @@ class AlignmentParams:
             raise ParameterError(
                 f"alignment.edge_hold_distance = {self.edge_hold_distance} m must be in [0.001, 1]"
             )
+        if not isinstance(self.normal_map, bool):
+            raise ParameterError(
+                f"alignment.normal_map = {self.normal_map!r} must be true or false"
+            )
+        if not (math.isfinite(self.map_cell) and 0.001 <= self.map_cell <= 0.1):
+            raise ParameterError(f"alignment.map_cell = {self.map_cell} m must be in [0.001, 0.1]")
+        if not (math.isfinite(self.map_radius) and self.map_cell <= self.map_radius <= 0.5):
+            raise ParameterError(
+                f"alignment.map_radius = {self.map_radius} m must be in "
+                f"[map_cell = {self.map_cell}, 0.5]"
+            )
+        if not (math.isfinite(self.map_min_age_s) and 0.0 <= self.map_min_age_s <= 60.0):
+            raise ParameterError(
+                f"alignment.map_min_age_s = {self.map_min_age_s} s must be in [0, 60]"
+            )
+        if not (
+            math.isfinite(self.map_memory_s) and self.map_min_age_s < self.map_memory_s <= 86400.0
+        ):
+            raise ParameterError(
+                f"alignment.map_memory_s = {self.map_memory_s} s must be in "
+                f"(map_min_age_s = {self.map_min_age_s}, 86400]"
+            )
+        if not (math.isfinite(self.map_lead_s) and 0.0 <= self.map_lead_s <= 2.0):
+            raise ParameterError(f"alignment.map_lead_s = {self.map_lead_s} s must be in [0, 2]")
 
 
 def scheduled_gain(tangential_speed: float, params: AlignmentParams) -> float:

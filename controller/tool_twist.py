@@ -23,6 +23,7 @@ from controller.curvature import CurvatureState, curvature_update, feedforward_r
 from controller.edge_hold import NO_HOLD, EdgeHold, edge_hold_update
 from controller.hybrid_task import odometry_correction, ramp_vector
 from controller.modes import IN_CONTACT, Mode
+from controller.normal_map import NormalMap
 from controller.params import ControllerParams
 from controller.robot_io import Feedback, OperatorInput
 from controller.scalar import clamp
@@ -130,15 +131,22 @@ class ToolTwist:
         v_x: float,
         v_y: float,
         measured: list[float] | None,
-    ) -> tuple[float, float, float, CurvatureState, EdgeHold]:
+        cfg: Configuration,
+        stamp: float,
+    ) -> tuple[float, float, float, CurvatureState, EdgeHold, NormalMap | None]:
         """Tool φx, φy in contact: the torque alignment (8), its gain scheduled by the
         tangential speed, plus the curvature feed-forward, learned from what the tool did, not
         what it was told (speed limits, damping, the odometry correction and the base's slip
-        all sit in between), both held over an edge (``controller.edge_hold``). Out of contact
-        none, and the curvature is forgotten (a new contact may be on another surface).
-        Returns (φ̇x, φ̇y [rad/s], gain, curvature, edge hold)."""
+        all sit in between), and where the normal map knows the surface ahead, its
+        feed-forward instead (``controller.normal_map``), all held over an edge
+        (``controller.edge_hold``). Out of contact none, and the curvature is forgotten (a new
+        contact may be on another surface); the map is kept.
+        Returns (φ̇x, φ̇y [rad/s], gain, curvature, edge hold, normal map)."""
+        normal_map = state.normal_map
         if not in_contact:
-            return 0.0, 0.0, 0.0, _NO_CURVATURE, NO_HOLD
+            if normal_map is not None:
+                normal_map.reset_filter()
+            return 0.0, 0.0, 0.0, _NO_CURVATURE, NO_HOLD, normal_map
         p, al = self.params, self.params.alignment
         tau_x, tau_y = torque_xy[2], torque_xy[3]
         gain = scheduled_gain(math.hypot(v_x, v_y), al)
@@ -166,12 +174,57 @@ class ToolTwist:
                 al.curvature_max,
             )
             edge = self._edge(edge, updated, state.torque_xy, tau_x, tau_y, lever)
-            if edge.left > 0.0:  # over an edge: hold, and learn no curvature from it
+            held = edge.left > 0.0
+            if al.normal_map:
+                if normal_map is None:
+                    normal_map = NormalMap(
+                        al.map_cell,
+                        al.map_radius,
+                        al.map_min_age_s,
+                        al.map_memory_s,
+                        self.robot.tool.pad_radius,
+                    )
+                f_x, f_y = self._map_feedforward(
+                    normal_map, cfg, updated, tau_x, tau_y, lever, held, v_x, v_y, curvature, stamp
+                )
+            if held:  # over an edge: hold, and learn no curvature from it
                 w_x = w_y = f_x = f_y = 0.0
                 updated = _keep_estimate(updated, curvature)
             w_x, w_y = with_feedforward(w_x, w_y, f_x, f_y, al)
             curvature = updated
-        return w_x, w_y, gain, curvature, edge
+        return w_x, w_y, gain, curvature, edge, normal_map
+
+    def _map_feedforward(
+        self,
+        normal_map: NormalMap,
+        cfg: Configuration,
+        updated: CurvatureState,
+        tau_x: float,
+        tau_y: float,
+        lever: float,
+        held: bool,
+        v_x: float,
+        v_y: float,
+        curvature: CurvatureState,
+        stamp: float,
+    ) -> tuple[float, float]:
+        """Writes this tick into the map; the feed-forward: the map's for the part of the
+        velocity its cells see, the curvature's (``curvature``) for the rest."""
+        al = self.params.alignment
+        sliding = updated.vx * updated.vx + updated.vy * updated.vy >= (
+            al.feedforward_min_speed * al.feedforward_min_speed
+        )
+        pressing = lever > 0.0
+        m_x, m_y = (tau_x / lever, tau_y / lever) if pressing else (0.0, 0.0)
+        T = cfg.T_odom_contact
+        store = pressing and sliding and not held
+        normal_map.write(T, m_x, m_y, self._torque_lowpass, stamp, store)
+        g_x, g_y, u_x, u_y = normal_map.feedforward_held(
+            T, m_x, m_y, v_x, v_y, al.map_lead_s, stamp
+        )
+        # The map's rate for the part of the velocity it sees, the curvature's for the rest.
+        r_x, r_y = feedforward_rates(curvature, v_x - u_x, v_y - u_y)
+        return g_x + r_x, g_y + r_y
 
     def _edge(
         self,

@@ -11,6 +11,7 @@ from controller.curvature import CurvatureState
 from controller.dexterity import Dexterity
 from controller.edge_hold import NO_HOLD, EdgeHold
 from controller.modes import Mode, ModeState
+from controller.normal_map import NormalMap
 from controller.robot_io import Command, OperatorInput
 from controller.trajectory import Trajectory
 
@@ -54,6 +55,8 @@ class TrackerState(NamedTuple):
     curvature: CurvatureState = CurvatureState()  # the alignment's curvature feed-forward
     drift: BiasObserverState = BiasObserverState()  # the F/T lateral force drift observer
     edge: EdgeHold = NO_HOLD  # the alignment's hold over an edge
+    # The normals felt so far (made at the first contact; updated in place, see its module).
+    normal_map: NormalMap | None = None
 
 
 class Diagnostics(NamedTuple):

@@ -37,6 +37,7 @@ def test_the_field_order_step_builds_in():
         "curvature",
         "drift",
         "edge",
+        "normal_map",
     )
     assert Diagnostics._fields == (
         "press_force",

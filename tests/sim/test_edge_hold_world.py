@@ -4,7 +4,6 @@ tool perpendicular to the treads where following the edges' contact normal tilte
 
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 
 import numpy as np
@@ -12,57 +11,35 @@ import numpy as np
 from analysis.run_log import FLAGS
 from sim.headless import run_scenario
 from sim.scenario import load_scenario
+from tests.sim.hard_panels import panel_mesh, panel_scenario
 
-HARD = Path(__file__).resolve().parents[2] / "scenarios" / "hard"
 CLIMB_FROM = 10.0  # [s] the tool's stick turns from down the steps to up them
 
-SCENARIO = """
-[scenario]
-name = "steps_climb"
-duration = 17.0
-
-[[world.surfaces]]
-kind = "mesh"
-path = "steps_panel.obj"
-pos = [0.82, 0.0, 0.95]
-rpy = [0.0, -1.5707963267948966, 0.0]
-
-[controller.alignment]
-edge_factor = {edge_factor}
-
-[[timeline]]
-t = 0.1
-action = "tare"
-
-[[timeline]]
-t = 0.8
-action = "approach"
-
+TIMELINE = f"""
 [[timeline]]
 t = 3.0
 tool = [0.0, -0.04]
 ramp = 0.3
 
 [[timeline]]
-t = {climb}
+t = {CLIMB_FROM}
 tool = [0.0, 0.04]
 ramp = 0.3
 """
 
 
 def _steps_mesh(folder: Path) -> None:
-    spec = importlib.util.spec_from_file_location("make_meshes", HARD / "make_meshes.py")
-    assert spec is not None and spec.loader is not None
-    make = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(make)
-    mesh = make.height_solid(make.steps, np.linspace(-0.25, 0.25, 11), make.step_ys())
-    mesh.export(folder / "steps_panel.obj")
+    panel_mesh(folder, "steps_panel.obj", "steps", np.linspace(-0.25, 0.25, 11), "step_ys")
 
 
 def _climb(folder: Path, edge_factor: float) -> tuple[float, int]:
     """The largest true tilt while climbing [deg], and the ticks the hold was on."""
     path = folder / f"climb_{edge_factor}.toml"
-    path.write_text(SCENARIO.format(edge_factor=edge_factor, climb=CLIMB_FROM))
+    path.write_text(
+        panel_scenario(
+            "steps_climb", 17.0, "steps_panel.obj", f"edge_factor = {edge_factor}", TIMELINE
+        )
+    )
     log = run_scenario(load_scenario(path), world="inline").log
     n = log.rows
     c = log.columns
