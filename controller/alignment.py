@@ -40,9 +40,12 @@ class AlignmentParams:
     curvature_memory_s: forgetting time of its least-squares estimate [s].
     curvature_max: bound on each entry of A, about 1/(smallest radius of curvature) [rad/m].
     feedforward_min_speed: tangential speed below which A is not updated [m/s].
-    edge_factor: a misalignment growing faster than edge_factor × curvature_max × the speed
-        is an edge, over which the tool's orientation is held (``controller.edge_hold``; with
-        the feed-forward only); 0 turns it off [-].
+    edge_factor: a misalignment growing faster than edge_factor × κ × the speed is an edge,
+        over which the tool's orientation is held (``controller.edge_hold``; with the
+        feed-forward only); 0 turns it off [-]. κ: the tightest curvature the feed-forward has
+        learned (the largest entry of A), at least edge_curvature, at most curvature_max.
+    edge_curvature: the least κ [rad/m]: on a surface the tool has felt flat, a misalignment
+        growing faster than a curve of this radius would make it grow is an edge.
     edge_hold_distance: the most the tool slides while such a hold lasts [m].
     normal_map: learn a map of the normal the tool felt and turn the tool ahead of it on the
         passes that follow (``controller.normal_map``; with the feed-forward only).
@@ -66,6 +69,7 @@ class AlignmentParams:
     curvature_max: float = 20.0
     feedforward_min_speed: float = 0.01
     edge_factor: float = 1.5
+    edge_curvature: float = 15.0
     edge_hold_distance: float = 0.05
     normal_map: bool = False
     map_cell: float = 0.01
@@ -117,6 +121,13 @@ class AlignmentParams:
         if not (math.isfinite(self.edge_factor) and 0.0 <= self.edge_factor <= 100.0):
             raise ParameterError(
                 f"alignment.edge_factor = {self.edge_factor} must be in [0, 100] (0: off)"
+            )
+        if not (
+            math.isfinite(self.edge_curvature) and 0.0 <= self.edge_curvature <= self.curvature_max
+        ):
+            raise ParameterError(
+                f"alignment.edge_curvature = {self.edge_curvature} rad/m must be in "
+                f"[0, curvature_max = {self.curvature_max}]"
             )
         if not (math.isfinite(self.edge_hold_distance) and 0.001 <= self.edge_hold_distance <= 1.0):
             raise ParameterError(

@@ -16,7 +16,12 @@ import math
 import numpy as np
 
 from controller.admittance import admittance_step
-from controller.alignment import alignment_rates_xy, scheduled_gain, with_feedforward
+from controller.alignment import (
+    AlignmentParams,
+    alignment_rates_xy,
+    scheduled_gain,
+    with_feedforward,
+)
 from controller.configuration import Configuration, RobotModel
 from controller.contact_sensing import TorqueFilter
 from controller.curvature import CurvatureState, curvature_update, feedforward_rates
@@ -32,6 +37,14 @@ from controller.tracker_state import TrackerState
 _ZERO2 = np.zeros(2)
 _ZERO2.flags.writeable = False
 _NO_CURVATURE = CurvatureState()
+
+
+def edge_curvature(curvature: CurvatureState, params: AlignmentParams) -> float:
+    """The curvature [rad/m] an edge is told from: the tightest the feed-forward has learned
+    (largest entry of A), at least ``edge_curvature``, at most ``curvature_max``."""
+    c = curvature
+    learned = max(abs(c.a11), abs(c.a12), abs(c.a21), abs(c.a22))
+    return min(params.curvature_max, max(params.edge_curvature, learned))
 
 
 class ToolTwist:
@@ -248,7 +261,7 @@ class ToolTwist:
             growth,
             speed,
             speed >= al.feedforward_min_speed,
-            al.edge_factor * al.curvature_max,
+            al.edge_factor * edge_curvature(updated, al),
             al.edge_hold_distance,
             p.dt,
         )

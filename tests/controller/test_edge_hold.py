@@ -8,9 +8,11 @@ import math
 import pytest
 
 from controller.alignment import AlignmentParams
+from controller.curvature import CurvatureState
 from controller.edge_hold import MIN_JUMP_RATE, NO_HOLD, EdgeHold, edge_hold_update
 from controller.errors import ParameterError
 from controller.params import ControllerParams, with_overrides
+from controller.tool_twist import edge_curvature
 
 EDGE_RATE = 1.5 * 20.0  # the defaults: edge_factor × curvature_max [rad/m]
 DT = 0.002
@@ -73,3 +75,16 @@ def test_edge_parameters_are_validated_with_their_range():
         with_overrides(ControllerParams(), {"alignment.edge_factor": -1.0})
     with pytest.raises(ParameterError, match="alignment.edge_hold_distance = 0.0 m"):
         with_overrides(ControllerParams(), {"alignment.edge_hold_distance": 0.0})
+    with pytest.raises(
+        ParameterError,
+        match=r"alignment.edge_curvature = 25.0 rad/m must be in \[0, curvature_max = 20.0\]",
+    ):
+        with_overrides(ControllerParams(), {"alignment.edge_curvature": 25.0})
+
+
+def test_an_edge_is_told_from_the_tightest_curvature_felt_within_its_bounds():
+    al = AlignmentParams()  # edge_curvature 15, curvature_max 20
+    assert edge_curvature(CurvatureState(), al) == 15.0  # felt flat: the floor
+    assert edge_curvature(CurvatureState(a21=-18.0), al) == 18.0  # a tighter curve felt
+    assert edge_curvature(CurvatureState(a12=35.0), al) == 20.0  # never past the bound
+    assert edge_curvature(CurvatureState(a11=3.0), AlignmentParams(edge_curvature=20.0)) == 20.0
