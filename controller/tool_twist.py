@@ -24,7 +24,18 @@ from controller.alignment import (
 )
 from controller.configuration import Configuration, RobotModel
 from controller.contact_sensing import TorqueFilter
-from controller.curvature import CurvatureState, curvature_update, feedforward_rates
+from controller.curvature import (
+    CurvatureState,
+    Matrix2,
+    centre_bound,
+    centre_velocity,
+    coupling,
+    curvature_update,
+    feedforward_rates,
+    times,
+    tip_speed,
+    tool_curvature,
+)
 from controller.edge_hold import NO_HOLD, EdgeHold, edge_hold_update
 from controller.hybrid_task import odometry_correction, ramp_vector
 from controller.modes import IN_CONTACT, Mode
@@ -39,11 +50,11 @@ _ZERO2.flags.writeable = False
 _NO_CURVATURE = CurvatureState()
 
 
-def edge_curvature(curvature: CurvatureState, params: AlignmentParams) -> float:
+def edge_curvature(curvature: CurvatureState, m: Matrix2, params: AlignmentParams) -> float:
     """The curvature [rad/m] an edge is told from: the tightest the feed-forward has learned
-    (largest entry of A), at least ``edge_curvature``, at most ``curvature_max``."""
-    c = curvature
-    learned = max(abs(c.a11), abs(c.a12), abs(c.a21), abs(c.a22))
+    (largest entry of A = M B, M the dome's ``coupling``), at least ``edge_curvature``, at most
+    ``curvature_max``."""
+    learned = tool_curvature(curvature, m)
     return min(params.curvature_max, max(params.edge_curvature, learned))
 
 
@@ -166,16 +177,20 @@ class ToolTwist:
         w_x, w_y = alignment_rates_xy(tau_x, tau_y, gain, al)
         curvature, edge = state.curvature, state.edge
         if al.feedforward:
-            f_x, f_y = feedforward_rates(curvature, v_x, v_y)
+            radius = self.robot.tool.pad_radius
+            m = coupling(curvature, radius)
+            w_x, w_y = times(m, w_x, w_y)  # the torque term's turn, through the dome's coupling
+            f_x, f_y = times(m, *feedforward_rates(curvature, v_x, v_y))
             pressing = press > p.contact.contact_force
             lever = self.robot.tool.pad_radius * press if pressing else 0.0
             tau_rate_x = (tau_x - state.torque_xy[2]) / p.dt
             tau_rate_y = (tau_y - state.torque_xy[3]) / p.dt
             assert measured is not None
+            u_x, u_y = centre_velocity(measured[0], measured[1], measured[3], measured[4], radius)
             updated = curvature_update(
                 curvature,
-                measured[0],
-                measured[1],
+                u_x,
+                u_y,
                 measured[3],
                 measured[4],
                 tau_rate_x,
@@ -184,9 +199,10 @@ class ToolTwist:
                 self._torque_lowpass,
                 self._forget,
                 al.feedforward_min_speed,
-                al.curvature_max,
+                centre_bound(al.curvature_max, radius),
+                radius,
             )
-            edge = self._edge(edge, updated, state.torque_xy, tau_x, tau_y, lever)
+            edge = self._edge(edge, updated, m, state.torque_xy, tau_x, tau_y, lever)
             held = edge.left > 0.0
             if al.normal_map:
                 if normal_map is None:
@@ -224,9 +240,7 @@ class ToolTwist:
         """Writes this tick into the map; the feed-forward: the map's for the part of the
         velocity its cells see, the curvature's (``curvature``) for the rest."""
         al = self.params.alignment
-        sliding = updated.vx * updated.vx + updated.vy * updated.vy >= (
-            al.feedforward_min_speed * al.feedforward_min_speed
-        )
+        sliding = tip_speed(updated, self.robot.tool.pad_radius) >= al.feedforward_min_speed
         pressing = lever > 0.0
         m_x, m_y = (tau_x / lever, tau_y / lever) if pressing else (0.0, 0.0)
         T = cfg.T_odom_contact
@@ -236,13 +250,17 @@ class ToolTwist:
             T, m_x, m_y, v_x, v_y, al.map_lead_s, stamp
         )
         # The map's rate for the part of the velocity it sees, the curvature's for the rest.
-        r_x, r_y = feedforward_rates(curvature, v_x - u_x, v_y - u_y)
+        r_x, r_y = times(
+            coupling(curvature, self.robot.tool.pad_radius),
+            *feedforward_rates(curvature, v_x - u_x, v_y - u_y),
+        )
         return g_x + r_x, g_y + r_y
 
     def _edge(
         self,
         edge: EdgeHold,
         updated: CurvatureState,
+        m: Matrix2,
         before: TorqueFilter,
         tau_x: float,
         tau_y: float,
@@ -252,7 +270,7 @@ class ToolTwist:
         p, al = self.params, self.params.alignment
         if al.edge_factor <= 0.0 or lever <= 0.0:
             return NO_HOLD
-        speed = math.hypot(updated.vx, updated.vy)
+        speed = tip_speed(updated, self.robot.tool.pad_radius)
         misalignment = math.hypot(tau_x, tau_y) / lever
         growth = (misalignment - math.hypot(before[2], before[3]) / lever) / p.dt
         return edge_hold_update(
@@ -261,7 +279,7 @@ class ToolTwist:
             growth,
             speed,
             speed >= al.feedforward_min_speed,
-            al.edge_factor * edge_curvature(updated, al),
+            al.edge_factor * edge_curvature(updated, m, al),
             al.edge_hold_distance,
             p.dt,
         )

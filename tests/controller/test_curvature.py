@@ -11,7 +11,17 @@ from controller.alignment import (
     lowpass_coefficient,
     with_feedforward,
 )
-from controller.curvature import CurvatureState, curvature_update, feedforward_rates
+from controller.curvature import (
+    IDENTITY,
+    CurvatureState,
+    centre_bound,
+    centre_velocity,
+    coupling,
+    curvature_update,
+    feedforward_rates,
+    times,
+    tool_curvature,
+)
 from controller.errors import ParameterError
 
 DT = 0.002
@@ -137,3 +147,60 @@ def test_the_estimate_is_bounded():
     for _ in range(20000):
         s = curvature_update(s, 0.05, 0.0, 5.0, -5.0, 0.0, 0.0, LEVER, 0.5, 0.9995, 0.01, 3.0)
     assert abs(s.a11) <= 3.0 and abs(s.a21) <= 3.0
+
+
+def run_on_dome(coupled: bool, seconds: float = 12.0) -> tuple[CurvatureState, np.ndarray]:
+    """Around a pipe of r = 0.05 m, the dome of R = 0.05 m pressed on it: the normal at the
+    contact turns with the dome's centre, ψ̇ = B (v + R J φ̇), B = −1/(r + R) for v_x on ψ_y.
+    The tracker's way (``coupled``: regressed on the centre's velocity, rates through M) or the
+    plain one (regressed on the tip's, no M). Returns the last state and the misalignment."""
+    radius, b = 0.05, -1.0 / (0.05 + 0.05)
+    a = lowpass_coefficient(1.5, DT)
+    forget = 1.0 - DT / 8.0
+    psi, angle = np.zeros(2), np.zeros(2)
+    f1, f2 = np.zeros(2), np.zeros(2)
+    w = np.zeros(2)
+    state = CurvatureState()
+    errors = []
+    for k in range(int(seconds / DT)):
+        v = np.array((0.04, 0.0)) if (k * DT) % 4.0 < 3.0 else np.zeros(2)
+        u = centre_velocity(v[0], v[1], w[0], w[1], radius)
+        psi += np.array((0.0, b * u[0])) * DT
+        tau = LEVER * (psi - angle)
+        f1 += a * (tau - f1)
+        previous = f2.copy()
+        f2 += a * (f1 - f2)
+        m = coupling(state, radius) if coupled else IDENTITY
+        w = np.array(times(m, *(1.5 * f2))) + np.array(times(m, *feedforward_rates(state, *v)))
+        rate = (f2 - previous) / DT
+        regressor = u if coupled else (v[0], v[1])
+        state = curvature_update(
+            state,
+            regressor[0],
+            regressor[1],
+            w[0],
+            w[1],
+            rate[0],
+            rate[1],
+            LEVER,
+            a,
+            forget,
+            0.01,
+            centre_bound(20.0, radius) if coupled else 20.0,
+            radius if coupled else 0.0,
+        )
+        angle += w * DT
+        errors.append(psi - angle)
+    return state, np.array(errors)
+
+
+def test_on_a_pipe_of_the_domes_radius_the_centres_curvature_is_learned_and_kept_up_with():
+    coupled, with_m = run_on_dome(coupled=True)
+    plain, without = run_on_dome(coupled=False)
+    # The tool must turn at v / r (20 rad/m); the centre's surface turns at 1 / (r + R).
+    assert coupled.a21 == pytest.approx(-10.0, rel=0.15)
+    assert tool_curvature(coupled, coupling(coupled, 0.05)) == pytest.approx(20.0, rel=0.15)
+    last = slice(len(with_m) // 2, None)  # the third and fourth slide
+    rms_m = np.sqrt(np.mean(with_m[last] ** 2))
+    rms = np.sqrt(np.mean(without[last] ** 2))
+    assert rms_m < 0.6 * rms

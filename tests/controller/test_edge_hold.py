@@ -8,7 +8,7 @@ import math
 import pytest
 
 from controller.alignment import AlignmentParams
-from controller.curvature import CurvatureState
+from controller.curvature import IDENTITY, CurvatureState
 from controller.edge_hold import MIN_JUMP_RATE, NO_HOLD, EdgeHold, edge_hold_update
 from controller.errors import ParameterError
 from controller.params import ControllerParams, with_overrides
@@ -84,7 +84,10 @@ def test_edge_parameters_are_validated_with_their_range():
 
 def test_an_edge_is_told_from_the_tightest_curvature_felt_within_its_bounds():
     al = AlignmentParams()  # edge_curvature 15, curvature_max 20
-    assert edge_curvature(CurvatureState(), al) == 15.0  # felt flat: the floor
-    assert edge_curvature(CurvatureState(a21=-18.0), al) == 18.0  # a tighter curve felt
-    assert edge_curvature(CurvatureState(a12=35.0), al) == 20.0  # never past the bound
-    assert edge_curvature(CurvatureState(a11=3.0), AlignmentParams(edge_curvature=20.0)) == 20.0
+    assert edge_curvature(CurvatureState(), IDENTITY, al) == 15.0  # felt flat: the floor
+    assert edge_curvature(CurvatureState(a21=-18.0), IDENTITY, al) == 18.0  # a tighter curve
+    assert edge_curvature(CurvatureState(a12=35.0), IDENTITY, al) == 20.0  # never past the bound
+    flat = AlignmentParams(edge_curvature=20.0)
+    assert edge_curvature(CurvatureState(a11=3.0), IDENTITY, flat) == 20.0
+    # The tool's curvature A = M B: a centre curvature of 8 through a coupling of 2 is 16.
+    assert edge_curvature(CurvatureState(a21=-8.0), (1.0, 0.0, 0.0, 2.0), al) == 16.0
