@@ -55,6 +55,16 @@ class AlignmentParams:
     map_min_age_s: cells younger than this are not read (the tool's own wake) [s].
     map_memory_s: cells older than this are not read [s].
     map_lead_s: the map's feed-forward is read this far ahead of the tool [s].
+    kinematic: along the path, act on the slope the tool's motion reads instead of the
+        torques (``controller.kinematic_tilt``).
+    kinematic_cutoff_hz: cut-off of each of the two low-pass stages on the dome centre's
+        velocity [Hz].
+    kinematic_gain: the alignment's gain on the slope, times K [-].
+    kinematic_min_speed: the filtered speed from which the slope is used, at full weight from
+        twice it [m/s].
+    kinematic_min_cos: the least cosine between the filtered direction and the commanded
+        one for the slope to be used (at 1 it never is) [-].
+    kinematic_max_slope: a slope above this is a step or a force transient, not read [rad].
     """
 
     gain_ref: float = 1.5
@@ -77,6 +87,12 @@ class AlignmentParams:
     map_min_age_s: float = 1.0
     map_memory_s: float = 300.0
     map_lead_s: float = 0.05
+    kinematic: bool = True
+    kinematic_cutoff_hz: float = 2.0
+    kinematic_gain: float = 1.75
+    kinematic_min_speed: float = 0.02
+    kinematic_min_cos: float = 0.7
+    kinematic_max_slope: float = 0.1
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.gain_ref <= 100.0:
@@ -157,6 +173,28 @@ class AlignmentParams:
             )
         if not (math.isfinite(self.map_lead_s) and 0.0 <= self.map_lead_s <= 2.0):
             raise ParameterError(f"alignment.map_lead_s = {self.map_lead_s} s must be in [0, 2]")
+        self._check_kinematic()
+
+    def _check_kinematic(self) -> None:
+        if not isinstance(self.kinematic, bool):
+            raise ParameterError(f"alignment.kinematic = {self.kinematic!r} must be true or false")
+        ranges = {
+            "kinematic_cutoff_hz": (0.1, 100.0, "Hz"),
+            "kinematic_gain": (0.0, 10.0, ""),
+            "kinematic_min_speed": (0.001, 1.0, "m/s"),
+            "kinematic_max_slope": (0.0, 1.0, "rad"),
+        }
+        for name, (lo, hi, unit) in ranges.items():
+            value = getattr(self, name)
+            if not (math.isfinite(value) and lo <= value <= hi):
+                raise ParameterError(
+                    f"alignment.{name} = {value}{' ' + unit if unit else ''} "
+                    f"must be in [{lo}, {hi}]"
+                )
+        if not (math.isfinite(self.kinematic_min_cos) and -1.0 <= self.kinematic_min_cos < 1.0):
+            raise ParameterError(
+                f"alignment.kinematic_min_cos = {self.kinematic_min_cos} must be in [-1, 1)"
+            )
 
 
 def scheduled_gain(tangential_speed: float, params: AlignmentParams) -> float:

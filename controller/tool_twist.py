@@ -19,6 +19,7 @@ from controller.admittance import admittance_step
 from controller.alignment import (
     AlignmentParams,
     alignment_rates_xy,
+    lowpass_coefficient,
     scheduled_gain,
     with_feedforward,
 )
@@ -38,6 +39,12 @@ from controller.curvature import (
 )
 from controller.edge_hold import NO_HOLD, EdgeHold, edge_hold_update
 from controller.hybrid_task import odometry_correction, ramp_vector
+from controller.kinematic_tilt import (
+    NO_KINEMATIC_TILT,
+    KinematicTilt,
+    fused_torques,
+    kinematic_update,
+)
 from controller.modes import IN_CONTACT, Mode
 from controller.normal_map import NormalMap
 from controller.params import ControllerParams
@@ -67,6 +74,9 @@ class ToolTwist:
         self.robot = robot
         self._torque_lowpass = torque_lowpass
         self._forget = 1.0 - params.dt / params.alignment.curvature_memory_s
+        self._kinematic_lowpass = lowpass_coefficient(
+            params.alignment.kinematic_cutoff_hz, params.dt
+        )
 
     def normal_axis(
         self, state: TrackerState, mode: Mode, press: float, halted: bool
@@ -157,24 +167,44 @@ class ToolTwist:
         measured: list[float] | None,
         cfg: Configuration,
         stamp: float,
-    ) -> tuple[float, float, float, CurvatureState, EdgeHold, NormalMap | None]:
+    ) -> tuple[float, float, float, CurvatureState, EdgeHold, NormalMap | None, KinematicTilt]:
         """Tool φx, φy in contact: the torque alignment (8), its gain scheduled by the
-        tangential speed, plus the curvature feed-forward, learned from what the tool did, not
-        what it was told (speed limits, damping, the odometry correction and the base's slip
-        all sit in between), and where the normal map knows the surface ahead, its
+        tangential speed, along the path on the slope the tool's motion reads
+        (``controller.kinematic_tilt``), plus the curvature feed-forward, learned from what the
+        tool did, not what it was told (speed limits, damping, the odometry correction and the
+        base's slip all sit in between), and where the normal map knows the surface ahead, its
         feed-forward instead (``controller.normal_map``), all held over an edge
         (``controller.edge_hold``). Out of contact none, and the curvature is forgotten (a new
         contact may be on another surface); the map is kept.
-        Returns (φ̇x, φ̇y [rad/s], gain, curvature, edge hold, normal map)."""
+        Returns (φ̇x, φ̇y [rad/s], gain, curvature, edge hold, normal map, kinematic tilt)."""
         normal_map = state.normal_map
         if not in_contact:
             if normal_map is not None:
                 normal_map.reset_filter()
-            return 0.0, 0.0, 0.0, _NO_CURVATURE, NO_HOLD, normal_map
+            return 0.0, 0.0, 0.0, _NO_CURVATURE, NO_HOLD, normal_map, NO_KINEMATIC_TILT
         p, al = self.params, self.params.alignment
         tau_x, tau_y = torque_xy[2], torque_xy[3]
         gain = scheduled_gain(math.hypot(v_x, v_y), al)
-        w_x, w_y = alignment_rates_xy(tau_x, tau_y, gain, al)
+        kinematic = state.kinematic
+        k_x, k_y = tau_x, tau_y
+        if al.kinematic and measured is not None:
+            radius = self.robot.tool.pad_radius
+            u_x, u_y = centre_velocity(measured[0], measured[1], measured[3], measured[4], radius)
+            kinematic = kinematic_update(kinematic, u_x, u_y, measured[2], self._kinematic_lowpass)
+            pressing = press > p.contact.contact_force
+            k_x, k_y = fused_torques(
+                kinematic,
+                tau_x,
+                tau_y,
+                radius * press if pressing else 0.0,
+                v_x,
+                v_y,
+                al.kinematic_min_speed,
+                al.kinematic_min_cos,
+                al.kinematic_max_slope,
+                al.kinematic_gain,
+            )
+        w_x, w_y = alignment_rates_xy(k_x, k_y, gain, al)
         curvature, edge = state.curvature, state.edge
         if al.feedforward:
             radius = self.robot.tool.pad_radius
@@ -221,7 +251,7 @@ class ToolTwist:
                 updated = _keep_estimate(updated, curvature)
             w_x, w_y = with_feedforward(w_x, w_y, f_x, f_y, al)
             curvature = updated
-        return w_x, w_y, gain, curvature, edge, normal_map
+        return w_x, w_y, gain, curvature, edge, normal_map, kinematic
 
     def _map_feedforward(
         self,

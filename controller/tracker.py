@@ -109,7 +109,7 @@ class SurfaceTracker:
         )
         v_x, v_y = float(tool_xy[0]), float(tool_xy[1])
         measured = tt.measured(feedback, cfg) if in_contact and self._measure else None
-        w_x, w_y, gain, curvature, edge, normal_map = tt.alignment(
+        w_x, w_y, gain, curvature, edge, normal_map, kinematic = tt.alignment(
             state, in_contact, press, torque_xy, v_x, v_y, measured, cfg, feedback.stamp
         )
         if edge.left > 0.0:
@@ -163,6 +163,7 @@ class SurfaceTracker:
             drift,
             edge,
             normal_map,
+            kinematic,
         )
         diag = self._diagnostics(
             cw, press, torque_xy, twist, rates, shaped, gain, progress, flags, dex, drift

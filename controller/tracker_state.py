@@ -10,6 +10,7 @@ from controller.bias_observer import BiasObserverState
 from controller.curvature import CurvatureState
 from controller.dexterity import Dexterity
 from controller.edge_hold import NO_HOLD, EdgeHold
+from controller.kinematic_tilt import NO_KINEMATIC_TILT, KinematicTilt
 from controller.modes import Mode, ModeState
 from controller.normal_map import NormalMap
 from controller.robot_io import Command, OperatorInput
@@ -57,6 +58,7 @@ class TrackerState(NamedTuple):
     edge: EdgeHold = NO_HOLD  # the alignment's hold over an edge
     # The normals felt so far (made at the first contact; updated in place, see its module).
     normal_map: NormalMap | None = None
+    kinematic: KinematicTilt = NO_KINEMATIC_TILT  # the centre's filtered velocity, tool frame
 
 
 class Diagnostics(NamedTuple):

@@ -38,6 +38,7 @@ def test_the_field_order_step_builds_in():
         "drift",
         "edge",
         "normal_map",
+        "kinematic",
     )
     assert Diagnostics._fields == (
         "press_force",

@@ -8,6 +8,9 @@ from pathlib import Path
 
 import numpy as np
 
+from sim.headless import run_scenario
+from sim.scenario import load_scenario
+
 HARD = Path(__file__).resolve().parents[2] / "scenarios" / "hard"
 
 _HEAD = """
@@ -33,6 +36,15 @@ t = 0.8
 action = "approach"
 """
 
+# From 3 s, an automatic raster of three 0.3 m passes along local y at 5 cm/s, 3 cm apart.
+RASTER = """
+[[timeline]]
+t = 3.0
+action = "auto"
+trajectory = { kind = "raster", width = 0.3, step_over = 0.03, passes = 3, speed = 0.05, \
+start_direction = "+y" }
+"""
+
 
 def panel_mesh(folder: Path, name: str, shape: str, xs: np.ndarray, ys: np.ndarray | str) -> None:
     """Writes folder/name: make_meshes' height solid of its function ``shape`` on xs × ys
@@ -50,3 +62,17 @@ def panel_scenario(name: str, duration: float, mesh: str, alignment: str, timeli
     lines, tare and approach, then ``timeline`` (TOML text from 3 s on)."""
     head = _HEAD.format(name=name, duration=duration, mesh=mesh, alignment=alignment)
     return head + timeline
+
+
+class PanelRun:
+    """A panel scenario's run, inline: its log's columns cut to the rows logged, and the three
+    the tests read most, t [s], the true tilt [deg] and whether the pad touched."""
+
+    def __init__(self, folder: Path, file: str, toml: str) -> None:
+        path = folder / file
+        path.write_text(toml)
+        log = run_scenario(load_scenario(path), world="inline").log
+        self.columns = {k: v[: log.rows] for k, v in log.columns.items()}
+        self.t = self.columns["t"]
+        self.tilt = np.degrees(self.columns["tilt_true"])
+        self.touching = self.columns["in_contact_true"].astype(bool)

@@ -9,9 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from analysis.run_log import FLAGS
-from sim.headless import run_scenario
-from sim.scenario import load_scenario
-from tests.sim.hard_panels import panel_mesh, panel_scenario
+from tests.sim.hard_panels import PanelRun, panel_mesh, panel_scenario
 
 CLIMB_FROM = 10.0  # [s] the tool's stick turns from down the steps to up them
 
@@ -35,16 +33,12 @@ def _steps_mesh(folder: Path) -> None:
 def _steps(folder: Path, alignment: str) -> tuple[float, float, int, int]:
     """Down the steps, then up them: the largest true tilt going down and going up [deg], and
     the ticks the hold was on going down and going up."""
-    path = folder / f"steps_{abs(hash(alignment))}.toml"
-    path.write_text(panel_scenario("steps", 17.0, "steps_panel.obj", alignment, TIMELINE))
-    log = run_scenario(load_scenario(path), world="inline").log
-    n = log.rows
-    c = log.columns
-    t, tilt = c["t"][:n], np.degrees(c["tilt_true"][:n])
-    touching = c["in_contact_true"][:n].astype(bool)
+    toml = panel_scenario("steps", 17.0, "steps_panel.obj", alignment, TIMELINE)
+    run = PanelRun(folder, f"steps_{abs(hash(alignment))}.toml", toml)
+    t, tilt, touching, c = run.t, run.tilt, run.touching, run.columns
     down = (t > 4.0) & (t < CLIMB_FROM) & touching
     up = (t > CLIMB_FROM + 0.5) & touching
-    held = (c["flags"][:n].astype(np.int64) >> FLAGS.index("edge_hold")) & 1
+    held = (c["flags"].astype(np.int64) >> FLAGS.index("edge_hold")) & 1
     assert down.sum() > 2000 and up.sum() > 2000  # over 4 s each way in contact
     return (
         float(tilt[down].max()),

@@ -8,19 +8,9 @@ from pathlib import Path
 
 import numpy as np
 
-from sim.headless import run_scenario
-from sim.scenario import load_scenario
-from tests.sim.hard_panels import panel_mesh, panel_scenario
+from tests.sim.hard_panels import RASTER, PanelRun, panel_mesh, panel_scenario
 
 FIRST_PASS_END = 9.5  # [s] the raster starts at 3 s; a 0.3 m pass at 5 cm/s takes 6 s
-
-TIMELINE = """
-[[timeline]]
-t = 3.0
-action = "auto"
-trajectory = { kind = "raster", width = 0.3, step_over = 0.03, passes = 3, speed = 0.05, \
-start_direction = "+y" }
-"""
 
 
 def _ribs_mesh(folder: Path) -> None:
@@ -30,14 +20,10 @@ def _ribs_mesh(folder: Path) -> None:
 
 def _tilts(folder: Path, normal_map: bool) -> tuple[float, float]:
     """The true tilt's RMS [deg] on the first pass and on the passes after it."""
-    path = folder / f"ribs_{normal_map}.toml"
     alignment = f"normal_map = {str(normal_map).lower()}"
-    path.write_text(panel_scenario("ribs_raster", 22.0, "ribbed_panel.glb", alignment, TIMELINE))
-    log = run_scenario(load_scenario(path), world="inline").log
-    n = log.rows
-    c = log.columns
-    t, tilt = c["t"][:n], np.degrees(c["tilt_true"][:n])
-    touching = c["in_contact_true"][:n].astype(bool)
+    toml = panel_scenario("ribs_raster", 22.0, "ribbed_panel.glb", alignment, RASTER)
+    run = PanelRun(folder, f"ribs_{normal_map}.toml", toml)
+    t, tilt, touching = run.t, run.tilt, run.touching
     assert touching[t > 4.0].all()  # no loss, either way
     first = touching & (t > 4.0) & (t < FIRST_PASS_END)
     later = touching & (t > FIRST_PASS_END) & (t < 21.0)
