@@ -62,8 +62,8 @@ class AlignmentParams:
     kinematic_gain: the alignment's gain on the slope, times K [-].
     kinematic_min_speed: the filtered speed from which the slope is used, at full weight from
         twice it [m/s].
-    kinematic_min_cos: the least cosine between the filtered direction and the commanded
-        one for the slope to be used (at 1 it never is) [-].
+    kinematic_min_cos: the cosine between the filtered direction and the commanded one at
+        which the slope's weight has fallen linearly to 0 (from 1 where they agree) [-].
     kinematic_max_slope: a slope above this is a step or a force transient, not read [rad].
     """
 
@@ -189,7 +189,7 @@ class AlignmentParams:
             if not (math.isfinite(value) and lo <= value <= hi):
                 raise ParameterError(
                     f"alignment.{name} = {value}{' ' + unit if unit else ''} "
-                    f"must be in [{lo}, {hi}]"
+                    f"must be in [{lo:g}, {hi:g}]"
                 )
         if not (math.isfinite(self.kinematic_min_cos) and -1.0 <= self.kinematic_min_cos < 1.0):
             raise ParameterError(

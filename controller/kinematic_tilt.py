@@ -18,12 +18,15 @@ So along the path the slope replaces the torques' reading (across it, where the 
 nothing, the torques stay), and the alignment's gain acts on it ``kinematic_gain`` times: the
 slope's lower noise lets the loop turn the tool faster there. It is used only where it holds:
 
+- after the filter has settled: it starts afresh at each contact, after the force fell under
+  the contact threshold, and after an edge's hold (``controller.edge_hold``), whose riser it
+  does not sample;
 - sliding (the filtered speed at least ``kinematic_min_speed``, full weight at twice that);
-- in the direction the tool is told to go (the filtered direction within acos
-  ``kinematic_min_cos`` of the command; at a raster's corner the filter lags the turn);
+- in the direction the tool is told to go (the weight falls linearly in the cosine between
+  the filtered direction and the command, from 1 at 0° to 0 at acos ``kinematic_min_cos``;
+  at a raster's corner the filter lags the turn);
 - below ``kinematic_max_slope``: a step, an impact or a force transient moves the tool along
-  its axis for reasons other than the slope (and an edge's hold, ``controller.edge_hold``,
-  stops the torque term anyway).
+  its axis for reasons other than the slope.
 
 It assumes the pad's compression constant: a change of the force by ΔF moves the tool ΔF / k
 along its axis (k: the pad's stiffness), which the slope cannot tell from a slope.
@@ -39,14 +42,20 @@ from controller.scalar import clamp
 
 class KinematicTilt(NamedTuple):
     """The dome centre's velocity (u_x, u_y, u_z) [m/s], tool frame, after the first and the
-    second low-pass stage; ``primed`` once a sample has been taken (the filter starts at it)."""
+    second low-pass stage, and the samples taken since the filter started (at its first)."""
 
     first: tuple[float, float, float] = (0.0, 0.0, 0.0)
     second: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    primed: bool = False
+    samples: int = 0
 
 
 NO_KINEMATIC_TILT = KinematicTilt()
+
+
+def settle_samples(cutoff_hz: float, dt: float) -> int:
+    """The samples after which the filter has forgotten the one it started at: four time
+    constants of a stage (the start's share is then (1 + 4) e^-4, 9 %)."""
+    return math.ceil(4.0 / (2.0 * math.pi * cutoff_hz) / dt)
 
 
 def kinematic_update(
@@ -54,9 +63,9 @@ def kinematic_update(
 ) -> KinematicTilt:
     """The filter after one sample of the centre's velocity [m/s]; ``coefficient`` is each
     stage's a in y += a (x − y) (``controller.alignment.lowpass_coefficient``)."""
-    if not state.primed:
+    if state.samples == 0:
         sample = (u_x, u_y, u_z)
-        return KinematicTilt(sample, sample, True)
+        return KinematicTilt(sample, sample, 1)
     a = coefficient
     f_x, f_y, f_z = state.first
     s_x, s_y, s_z = state.second
@@ -66,7 +75,7 @@ def kinematic_update(
     s_x += a * (f_x - s_x)
     s_y += a * (f_y - s_y)
     s_z += a * (f_z - s_z)
-    return KinematicTilt((f_x, f_y, f_z), (s_x, s_y, s_z), True)
+    return KinematicTilt((f_x, f_y, f_z), (s_x, s_y, s_z), state.samples + 1)
 
 
 def fused_torques(
@@ -76,6 +85,7 @@ def fused_torques(
     lever: float,
     c_x: float,
     c_y: float,
+    settle: int,
     min_speed: float,
     min_cos: float,
     max_slope: float,
@@ -84,8 +94,9 @@ def fused_torques(
     """The torques (τ_x, τ_y) [N·m] the alignment acts on: the filtered contact torques with
     their part along the path replaced by ``gain`` times the slope's (in torque units, times the
     ``lever`` R F [m·N]), where the gates of the module's docstring let it; else unchanged.
-    (c_x, c_y): the commanded tangential velocity [m/s]."""
-    if lever <= 0.0 or not state.primed:
+    (c_x, c_y): the commanded tangential velocity [m/s]; ``settle``: the samples the filter
+    needs first (``settle_samples``)."""
+    if lever <= 0.0 or state.samples < settle:
         return tau_x, tau_y
     u_x, u_y, u_z = state.second
     speed = math.hypot(u_x, u_y)
@@ -107,4 +118,10 @@ def fused_torques(
     return lever * nu_y, -lever * nu_x
 
 
-__all__ = ["NO_KINEMATIC_TILT", "KinematicTilt", "fused_torques", "kinematic_update"]
+__all__ = [
+    "NO_KINEMATIC_TILT",
+    "KinematicTilt",
+    "fused_torques",
+    "kinematic_update",
+    "settle_samples",
+]

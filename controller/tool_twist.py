@@ -44,6 +44,7 @@ from controller.kinematic_tilt import (
     KinematicTilt,
     fused_torques,
     kinematic_update,
+    settle_samples,
 )
 from controller.modes import IN_CONTACT, Mode
 from controller.normal_map import NormalMap
@@ -77,6 +78,7 @@ class ToolTwist:
         self._kinematic_lowpass = lowpass_coefficient(
             params.alignment.kinematic_cutoff_hz, params.dt
         )
+        self._kinematic_settle = settle_samples(params.alignment.kinematic_cutoff_hz, params.dt)
 
     def normal_axis(
         self, state: TrackerState, mode: Mode, press: float, halted: bool
@@ -185,20 +187,23 @@ class ToolTwist:
         p, al = self.params, self.params.alignment
         tau_x, tau_y = torque_xy[2], torque_xy[3]
         gain = scheduled_gain(math.hypot(v_x, v_y), al)
-        kinematic = state.kinematic
-        k_x, k_y = tau_x, tau_y
-        if al.kinematic and measured is not None:
+        kinematic, k_x, k_y = NO_KINEMATIC_TILT, tau_x, tau_y
+        pressing = press > p.contact.contact_force
+        # Sampled while pressing and not held over an edge; started afresh after either.
+        if al.kinematic and measured is not None and pressing and state.edge.left <= 0.0:
             radius = self.robot.tool.pad_radius
             u_x, u_y = centre_velocity(measured[0], measured[1], measured[3], measured[4], radius)
-            kinematic = kinematic_update(kinematic, u_x, u_y, measured[2], self._kinematic_lowpass)
-            pressing = press > p.contact.contact_force
+            kinematic = kinematic_update(
+                state.kinematic, u_x, u_y, measured[2], self._kinematic_lowpass
+            )
             k_x, k_y = fused_torques(
                 kinematic,
                 tau_x,
                 tau_y,
-                radius * press if pressing else 0.0,
+                radius * press,
                 v_x,
                 v_y,
+                self._kinematic_settle,
                 al.kinematic_min_speed,
                 al.kinematic_min_cos,
                 al.kinematic_max_slope,
@@ -211,7 +216,6 @@ class ToolTwist:
             m = coupling(curvature, radius)
             w_x, w_y = times(m, w_x, w_y)  # the torque term's turn, through the dome's coupling
             f_x, f_y = times(m, *feedforward_rates(curvature, v_x, v_y))
-            pressing = press > p.contact.contact_force
             lever = self.robot.tool.pad_radius * press if pressing else 0.0
             tau_rate_x = (tau_x - state.torque_xy[2]) / p.dt
             tau_rate_y = (tau_y - state.torque_xy[3]) / p.dt

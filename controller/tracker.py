@@ -50,9 +50,10 @@ class SurfaceTracker:
         self._sensing = ContactSensing(self.params, self.robot)
         self._twist = ToolTwist(self.params, self.robot, self._sensing.torque_lowpass)
         self._joint_rates = JointRateSolver(self.params, self.robot)
-        # The contact point's measured twist feeds the curvature feed-forward and the drift
-        # observer: computed in contact when either runs.
-        self._measure = self.params.alignment.feedforward or self._sensing.observe_drift
+        # The contact point's measured twist feeds the curvature feed-forward, the kinematic
+        # slope and the drift observer: computed in contact when one of them runs.
+        al = self.params.alignment
+        self._measure = al.feedforward or al.kinematic or self._sensing.observe_drift
 
     def with_params(self, params: ControllerParams) -> SurfaceTracker:
         return SurfaceTracker(params, self.robot)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import re
+from typing import Any
 
 import numpy as np
 import pytest
@@ -16,11 +17,18 @@ from controller.kinematic_tilt import (
     KinematicTilt,
     fused_torques,
     kinematic_update,
+    settle_samples,
 )
 
 DT = 0.002
 LEVER = 0.05 * 25.0  # R F: a 5 cm dome at 25 N
-GATES = {"min_speed": 0.02, "min_cos": 0.7, "max_slope": 0.15, "gain": 1.0}
+GATES: dict[str, Any] = {
+    "settle": 0,
+    "min_speed": 0.02,
+    "min_cos": 0.7,
+    "max_slope": 0.15,
+    "gain": 1.0,
+}
 
 
 def sliding(nu: tuple[float, float], heading: float, speed: float) -> tuple[float, float, float]:
@@ -99,10 +107,23 @@ def test_below_the_least_speed_or_without_a_command_the_torques_are_unchanged() 
 
 
 def test_the_weight_ramps_from_the_least_speed_to_twice_it() -> None:
+    """Halfway, the reading along the path is half the slope's, half the torques' own."""
     nu = (0.05, 0.0)
     state = settled(sliding(nu, 0.0, 0.03))  # halfway from 0.02 to 0.04
-    got = misalignment(fused_torques(state, 0.0, 0.0, LEVER, 0.03, 0.0, **GATES))
-    assert got[0] == pytest.approx(0.5 * nu[0], rel=2e-3)
+    tau = (0.0, -0.02 * LEVER)  # the torques read ν_x = 0.02
+    got = misalignment(fused_torques(state, *tau, LEVER, 0.03, 0.0, **GATES))
+    assert got[0] == pytest.approx(0.5 * nu[0] + 0.5 * 0.02, rel=2e-3)
+
+
+@pytest.mark.parametrize(("cos", "weight"), [(1.0, 1.0), (0.85, 0.5), (0.69, 0.0), (0.0, 0.0)])
+def test_the_weight_falls_with_the_cosine_to_the_commanded_direction(
+    cos: float, weight: float
+) -> None:
+    nu = (0.05, 0.0)
+    state = settled(sliding(nu, 0.0, 0.05))  # along tool x
+    sin = math.sqrt(1.0 - cos * cos)
+    got = misalignment(fused_torques(state, 0.0, 0.0, LEVER, 0.05 * cos, 0.05 * sin, **GATES))
+    assert got[0] == pytest.approx(weight * nu[0], rel=2e-3, abs=1e-12)
 
 
 def test_off_the_commanded_direction_or_too_steep_the_torques_are_unchanged() -> None:
@@ -118,10 +139,22 @@ def test_off_the_commanded_direction_or_too_steep_the_torques_are_unchanged() ->
     assert got == tau
 
 
+def test_until_the_filter_has_settled_the_torques_are_unchanged() -> None:
+    settle = settle_samples(2.0, DT)
+    assert settle == math.ceil(4.0 / (2.0 * math.pi * 2.0) / DT)  # 0.32 s at 2 Hz
+    young = settled(sliding((0.05, 0.0), 0.0, 0.05), ticks=settle - 1)
+    tau = (0.02, -0.03)
+    gates = {**GATES, "settle": settle}
+    assert fused_torques(young, *tau, LEVER, 0.05, 0.0, **gates) == tau
+    grown = kinematic_update(young, *sliding((0.05, 0.0), 0.0, 0.05), 0.1)
+    assert grown.samples == settle
+    assert fused_torques(grown, *tau, LEVER, 0.05, 0.0, **gates) != tau
+
+
 def test_the_filter_starts_at_its_first_sample_and_follows_two_stages() -> None:
     a = lowpass_coefficient(2.0, DT)
     state = kinematic_update(NO_KINEMATIC_TILT, 0.01, 0.02, 0.003, a)
-    assert state.primed and state.first == state.second == (0.01, 0.02, 0.003)
+    assert state.samples == 1 and state.first == state.second == (0.01, 0.02, 0.003)
     state = kinematic_update(state, 0.03, 0.02, 0.003, a)
     assert state.first[0] == pytest.approx(0.01 + a * 0.02)
     assert state.second[0] == pytest.approx(0.01 + a * a * 0.02)
@@ -134,11 +167,11 @@ def test_the_filter_starts_at_its_first_sample_and_follows_two_stages() -> None:
     ("field", "value", "allowed"),
     [
         ("kinematic", 1, "true or false"),
-        ("kinematic_cutoff_hz", 0.0, "[0.1, 100.0]"),
-        ("kinematic_gain", -1.0, "[0.0, 10.0]"),
-        ("kinematic_gain", math.nan, "[0.0, 10.0]"),
-        ("kinematic_min_speed", 0.0, "[0.001, 1.0]"),
-        ("kinematic_max_slope", 1.5, "[0.0, 1.0]"),
+        ("kinematic_cutoff_hz", 0.0, "[0.1, 100]"),
+        ("kinematic_gain", -1.0, "[0, 10]"),
+        ("kinematic_gain", math.nan, "[0, 10]"),
+        ("kinematic_min_speed", 0.0, "[0.001, 1]"),
+        ("kinematic_max_slope", 1.5, "[0, 1]"),
         ("kinematic_min_cos", 1.0, "[-1, 1)"),
     ],
 )
@@ -149,6 +182,13 @@ def test_bad_kinematic_parameters_name_the_field_and_what_is_allowed(
         AlignmentParams(**{field: value})  # type: ignore[arg-type]
 
 
-def test_the_defaults_are_valid_and_on() -> None:
+def test_the_defaults_are_the_documented_ones() -> None:
     p = AlignmentParams()
-    assert p.kinematic and 0.0 < p.kinematic_min_cos < 1.0
+    assert (
+        p.kinematic,
+        p.kinematic_cutoff_hz,
+        p.kinematic_gain,
+        p.kinematic_min_speed,
+        p.kinematic_min_cos,
+        p.kinematic_max_slope,
+    ) == (True, 2.0, 1.75, 0.02, 0.7, 0.1)
