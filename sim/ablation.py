@@ -1,6 +1,6 @@
-"""Ablation of the paper's base-command shaping and of its weighting choice, and of the two
-additions to its torque alignment (the curvature feed-forward, the F/T drift observer), same
-scenario and seed for every variant."""
+"""Ablation of the paper's base-command shaping and of its weighting choice, and of the three
+additions to its torque alignment (the curvature feed-forward, the F/T drift observer, the
+kinematic slope), same scenario and seed for every variant."""
 
 from __future__ import annotations
 
@@ -22,6 +22,7 @@ VARIANTS: dict[str, list[str]] = {
     "w12_shared_base": ['controller.weights="shared_base"'],
     "no_curvature_feedforward": ["controller.alignment.feedforward=false"],
     "no_drift_observer": ["controller.bias_observer.enabled=false"],
+    "no_kinematic_slope": ["controller.alignment.kinematic=false"],
 }
 TABLE_KEYS = (
     "force_rmse_n",

@@ -32,8 +32,11 @@ def test_each_variant_changes_only_its_own_parameters(tmp_path):
     assert seen["w12_shared_base"].controller.weights != full.weights
     assert not seen["no_curvature_feedforward"].controller.alignment.feedforward
     assert not seen["no_drift_observer"].controller.bias_observer.enabled
+    assert not seen["no_kinematic_slope"].controller.alignment.kinematic
     # Everything else as in the full variant.
     assert seen["no_drift_observer"].controller.alignment == full.alignment
     assert seen["no_curvature_feedforward"].controller.bias_observer == full.bias_observer
+    assert seen["no_kinematic_slope"].controller.alignment.feedforward == full.alignment.feedforward
+    assert seen["no_kinematic_slope"].controller.bias_observer == full.bias_observer
     table = format_table(results)
     assert all(name in table for name in VARIANTS)
