@@ -21,6 +21,7 @@ from controller.robot_io import Command
 from sim.gateway import GatewayConfig, SimGateway
 from sim.scenario import load_scenario
 from sim.service_target import DEFAULT_SCENARIO
+from tests.waits import holds_within
 from transport.ros_gateway.robot import RosRobot, RosRobotConfig
 from transport.wire import codec, keys, ros_messages
 from transport.wire import msgtypes as t
@@ -33,15 +34,6 @@ from transport.wire.session import free_tcp_endpoint, open_session
 # tolerant staleness rule, so only what a test changes trips (test_ros_gateway.py says why).
 TOLERANT = {"stale_after": 0.25, "stale_ticks": 100, "odom_stale_after": 1.0}
 ROBOT = "gwsim"
-
-
-def _wait(predicate: Callable[[], bool], timeout: float) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if predicate():
-            return True
-        time.sleep(0.005)
-    return predicate()
 
 
 @dataclass
@@ -109,7 +101,7 @@ def rig() -> Iterator[_Rig]:
 
 def _put_once(session: zenoh.Session, key: str, payload: bytes) -> None:
     pub = session.declare_publisher(key)
-    assert _wait(lambda: pub.matching_status.matching, 5.0), key
+    assert holds_within(lambda: pub.matching_status.matching, 5.0), key
     pub.put(payload)
 
 
@@ -131,7 +123,7 @@ def test_the_gateway_declares_every_route_with_its_type(rig: _Rig) -> None:
     profile = load_profile()
     session = rig.session()
     zid = str(rig.sessions[0].info.zid())
-    assert _wait(lambda: len(discover_routes(session, timeout=1.0)) >= 10, 10.0)
+    assert holds_within(lambda: len(discover_routes(session, timeout=1.0)) >= 10, 10.0)
     routes = {(r.kind, r.key): r.ros_type for r in discover_routes(session, timeout=1.0)}
     for topic, typ in profile.published_types().items():
         assert routes[("MP", profile.key(topic))] == typ, topic
@@ -179,7 +171,8 @@ def test_a_base_of_another_type_is_refused_and_not_one_byte_is_sent(
 def test_latched_status_is_read_when_the_controller_joins_after_the_gateway(rig: _Rig) -> None:
     gw = rig.gateway()
     gw.set_safety_mode(1)  # unchanged: nothing put
-    assert _wait(lambda: gw.periods > 250, 10.0)  # the modes were put half a second ago or more
+    # The modes were put half a second ago or more.
+    assert holds_within(lambda: gw.periods > 250, 10.0)
     robot = rig.robot()
     assert robot.wait_ready(10.0), robot.waiting_for
     assert (robot.robot_mode, robot.safety_mode) == ((7, "RUNNING"), (1, "NORMAL"))
@@ -255,7 +248,7 @@ def test_a_twist_stamped_sent_to_a_twist_base_is_read_as_wrong_numbers(rig: _Rig
     gw = rig.gateway()  # the shipped profile: the base takes a Twist
     session = rig.session()
     pub = session.declare_publisher(gw.keys["base_command"])
-    assert _wait(lambda: pub.matching_status.matching, 5.0)
+    assert holds_within(lambda: pub.matching_status.matching, 5.0)
     data = codec.encode(
         ros_messages.twist_stamped_msg(np.array([0.3, 0.2, 0.5]), stamp=time.time())
     )
@@ -268,17 +261,20 @@ def test_a_twist_stamped_sent_to_a_twist_base_is_read_as_wrong_numbers(rig: _Rig
     assert linear_y > 1e100 and angular_z == 0.0
     limit = load_profile().base.linear_limit
     applied = [linear_x, limit, angular_z]
-    assert _wait(lambda: gw.received.get(gw.keys["base_command"], 0) == 1, 5.0)
-    assert _wait(lambda: gw.base_command.tolist() == applied, 1.5), (gw.base_command, applied)
+    assert holds_within(lambda: gw.received.get(gw.keys["base_command"], 0) == 1, 5.0)
+    assert holds_within(lambda: gw.base_command.tolist() == applied, 1.5), (
+        gw.base_command,
+        applied,
+    )
     assert gw.refused == 0
     # The reverse: a Twist to a TwistStamped base does not decode and is dropped.
     gw2_rig = _Rig(free_tcp_endpoint())
     try:
         gw2 = gw2_rig.gateway(GatewayConfig(base_type=t.TWIST_STAMPED))
         pub2 = gw2_rig.session().declare_publisher(gw2.keys["base_command"])
-        assert _wait(lambda: pub2.matching_status.matching, 5.0)
+        assert holds_within(lambda: pub2.matching_status.matching, 5.0)
         pub2.put(codec.encode(planar_twist([0.1, 0.0, 0.0])))
-        assert _wait(lambda: gw2.refused == 1, 5.0)
+        assert holds_within(lambda: gw2.refused == 1, 5.0)
         assert gw2.base_command.tolist() == [0.0, 0.0, 0.0]
     finally:
         for g in gw2_rig.gateways:
@@ -296,9 +292,9 @@ def test_the_arm_holds_its_last_command_unless_a_bench_watchdog_is_asked_for(rig
         # One command each, then silence (a controller that died).
         _put_once(rig.session(), held.keys["arm_command"], command)
         _put_once(bench_rig.session(), bench.keys["arm_command"], command)
-        assert _wait(lambda: bool(held.arm_command.any() and bench.arm_command.any()), 5.0)
-        assert _wait(lambda: not bench.arm_command.any(), 2.0)  # the bench's watchdog
-        assert not _wait(lambda: not held.arm_command.any(), 1.5)  # held, on and on
+        assert holds_within(lambda: bool(held.arm_command.any() and bench.arm_command.any()), 5.0)
+        assert holds_within(lambda: not bench.arm_command.any(), 2.0)  # the bench's watchdog
+        assert not holds_within(lambda: not held.arm_command.any(), 1.5)  # held, on and on
         assert held.arm_command.tolist() == [0.05] * 6
     finally:
         for g in bench_rig.gateways:
