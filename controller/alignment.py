@@ -25,6 +25,7 @@ import numpy as np
 
 from controller.errors import ParameterError
 from controller.scalar import clamp
+from controller.trajectory import require_real
 
 
 @dataclass(frozen=True, slots=True)
@@ -178,19 +179,13 @@ class AlignmentParams:
     def _check_kinematic(self) -> None:
         if not isinstance(self.kinematic, bool):
             raise ParameterError(f"alignment.kinematic = {self.kinematic!r} must be true or false")
-        ranges = {
-            "kinematic_cutoff_hz": (0.1, 100.0, "Hz"),
-            "kinematic_gain": (0.0, 10.0, ""),
-            "kinematic_min_speed": (0.001, 1.0, "m/s"),
-            "kinematic_max_slope": (0.0, 1.0, "rad"),
-        }
-        for name, (lo, hi, unit) in ranges.items():
-            value = getattr(self, name)
-            if not (math.isfinite(value) and lo <= value <= hi):
-                raise ParameterError(
-                    f"alignment.{name} = {value}{' ' + unit if unit else ''} "
-                    f"must be in [{lo:g}, {hi:g}]"
-                )
+        for name, unit, low, high in (
+            ("kinematic_cutoff_hz", "Hz", 0.1, 100.0),
+            ("kinematic_gain", "", 0.0, 10.0),
+            ("kinematic_min_speed", "m/s", 0.001, 1.0),
+            ("kinematic_max_slope", "rad", 0.0, 1.0),
+        ):
+            require_real("alignment", name, getattr(self, name), unit, low, high, low_open=False)
         if not (math.isfinite(self.kinematic_min_cos) and -1.0 <= self.kinematic_min_cos < 1.0):
             raise ParameterError(
                 f"alignment.kinematic_min_cos = {self.kinematic_min_cos} must be in [-1, 1)"

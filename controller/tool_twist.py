@@ -187,12 +187,16 @@ class ToolTwist:
         p, al = self.params, self.params.alignment
         tau_x, tau_y = torque_xy[2], torque_xy[3]
         gain = scheduled_gain(math.hypot(v_x, v_y), al)
-        kinematic, k_x, k_y = NO_KINEMATIC_TILT, tau_x, tau_y
+        radius = self.robot.tool.pad_radius
         pressing = press > p.contact.contact_force
+        lever = radius * press if pressing else 0.0
+        # The dome centre's velocity, for the kinematic slope and the curvature's regression.
+        u_x = u_y = 0.0
+        if measured is not None:
+            u_x, u_y = centre_velocity(measured[0], measured[1], measured[3], measured[4], radius)
+        kinematic, k_x, k_y = NO_KINEMATIC_TILT, tau_x, tau_y
         # Sampled while pressing and not held over an edge; started afresh after either.
         if al.kinematic and measured is not None and pressing and state.edge.left <= 0.0:
-            radius = self.robot.tool.pad_radius
-            u_x, u_y = centre_velocity(measured[0], measured[1], measured[3], measured[4], radius)
             kinematic = kinematic_update(
                 state.kinematic, u_x, u_y, measured[2], self._kinematic_lowpass
             )
@@ -200,7 +204,7 @@ class ToolTwist:
                 kinematic,
                 tau_x,
                 tau_y,
-                radius * press,
+                lever,
                 v_x,
                 v_y,
                 self._kinematic_settle,
@@ -212,15 +216,12 @@ class ToolTwist:
         w_x, w_y = alignment_rates_xy(k_x, k_y, gain, al)
         curvature, edge = state.curvature, state.edge
         if al.feedforward:
-            radius = self.robot.tool.pad_radius
             m = coupling(curvature, radius)
             w_x, w_y = times(m, w_x, w_y)  # the torque term's turn, through the dome's coupling
             f_x, f_y = times(m, *feedforward_rates(curvature, v_x, v_y))
-            lever = self.robot.tool.pad_radius * press if pressing else 0.0
             tau_rate_x = (tau_x - state.torque_xy[2]) / p.dt
             tau_rate_y = (tau_y - state.torque_xy[3]) / p.dt
             assert measured is not None
-            u_x, u_y = centre_velocity(measured[0], measured[1], measured[3], measured[4], radius)
             updated = curvature_update(
                 curvature,
                 u_x,
