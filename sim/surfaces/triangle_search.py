@@ -6,12 +6,16 @@ leaves into groups of :data:`GROUP` with spheres of their own. A query needs an 
 its answer: the distance to the surface point found for a point beside it (a run's pad
 positions come in time order, :meth:`TriangleIndex.closest`), or else to the triangles of the
 leaf whose centre is nearest. It then tests only the triangles of the leaves whose group sphere
-and box come closer than that bound. The pad's centre is 5 cm off the surface: a sphere around
-a leaf's few millimetres of triangles lets in every leaf within centimetres of the foot, a box
-only those within a few millimetres. Queries are vectorised over points and chunked, so memory
-stays bounded: a 30 s run's 15 000 pad positions take 0.7-1.1 s against 9 600 triangles and
-1.2-2.0 s against 49 000 (five to six times less than with spheres and the nearest leaf's
-bound: 5.9 and 7.3 s), instead of the hours of testing every triangle.
+and box, and whose own box and slab (a flat cylinder about the leaf's mean normal), come
+closer than that bound. The pad's centre is 5 cm off the surface: a sphere around a leaf's few
+millimetres of triangles lets in every leaf within centimetres of the foot, a box only those
+within a few millimetres, and the slab fewer still where the surface is tilted against the
+axes. Queries are vectorised over points and chunked (:data:`_CHUNK` elements per temporary
+array, small enough to stay in the caches), so memory stays bounded: a 30 s run's 15 000 pad
+positions (``MeshSurface.normal_at``, the creases settled) take 0.40-0.46 s against 9 600
+triangles and 0.77-0.83 s against 49 000, against 0.75-0.93 and 1.32-1.37 s without the slabs,
+with chunks 8 times larger and with a mask assignment per Voronoi region (measured in the same
+run, 2026-12-24), instead of the hours of testing every triangle.
 
 The normal at the closest point interpolates the triangle's corner normals with the barycentric
 weights. A corner's normal averages, weighted by their angle at the vertex, the normals of the
@@ -35,7 +39,7 @@ import numpy as np
 LEAF = 4  # triangles per leaf
 GROUP = 8  # leaves per group
 CREASE = math.radians(30.0)  # faces turning more than this from a corner's face keep their edge
-_CHUNK = 1 << 21  # elements per temporary array (points x leaves, pairs x LEAF)
+_CHUNK = 1 << 18  # elements per temporary array (points x leaves, pairs x LEAF)
 SEED_EVERY = 32  # the first pass of a query of many points answers one in this many
 
 
@@ -44,6 +48,10 @@ def _closest_pairwise(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Closest point of triangle i to point i (Ericson's Voronoi regions), as barycentric
     weights.
+
+    The regions are tried in Ericson's order (vertices, edges, the face) and the first that
+    holds the point wins: written as ``numpy.where`` on the two weights of b and c from the
+    last region to the first, so no (M, 3) array is built per region.
 
     Args:
         p, a, b, c: points and triangle corners, each shape (M, 3).
@@ -60,28 +68,27 @@ def _closest_pairwise(
     va = d3 * d6 - d5 * d4
     vb = d5 * d2 - d1 * d6
     vc = d1 * d4 - d3 * d2
-    w = np.zeros((len(p), 3))
-    done = np.zeros(len(p), dtype=bool)
-
-    def take(mask: np.ndarray, weights: np.ndarray) -> None:
-        mask = mask & ~done
-        w[mask] = weights[mask]
-        done[mask] = True
-
-    one, zero = np.ones(len(p)), np.zeros(len(p))
+    where = np.where
     with np.errstate(divide="ignore", invalid="ignore"):
-        take((d1 <= 0) & (d2 <= 0), np.stack([one, zero, zero], 1))  # vertex a
-        take((d3 >= 0) & (d4 <= d3), np.stack([zero, one, zero], 1))  # vertex b
-        take((d6 >= 0) & (d5 <= d6), np.stack([zero, zero, one], 1))  # vertex c
-        s = d1 / (d1 - d3)
-        take((vc <= 0) & (d1 >= 0) & (d3 <= 0), np.stack([1 - s, s, zero], 1))  # edge ab
-        s = d2 / (d2 - d6)
-        take((vb <= 0) & (d2 >= 0) & (d6 <= 0), np.stack([1 - s, zero, s], 1))  # edge ac
-        s = (d4 - d3) / ((d4 - d3) + (d5 - d6))
-        take((va <= 0) & (d4 >= d3) & (d5 >= d6), np.stack([zero, 1 - s, s], 1))  # edge bc
         denom = va + vb + vc
         v, u = vb / denom, vc / denom
-        take(np.ones(len(p), dtype=bool), np.stack([1 - v - u, v, u], 1))  # inside the face
+        t = 1 - v - u  # inside the face
+        s = (d4 - d3) / ((d4 - d3) + (d5 - d6))
+        hit = (va <= 0) & (d4 >= d3) & (d5 >= d6)  # edge bc
+        t, v, u = where(hit, 0.0, t), where(hit, 1 - s, v), where(hit, s, u)
+        s = d2 / (d2 - d6)
+        hit = (vb <= 0) & (d2 >= 0) & (d6 <= 0)  # edge ac
+        t, v, u = where(hit, 1 - s, t), where(hit, 0.0, v), where(hit, s, u)
+        s = d1 / (d1 - d3)
+        hit = (vc <= 0) & (d1 >= 0) & (d3 <= 0)  # edge ab
+        t, v, u = where(hit, 1 - s, t), where(hit, s, v), where(hit, 0.0, u)
+        for hit, corner in (
+            ((d6 >= 0) & (d5 <= d6), (0.0, 0.0, 1.0)),  # vertex c
+            ((d3 >= 0) & (d4 <= d3), (0.0, 1.0, 0.0)),  # vertex b
+            ((d1 <= 0) & (d2 <= 0), (1.0, 0.0, 0.0)),  # vertex a
+        ):
+            t, v, u = where(hit, corner[0], t), where(hit, corner[1], v), where(hit, corner[2], u)
+        w = np.stack([t, v, u], 1)
     w = np.nan_to_num(w, nan=1.0 / 3.0)
     q = w[:, :1] * a + w[:, 1:2] * b + w[:, 2:] * c
     return np.einsum("mk,mk->m", p - q, p - q), w
@@ -197,6 +204,11 @@ class TriangleIndex:
         group_centres, group_radii: group spheres [m], (K / GROUP, 3) and (K / GROUP,);
             group g holds leaves g * GROUP to (g + 1) * GROUP - 1.
         group_lows, group_highs: group boxes' corners [m], (K / GROUP, 3) each.
+        axes, thickness, spread: each leaf's slab about its sphere centre: a unit axis (K, 3)
+            (its faces' mean normal), the leaf's half-thickness along it [m] (K,) and its
+            reach across it [m] (K,). The leaf lies in that flat cylinder, whose distance to a
+            point bounds the leaf's from below: beside a curved or tilted leaf, much closer
+            than its box.
     """
 
     corners: np.ndarray
@@ -209,6 +221,9 @@ class TriangleIndex:
     group_radii: np.ndarray
     group_lows: np.ndarray
     group_highs: np.ndarray
+    axes: np.ndarray
+    thickness: np.ndarray
+    spread: np.ndarray
 
     @classmethod
     def build(cls, vertices: np.ndarray, faces: np.ndarray) -> TriangleIndex:
@@ -240,6 +255,19 @@ class TriangleIndex:
         ).max(axis=1)
         group_lows = lows.reshape(-1, GROUP, 3).min(axis=1)
         group_highs = highs.reshape(-1, GROUP, 3).max(axis=1)
+        # Any unit axis gives a true bound; the faces' mean normal gives a thin slab.
+        leaf_corners = corners[table]  # (K, LEAF, 3, 3)
+        face_normals = np.cross(
+            leaf_corners[:, :, 1] - leaf_corners[:, :, 0],
+            leaf_corners[:, :, 2] - leaf_corners[:, :, 0],
+        ).sum(axis=1)
+        length = np.linalg.norm(face_normals, axis=1, keepdims=True)
+        axes = np.where(length > 0.0, face_normals / np.maximum(length, 1e-300), (0.0, 0.0, 1.0))
+        offsets = leaf_points - centres[:, None, :]
+        along = np.einsum("kpj,kj->kp", offsets, axes)
+        across = offsets - along[:, :, None] * axes[:, None, :]
+        thickness = np.abs(along).max(axis=1)
+        spread = np.linalg.norm(across, axis=2).max(axis=1)
         return cls(
             corners,
             table,
@@ -251,6 +279,9 @@ class TriangleIndex:
             group_radii,
             group_lows,
             group_highs,
+            axes,
+            thickness,
+            spread,
         )
 
     def closest(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -310,8 +341,11 @@ class TriangleIndex:
         )
         rows, groups = rows[keep], groups[keep]
         members = groups[:, None] * GROUP + np.arange(GROUP)  # (P, GROUP)
-        box_d2 = _box_d2(p[rows, None, :], self.lows[members], self.highs[members])
-        hit_row, hit_col = np.nonzero(box_d2 <= (bound * bound)[rows, None])
+        at = p[rows, None, :]
+        box_d2 = _box_d2(at, self.lows[members], self.highs[members])
+        slab = (self.centres, self.axes, self.thickness, self.spread)
+        slab_d2 = _slab_d2(at, *(part[members] for part in slab))
+        hit_row, hit_col = np.nonzero(np.maximum(box_d2, slab_d2) <= (bound * bound)[rows, None])
         rows, leaves = rows[hit_row], members[hit_row, hit_col]
         best_d2 = np.full(m, np.inf)
         best_face = np.zeros(m, dtype=np.int64)
@@ -320,9 +354,12 @@ class TriangleIndex:
         for lo in range(0, len(rows), step):
             r, lf = rows[lo : lo + step], leaves[lo : lo + step]
             d2, tri, w = self._test(r, lf, p)
-            q = np.repeat(r, LEAF)
-            order = np.lexsort((d2, q))
-            first = order[np.r_[True, q[order][1:] != q[order][:-1]]]
+            q = np.repeat(r, LEAF)  # non-decreasing: np.nonzero gives rows in order
+            # Each point's nearest triangle in this chunk: the first of its smallest distances.
+            start = np.flatnonzero(np.r_[True, q[1:] != q[:-1]])
+            least = np.minimum.reduceat(d2, start)
+            at = np.flatnonzero(d2 == np.repeat(least, np.diff(np.r_[start, len(q)])))
+            first = at[np.r_[True, q[at][1:] != q[at][:-1]]]
             better = d2[first] < best_d2[q[first]]
             take = first[better]
             best_d2[q[take]] = d2[take]
@@ -352,6 +389,19 @@ def _box_d2(p: np.ndarray, lows: np.ndarray, highs: np.ndarray) -> np.ndarray:
     the distance to anything inside."""
     outside = np.maximum(lows - p, 0.0) + np.maximum(p - highs, 0.0)
     return (outside * outside).sum(axis=-1)
+
+
+def _slab_d2(
+    p: np.ndarray, centres: np.ndarray, axes: np.ndarray, thickness: np.ndarray, spread: np.ndarray
+) -> np.ndarray:
+    """Squared distances of points to flat cylinders (centre, unit axis, half-thickness, radius;
+    broadcast over the leading axes), a lower bound on the distance to anything inside."""
+    offset = p - centres
+    along = (offset * axes).sum(axis=-1)
+    across = offset - along[..., None] * axes
+    a = np.maximum(np.abs(along) - thickness, 0.0)
+    b = np.maximum(np.sqrt((across * across).sum(axis=-1)) - spread, 0.0)
+    return a * a + b * b
 
 
 def _squared_distances(p: np.ndarray, centres: np.ndarray) -> np.ndarray:

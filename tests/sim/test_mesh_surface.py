@@ -14,7 +14,13 @@ import trimesh
 from sim.errors import SurfaceError
 from sim.surfaces import MeshSurface, decomposition, mesh_io
 from sim.surfaces.decomposition_cache import CACHE_DIR, cache_key
-from sim.surfaces.triangle_search import TriangleIndex, _closest_pairwise
+from sim.surfaces.triangle_search import (
+    LEAF,
+    TriangleIndex,
+    _box_d2,
+    _closest_pairwise,
+    _slab_d2,
+)
 from sim.world import ARM_HOME, build_world
 
 
@@ -181,6 +187,16 @@ def test_on_a_sharp_edge_the_normal_is_the_face_the_pad_stands_on(tmp_path: Path
     np.testing.assert_allclose(n, [[0, 0, 1], [0, 0, 1], [0, -1, 0]], atol=1e-9)
 
 
+def _every_triangle(p: np.ndarray, vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """The distance of each point to the mesh, testing every triangle."""
+    corners = vertices[faces]
+    d2 = [
+        _closest_pairwise(p, *(np.broadcast_to(corners[k, j], p.shape) for j in range(3)))[0]
+        for k in range(len(corners))
+    ]
+    return np.sqrt(np.min(d2, axis=0))
+
+
 def test_closest_points_match_testing_every_triangle() -> None:
     rng = np.random.default_rng(4)
     ball = trimesh.creation.icosphere(subdivisions=3, radius=0.3)
@@ -188,15 +204,49 @@ def test_closest_points_match_testing_every_triangle() -> None:
     index = TriangleIndex.build(vertices, ball.faces)
     p = rng.normal(size=(300, 3)) * rng.choice([0.05, 0.3, 3.0], size=(300, 1))
     closest, _, _ = index.closest(p)
-    corners = vertices[ball.faces]
-    every = np.min(
-        [
-            _closest_pairwise(p, *(np.broadcast_to(corners[k, j], p.shape) for j in range(3)))[0]
-            for k in range(len(corners))
-        ],
+    np.testing.assert_allclose(
+        np.linalg.norm(p - closest, axis=1), _every_triangle(p, vertices, ball.faces), atol=1e-12
+    )
+
+
+def test_a_pad_path_reads_the_closest_points_testing_every_triangle_would() -> None:
+    # A pad's centre 5 cm over a bumpy curved sheet and a box's edge, in time order: the case
+    # the seeds' bounds and the leaves' slabs are built for.
+    rng = np.random.default_rng(7)
+    ball = trimesh.creation.icosphere(subdivisions=4, radius=0.3)
+    bumpy = ball.vertices * [1.0, 0.8, 0.5] + rng.normal(scale=0.001, size=ball.vertices.shape)
+    box = trimesh.creation.box(extents=(0.2, 0.1, 0.05))
+    for vertices, faces in ((bumpy, ball.faces), (box.vertices, box.faces)):
+        index = TriangleIndex.build(vertices, faces)
+        s = np.linspace(0.0, 1.0, 400)[:, None]
+        start = vertices[faces[0]].mean(axis=0)
+        end = vertices[faces[len(faces) // 2]].mean(axis=0)
+        p = (1 - s) * start + s * end
+        p += 0.05 * p / np.linalg.norm(p, axis=1, keepdims=True)  # outward, off the surface
+        closest, _, _ = index.closest(p)
+        np.testing.assert_allclose(
+            np.linalg.norm(p - closest, axis=1), _every_triangle(p, vertices, faces), atol=1e-12
+        )
+
+
+def test_leaf_slabs_and_boxes_never_exceed_the_distance_to_their_triangles() -> None:
+    rng = np.random.default_rng(5)
+    ball = trimesh.creation.icosphere(subdivisions=2, radius=0.3)
+    vertices = ball.vertices * [1.0, 0.6, 0.3]
+    index = TriangleIndex.build(vertices, ball.faces)
+    p = rng.normal(size=(200, 3)) * 0.2
+    leaf = rng.integers(0, len(index.leaves), size=200)
+    tri = index.corners[index.leaves[leaf]]  # (200, LEAF, 3, 3)
+    true_d2 = np.min(
+        [_closest_pairwise(p, tri[:, k, 0], tri[:, k, 1], tri[:, k, 2])[0] for k in range(LEAF)],
         axis=0,
     )
-    np.testing.assert_allclose(np.linalg.norm(p - closest, axis=1), np.sqrt(every), atol=1e-12)
+    slab = _slab_d2(
+        p, index.centres[leaf], index.axes[leaf], index.thickness[leaf], index.spread[leaf]
+    )
+    box = _box_d2(p, index.lows[leaf], index.highs[leaf])
+    assert np.all(slab <= true_d2 + 1e-15) and np.all(box <= true_d2 + 1e-15)
+    assert np.mean(slab > box) > 0.2  # the slab is the tighter bound for many of them
 
 
 # ---------------------------------------------------------------------------- decomposition
