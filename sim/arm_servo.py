@@ -8,8 +8,6 @@ from collections import deque
 
 import numpy as np
 
-from controller.scalar import clamp
-
 
 class SpeedjServo:
     """The reference and its speed live as plain floats (six joints: numpy's per-call cost
@@ -55,8 +53,13 @@ class SpeedjServo:
         reference = self._reference
         limits = self._limit
         for i in range(6):
-            # The speed change, then the joint speed limit.
-            x = clamp(qd_target[i], velocity[i] - step, velocity[i] + step)
-            v = velocity[i] = clamp(x, -limits[i], limits[i])
+            # The speed change, then the joint speed limit: controller.scalar.clamp written
+            # out, its two calls a joint costing more than the comparisons.
+            x, lo, hi = qd_target[i], velocity[i] - step, velocity[i] + step
+            x = lo if lo > x else x
+            x = hi if hi < x else x
+            lo, hi = -limits[i], limits[i]
+            x = lo if lo > x else x
+            v = velocity[i] = hi if hi < x else x
             reference[i] += v * dt
         return reference

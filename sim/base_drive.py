@@ -54,7 +54,7 @@ class BaseDrive:
             w = wheel[i]
             wheel[i] = clamp(w + (command[i] - w) * k, w - step, w + step)
         # Slip: a slowly varying fraction of the wheel motion is lost.
-        z = self.normal.take(4).tolist()
+        z = self.normal.floats(4)
         self._slip += (p.slip - self._slip) * dt + self._slip_sigma * z[3]
         self._slip = clamp(self._slip, 0.0, 0.3)
         # Roller vibration: band-limited noise around vibration_hz, σ proportional to speed.

@@ -46,7 +46,7 @@ class FtSensor:
         p = self.profile
         if p is None:
             return list(state)
-        z = self.normal.take(9).tolist()
+        z = self.normal.floats(9)
         drift = self._drift_step
         bias = self._bias
         for i in range(3):

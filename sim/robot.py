@@ -313,7 +313,7 @@ class SimRobot:
         r = self.data.xmat[self._pad_body].tolist()  # R row-major; three axes: plain floats
         vib = p.vibration * f_normal * math.sin(self._spin_phase)
         half = p.vibration * f_normal * 0.5
-        lx, ly = (half * z for z in self.tool_noise.take(2).tolist())
+        lx, ly = (half * z for z in self.tool_noise.floats(2))
         torque = -p.spin_friction * f_normal  # about the tool axis
         xfrc[:] = (
             r[0] * lx + r[1] * ly + r[2] * vib,
