@@ -5,8 +5,11 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from typing import TypeVar
 
 import pytest
+
+T = TypeVar("T")
 
 
 def wait_until(
@@ -20,6 +23,19 @@ def wait_until(
             return
         time.sleep(poll)
     pytest.fail(f"timed out after {timeout} s waiting for {what}")
+
+
+def value_within(what: str, get: Callable[[], T], timeout: float, poll: float = 0.005) -> T:
+    """``get()`` once it is truthy, polled every ``poll`` [s]; fails the test naming ``what``
+    after ``timeout`` [s]."""
+    deadline = time.monotonic() + timeout
+    while True:
+        value = get()
+        if value:
+            return value
+        if time.monotonic() >= deadline:
+            pytest.fail(f"timed out after {timeout} s waiting for {what}")
+        time.sleep(poll)
 
 
 def holds_within(condition: Callable[[], bool], timeout: float, poll: float = 0.01) -> bool:

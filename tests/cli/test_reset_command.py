@@ -20,6 +20,7 @@ from typing import Any
 import pytest
 import zenoh
 
+from tests.waits import wait_until
 from transport.wire import codec, keys, operator_messages
 from transport.wire import msgtypes as t
 from transport.wire.session import free_tcp_endpoint, open_session
@@ -38,10 +39,7 @@ def _omnisurf(*args: str) -> list[str]:
 
 
 def _wait(what: str, predicate: Callable[[], bool], timeout: float) -> None:
-    deadline = time.monotonic() + timeout
-    while not predicate():
-        assert time.monotonic() < deadline, f"{what}: not within {timeout} s"
-        time.sleep(0.02)
+    wait_until(what, predicate, timeout, poll=0.02)
 
 
 class _Console:

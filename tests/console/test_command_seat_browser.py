@@ -18,6 +18,7 @@ from console.controls import Controls
 from console.link import Reply
 from console.security import secure_viser_server
 from tests.console.browser_actions import ACTION_TIMEOUT_MS, console_url, press
+from tests.waits import wait_until
 from transport.wire.session import free_tcp_endpoint
 
 pytestmark = pytest.mark.skipif(
@@ -83,12 +84,7 @@ class FakeLink:
 
 
 def _wait(what: str, pred: Callable[[], bool], timeout: float = 20.0) -> None:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if pred():
-            return
-        time.sleep(0.02)
-    pytest.fail(f"timed out waiting for {what}")
+    wait_until(what, pred, timeout, poll=0.02)
 
 
 @pytest.fixture

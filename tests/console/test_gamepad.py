@@ -22,6 +22,7 @@ from console.gamepad import (
     pad_command,
 )
 from console.link import Reply
+from tests.waits import wait_until
 
 
 def _event(kind: int, number: int, value: int) -> bytes:
@@ -29,12 +30,7 @@ def _event(kind: int, number: int, value: int) -> bytes:
 
 
 def _wait(what: str, pred: Callable[[], bool], timeout: float = 5.0) -> None:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if pred():
-            return
-        time.sleep(0.005)
-    pytest.fail(f"timed out waiting for {what}")
+    wait_until(what, pred, timeout, poll=0.005)
 
 
 class FakeLink:

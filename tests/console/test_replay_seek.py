@@ -19,6 +19,7 @@ from console.link import ABSENT, CONNECTED, LOST, ControllerLink
 from console.replay_panel import ENDED, PAUSED, ReplayPanel
 from console.replay_seek import JUMPED, LATE, MOVED, StatusPoint, classify
 from tests.transport.recording.recorded_run import record_headless_run
+from tests.waits import wait_until
 from transport.wire import keys
 from transport.wire import msgtypes as t
 from transport.wire.geometry import header
@@ -140,12 +141,7 @@ def in_contact(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def _wait(what: str, pred: Callable[[], bool], timeout: float = 20.0) -> None:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if pred():
-            return
-        time.sleep(0.02)
-    pytest.fail(f"timed out waiting for {what}")
+    wait_until(what, pred, timeout, poll=0.02)
 
 
 def test_console_forgets_plots_trace_and_coverage_after_a_seek_back(in_contact: Path) -> None:

@@ -4,7 +4,6 @@ a spiral and types a pitch; the console's panel holds them and shows the spiral'
 from __future__ import annotations
 
 import os
-import time
 from collections.abc import Callable, Iterator
 from typing import Any
 
@@ -13,18 +12,14 @@ import pytest
 from bench.browser import CHROMIUM
 from console.app import ConsoleApp
 from tests.console.browser_actions import ACTION_TIMEOUT_MS, console_url
+from tests.waits import wait_until
 from transport.wire.session import free_tcp_endpoint
 
 pytestmark = pytest.mark.skipif(not os.path.exists(CHROMIUM), reason=f"{CHROMIUM} missing")
 
 
 def _wait(what: str, pred: Callable[[], bool], timeout: float = 30.0) -> None:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if pred():
-            return
-        time.sleep(0.02)
-    pytest.fail(f"timed out waiting for {what}")
+    wait_until(what, pred, timeout, poll=0.02)
 
 
 @pytest.fixture

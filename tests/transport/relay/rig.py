@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from tests import priority
+from tests.waits import value_within
 from transport.wire.robot_profile import RobotProfile, load_profile
 from transport.wire.session import free_tcp_endpoint
 
@@ -28,15 +29,8 @@ STOP_BOUND = 0.060  # the relay's safety requirement: zeros within this of the l
 
 
 def wait_for(cond: Callable[[], Any], timeout: float, what: str) -> Any:
-    """``cond()`` once it is truthy, polled until ``timeout`` [s]; else AssertionError."""
-    deadline = time.monotonic() + timeout
-    while True:
-        value = cond()
-        if value:
-            return value
-        if time.monotonic() >= deadline:
-            raise AssertionError(f"timed out after {timeout} s waiting for {what}")
-        time.sleep(0.005)
+    """``cond()`` once it is truthy, polled until ``timeout`` [s]; else the test fails."""
+    return value_within(what, cond, timeout)
 
 
 @dataclass

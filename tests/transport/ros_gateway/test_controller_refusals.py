@@ -11,7 +11,6 @@ import signal
 import subprocess
 import sys
 import threading
-import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
@@ -22,6 +21,7 @@ import zenoh
 from sim.gateway import GatewayConfig, SimGateway
 from sim.scenario import load_scenario
 from sim.service_target import DEFAULT_SCENARIO
+from tests.waits import holds_within
 from transport.wire import keys
 from transport.wire.robot_profile import DEFAULT_PROFILE, load_profile
 from transport.wire.session import free_tcp_endpoint, open_session
@@ -31,12 +31,7 @@ DEADLINE_S = 120.0  # start-up on a loaded machine: imports (pinocchio, Zenoh) a
 
 
 def _wait(predicate: Callable[[], bool], timeout: float) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if predicate():
-            return True
-        time.sleep(0.01)
-    return predicate()
+    return holds_within(predicate, timeout, 0.01)
 
 
 def _group_alive(pgid: int) -> bool:

@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import queue
 import time
+from collections.abc import Callable
 
 import pytest
 import zenoh
 
+from tests.waits import holds_within
 from transport.service import operator_requests
 from transport.wire import codec, keys, operator_messages, qos
 from transport.wire import msgtypes as t
@@ -28,13 +30,8 @@ def _pair() -> tuple[zenoh.Session, zenoh.Session]:
     return controller, console
 
 
-def _wait(predicate, timeout: float = 5.0) -> bool:  # noqa: ANN001
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if predicate():
-            return True
-        time.sleep(0.01)
-    return False
+def _wait(predicate: Callable[[], bool], timeout: float = 5.0) -> bool:
+    return holds_within(predicate, timeout, 0.01)
 
 
 def test_operator_command_over_zenoh() -> None:
