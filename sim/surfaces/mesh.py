@@ -29,7 +29,7 @@ from sim.surfaces.height_field import (
     _Raster,
     _rasterise_top,
 )
-from sim.surfaces.mesh_io import FORMATS, parse_mesh, read_mesh_bytes, weld
+from sim.surfaces.mesh_io import FORMATS, MAX_MESH_EXTENT, parse_mesh, read_mesh_bytes, weld
 from sim.surfaces.pose import _EPS, _fail, _normal_query, _pose, _positive
 from sim.surfaces.triangle_search import (
     TriangleIndex,
@@ -115,16 +115,29 @@ class MeshSurface:
             raise _fail(owner, "path", str(path), "must name an existing file")
         raw = read_mesh_bytes(path)
         vertices, faces = parse_mesh(raw, suffix, path)
-        vertices, faces = weld(vertices * self.scale, faces)
+        with np.errstate(over="ignore", invalid="ignore"):  # an overflow is refused just below
+            vertices = vertices * self.scale
+            used = vertices[np.unique(faces)] if len(faces) else vertices[:0]
+            extent = float(np.ptp(used, axis=0).max()) if len(used) else 0.0
+        if not extent <= MAX_MESH_EXTENT:  # also inf and NaN from a scale that overflows
+            hint = " (a file in millimetres takes scale = 0.001)" if extent <= 1e6 else ""
+            raise _fail(
+                owner,
+                "scale",
+                self.scale,
+                f"the mesh scaled by it spans {extent:.3g} m, at most {MAX_MESH_EXTENT:g} m{hint}",
+            )
+        vertices, faces = weld(vertices, faces)
+        flat = _fail(owner, "path", str(path), "the mesh encloses no volume (flat?); use a Plane")
+        if len(faces) < 4:  # welded, fewer faces with three distinct corners than a tetrahedron
+            raise flat
         tri = vertices[faces]
         area2 = np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
         diag = float(np.linalg.norm(np.ptp(vertices, axis=0)))
         faces = faces[area2 > 1e-12 * max(diag, _EPS) ** 2]
         spread = np.linalg.svd(vertices - vertices.mean(axis=0), compute_uv=False)
         if len(faces) < 4 or spread[-1] <= 1e-9 * max(spread[0], _EPS):
-            raise _fail(
-                owner, "path", str(path), "the mesh encloses no volume (flat?); use a Plane"
-            )
+            raise flat
         faces, why = _orient(vertices, faces, diag)
         pieces: Pieces | None = None
         raster = None

@@ -109,6 +109,23 @@ def test_size_bound_is_named(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) ->
         MeshSurface(path=path, pos=(0, 0, 0))
 
 
+def test_extent_bound_names_the_scale(tmp_path: Path) -> None:
+    path = tmp_path / "box.stl"
+    trimesh.creation.box(extents=(2000.0, 500.0, 300.0)).export(path)  # drawn in millimetres
+    with pytest.raises(SurfaceError, match=r"scale = 1.0 .*spans 2e\+03 m, at most 1000 m.*0\.001"):
+        MeshSurface(path=path, pos=(0, 0, 0))
+    assert MeshSurface(path=path, pos=(0, 0, 0), scale=0.001).is_convex
+    # A scale whose product overflows, and a file whose own numbers do: the same error, no NaN.
+    with pytest.raises(SurfaceError, match=r"MeshSurface.scale = 1e\+306 .*spans inf m"):
+        MeshSurface(path=path, pos=(0, 0, 0), scale=1e306)
+    huge = tmp_path / "huge.obj"
+    huge.write_text(
+        "v 0 0 0\nv 1e200 0 0\nv 0 1e200 0\nv 0 0 1e200\nf 1 2 3\nf 1 3 4\nf 1 4 2\nf 2 4 3\n"
+    )
+    with pytest.raises(SurfaceError, match=r"spans 1e\+200 m, at most 1000 m$"):
+        MeshSurface(path=huge, pos=(0, 0, 0))
+
+
 SECRET = "do-not-echo-4f2a"
 
 
@@ -125,6 +142,9 @@ SECRET = "do-not-echo-4f2a"
         ("junk.glb", b"glTF\x02\x00\x00\x00" + SECRET.encode()),
         ("outside.gltf", b'{"buffers": [{"uri": "../../etc/passwd", "byteLength": 9}]}'),
         ("junk.gltf", SECRET.encode()),
+        ("point.obj", b"v 0 0 0\nv 0 0 0\nv 0 0 0\nv 0 0 0\nf 1 2 3\nf 1 3 4\nf 2 3 4\nf 1 2 4\n"),
+        ("empty.stl", bytes(80) + (0).to_bytes(4, "little")),
+        ("no_faces.obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\n"),
     ],
 )
 def test_hostile_file_is_a_surface_error_that_echoes_nothing(
