@@ -25,6 +25,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from analysis.files import write_text_whole
 from analysis.metrics import compute_metrics
 from analysis.plots import write_plots
 from analysis.run_log import (
@@ -179,9 +180,9 @@ def write_recorded_outputs(run: RecordedRun, out: Path) -> dict[str, Any]:
         wall_seconds=run.wall_seconds,
         tick_percentiles_us=run.tick_percentiles_us,
     )
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    write_text_whole(out / "metrics.json", json.dumps(metrics, indent=2) + "\n")
     if run.scenario is not None:
-        (out / "scenario.toml").write_text(run.scenario.source)
+        write_text_whole(out / "scenario.toml", run.scenario.source)
     run.log.save(out)
     write_plots(run.log, out, title=run.name)
     return metrics

@@ -19,6 +19,7 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from analysis.files import write_whole
 from analysis.plot_style import (
     DPI,
     FORCE_BAND,
@@ -62,8 +63,7 @@ def write_plots(log: RunLog, out: Path, title: str = "") -> list[Path]:
             if title:
                 fig.suptitle(title, fontsize=11, fontweight="bold")
             fig.tight_layout()
-            path = out / name
-            FigureCanvasAgg(fig).print_png(path)
+            path = write_whole(out / name, FigureCanvasAgg(fig).print_png)
             paths.append(path)
     return paths
 

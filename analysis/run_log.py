@@ -15,6 +15,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from analysis.files import write_text_whole, write_whole
 from controller.description import tool_inertial
 from controller.flags import Flag
 from controller.modes import Fault, Mode
@@ -338,8 +339,9 @@ class RunLog:
         directory.mkdir(parents=True, exist_ok=True)
         path = directory / "log.npz"
         arrays: dict[str, Any] = {k: self[k] for k in self.columns}
-        np.savez_compressed(path, **arrays)
-        (directory / "events.json").write_text(
+        write_whole(path, lambda f: np.savez_compressed(f, **arrays))
+        write_text_whole(
+            directory / "events.json",
             json.dumps(
                 {
                     "modes": [m.value for m in MODES],
@@ -348,7 +350,7 @@ class RunLog:
                     "segments": [s.__dict__ for s in self.segments],
                 },
                 indent=1,
-            )
+            ),
         )
         return path
 

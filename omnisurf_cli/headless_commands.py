@@ -36,6 +36,7 @@ def run(
     import signal
 
     from sim.headless import run_scenario, write_outputs
+    from transport.recording.writer import RecorderError
 
     sc = load_or_exit(scenario, set_, seed)
     _check_world(world)
@@ -62,7 +63,17 @@ def run(
             raise
         what = "metrics, plots, log" + (" and the recording" if record else "")
         typer.echo(f"writing {what} into {out} ...", err=True)
-        metrics = write_outputs(result, out, recorder=recorder)  # closes the recording
+        try:
+            metrics = write_outputs(result, out, recorder=recorder)  # closes the recording
+        except (OSError, RecorderError) as exc:
+            if recorder is not None:  # a recording that could not be finished is no recording
+                recorder.recorder.path.unlink(missing_ok=True)
+            typer.echo(
+                f"error: cannot write into {out}: {exc}. Each file there is whole or absent; "
+                "the run is deterministic: run it again with room to write.",
+                err=True,
+            )
+            raise typer.Exit(1) from None
     finally:
         signal.signal(signal.SIGTERM, previous)
     typer.echo(json.dumps(metrics, indent=2))

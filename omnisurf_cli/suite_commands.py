@@ -78,6 +78,12 @@ def suite(
         )
         if not result.stopped:
             plots = write_plots(out, result.rows, metric_columns(targets), targets)
+    except OSError as exc:
+        typer.echo(
+            f"error: cannot write into {out}: {exc}. Each file there is whole or absent.",
+            err=True,
+        )
+        raise typer.Exit(1) from None
     finally:
         executor.close()
         lock.close()

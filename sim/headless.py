@@ -9,6 +9,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from analysis.files import write_text_whole
 from analysis.metrics import compute_metrics
 from analysis.plots import write_plots
 from analysis.run_log import RunLog, auto_segments
@@ -144,8 +145,8 @@ def write_outputs(
             wall_seconds=result.wall_seconds,
             tick_percentiles_us=result.tick_percentiles_us,
         )
-        (out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
-        (out / "scenario.toml").write_text(result.scenario.source)
+        write_text_whole(out / "metrics.json", json.dumps(metrics, indent=2) + "\n")
+        write_text_whole(out / "scenario.toml", result.scenario.source)
         result.log.save(out)
         write_plots(result.log, out, title=result.scenario.name)
     finally:  # the run is recorded whole even if a figure or Ctrl-C stops the outputs

@@ -26,6 +26,7 @@ from matplotlib.ticker import FuncFormatter, LogLocator  # noqa: E402
 from optuna.trial import FrozenTrial, TrialState  # noqa: E402
 from optuna.visualization import matplotlib as ovm  # noqa: E402
 
+from analysis.files import write_figure
 from tuning.evaluation import trial_score  # noqa: E402
 from tuning.scoring import OBJECTIVES  # noqa: E402
 
@@ -76,7 +77,7 @@ def write_pictures(study: optuna.Study, out: Path, weights: dict[str, float]) ->
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 figure.tight_layout()
-        figure.savefig(out / file, dpi=110)
+        write_figure(out / file, figure, 110)
         plt.close(figure)
     return notes
 

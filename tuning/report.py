@@ -20,6 +20,7 @@ import optuna
 import tomli_w
 from optuna.trial import FrozenTrial, TrialState
 
+from analysis.files import write_text_whole
 from controller.errors import ParameterError
 from controller.params import ControllerParams, load_params_file
 from tuning.errors import TuningError
@@ -59,7 +60,7 @@ def write_best(out: Path, trial: FrozenTrial, score: float, bases: dict[Path, An
         "# A [controller] table: a scenario takes it as it is; so do\n"
         "# `omnisurf controller --config best.toml` and the console's tuning panel.\n"
     )
-    path.write_text(head + tomli_w.dumps({"controller": nest(dict(trial.params))}))
+    write_text_whole(path, head + tomli_w.dumps({"controller": nest(dict(trial.params))}))
     for where, base in [("the defaults", ControllerParams()), *bases.items()]:
         try:
             load_params_file(path, base)

@@ -19,6 +19,7 @@ from typing import Any
 
 import tomli_w
 
+from analysis.files import write_text_whole
 from analysis.metrics import compute_metrics
 from sim.headless import WORLD_MODES, run_scenario
 from sim.scenario import load_scenario
@@ -88,13 +89,13 @@ def write_outcome(outcome: RunOutcome, folder: Path) -> None:
     (where it ran, or why it could not)."""
     folder.mkdir(parents=True, exist_ok=True)
     if outcome.metrics:
-        (folder / "metrics.json").write_text(json.dumps(outcome.metrics, indent=2) + "\n")
+        write_text_whole(folder / "metrics.json", json.dumps(outcome.metrics, indent=2) + "\n")
     if outcome.source:
-        (folder / "scenario.toml").write_text(outcome.source)
+        write_text_whole(folder / "scenario.toml", outcome.source)
     info = {"name": outcome.name, **outcome.where}
     if outcome.error:
         info["error"] = outcome.error
-    (folder / "run.json").write_text(json.dumps(info, indent=2) + "\n")
+    write_text_whole(folder / "run.json", json.dumps(info, indent=2) + "\n")
 
 
 def read_metrics(folder: Path) -> dict[str, Any]:

@@ -227,7 +227,11 @@ def _write_run(outcome: RunOutcome, folder: Path) -> None:
     """``write_outcome`` into a fresh folder put in place whole."""
     fresh = folder.with_name(f".{folder.name}.partial")
     shutil.rmtree(fresh, ignore_errors=True)
-    write_outcome(outcome, fresh)
+    try:
+        write_outcome(outcome, fresh)
+    except BaseException:
+        shutil.rmtree(fresh, ignore_errors=True)
+        raise
     if folder.exists():
         shutil.rmtree(folder)
     os.replace(fresh, folder)

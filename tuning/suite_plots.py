@@ -16,6 +16,7 @@ matplotlib.use("Agg")  # files only, never a window
 
 import matplotlib.pyplot as plt  # noqa: E402
 
+from analysis.files import write_figure
 from tuning.suite_targets import Target  # noqa: E402
 
 PASS_COLOUR = "tab:blue"
@@ -51,7 +52,7 @@ def write_plots(
         axes.set_title(f"{metric} across {len(scenarios)} scenarios ({len(rows)} runs{tail})")
         figure.tight_layout()
         path = out / f"suite_{metric}.png"
-        figure.savefig(path, dpi=100)
+        write_figure(path, figure, 100)
         plt.close(figure)
         paths.append(path)
     return paths

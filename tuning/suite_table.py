@@ -10,10 +10,10 @@ from __future__ import annotations
 
 import csv
 import io
-import os
 from pathlib import Path
 from typing import Any
 
+from analysis.files import write_text_whole
 from tuning.suite_targets import Target
 
 CSV_FILE = "suite.csv"
@@ -21,10 +21,8 @@ MARKDOWN_FILE = "suite.md"
 
 
 def write_file(path: Path, text: str) -> None:
-    """Writes ``path`` whole: a file beside it, then renamed over it."""
-    fresh = path.with_name(f".{path.name}.partial")
-    fresh.write_text(text)
-    os.replace(fresh, path)
+    """Writes ``path`` whole (``analysis.files.write_text_whole``)."""
+    write_text_whole(path, text)
 
 
 def write_tables(

@@ -29,6 +29,7 @@ matplotlib.use("Agg")  # files only, never a window
 
 import matplotlib.pyplot as plt  # noqa: E402
 
+from analysis.files import write_figure
 from controller.errors import ParameterError  # noqa: E402
 from controller.params import ControllerParams, with_overrides  # noqa: E402
 from tuning.errors import TuningError  # noqa: E402
@@ -180,7 +181,7 @@ def write_plots(out: Path, rows: list[dict[str, Any]], axes: list[Axis]) -> list
         figure.suptitle(f"sweep over {axis.key} ({len(rows)} runs)")
         figure.tight_layout()
         path = out / f"sweep_{axis.key}.png"
-        figure.savefig(path, dpi=100)
+        write_figure(path, figure, 100)
         plt.close(figure)
         paths.append(path)
     return paths

@@ -29,6 +29,7 @@ import optuna
 import tomli_w
 from optuna.trial import TrialState
 
+from analysis.files import write_text_whole
 from tuning.errors import ExecutorFailed
 from tuning.runs import RunOutcome, read_metrics, write_outcome
 from tuning.scoring import Summary, score_run, summarize
@@ -89,7 +90,7 @@ def run_trial(
     params = setup.space.suggest(trial)
     folder = trial_folder(setup.out, trial.number)
     folder.mkdir(parents=True, exist_ok=True)
-    (folder / "params.toml").write_text(tomli_w.dumps(params))
+    write_text_whole(folder / "params.toml", tomli_w.dumps(params))
     scores = []
     summary = summarize([], setup.space.weights)
     for step, spec in enumerate(setup.suite.runs):

@@ -18,6 +18,7 @@ from typing import Any
 import optuna
 from optuna.trial import FrozenTrial, TrialState
 
+from analysis.files import write_text_whole
 from controller.params import ControllerParams, with_overrides
 from tuning.errors import ExecutorFailed
 from tuning.evaluation import Evaluation, best_trial, evaluate, feasible_trials, trial_score
@@ -246,4 +247,4 @@ def _conclude(
     result.report = render(
         study, setup.space, setup.suite, holdout, best, result.evaluation, result.notes
     )
-    (setup.out / "report.md").write_text(result.report)
+    write_text_whole(setup.out / "report.md", result.report)

@@ -1,0 +1,73 @@
+"""``omnisurf run`` and ``omnisurf suite`` where their outputs do not fit: a clear error and
+exit code 1, no traceback, and no file half written or left over.
+
+The limit is the process's own (``RLIMIT_FSIZE``: CPython ignores SIGXFSZ, so a write past it
+fails with EFBIG), a real failed write without mounting a small file system."""
+
+from __future__ import annotations
+
+import resource
+import subprocess
+import sys
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def _omnisurf(limit: int, *args: str) -> subprocess.CompletedProcess[str]:
+    """``omnisurf ARGS`` whose files may reach ``limit`` bytes each."""
+
+    def limited() -> None:
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+
+    return subprocess.run(
+        [sys.executable, "-m", "omnisurf_cli.main", *args],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=900,
+        preexec_fn=limited,
+    )
+
+
+def _leftovers(out: Path) -> list[str]:
+    """Files of ``out`` (recursively) that are empty or half written."""
+    return [
+        str(p.relative_to(out))
+        for p in out.rglob("*")
+        if p.is_file()
+        and (p.name.endswith((".part", ".partial")) or p.stat().st_size == 0)
+        and p.name != "tune.lock"  # the suite's lock: empty by design
+    ]
+
+
+def _short_scenario(tmp_path: Path) -> Path:
+    source = (REPO / "scenarios" / "flat_panel.toml").read_text()
+    path = tmp_path / "flat_panel.toml"
+    path.write_text(source.replace("duration = 44.0", "duration = 6.0"))
+    assert "duration = 6.0" in path.read_text()
+    return path
+
+
+def test_a_run_whose_outputs_do_not_fit_says_so_and_leaves_no_half_file(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    # 64 kB: the metrics fit, the log, the plots and the recording do not.
+    done = _omnisurf(64 << 10, "run", str(_short_scenario(tmp_path)), "--out", str(out))
+    assert done.returncode == 1, done.stderr
+    assert f"error: cannot write into {out}" in done.stderr
+    assert "Traceback" not in done.stderr
+    assert _leftovers(out) == []
+    assert not (out / "session.mcap").exists()  # the recording that could not be finished
+
+
+def test_a_suite_whose_outputs_do_not_fit_says_so_and_leaves_no_half_file(tmp_path: Path) -> None:
+    folder = tmp_path / "scenarios"
+    folder.mkdir()
+    _short_scenario(folder)
+    out = tmp_path / "suite"
+    # 8 kB: a run's metrics and the tables fit, the plots do not.
+    done = _omnisurf(8 << 10, "suite", str(folder), "--jobs", "1", "--out", str(out))
+    assert done.returncode == 1, done.stderr
+    assert f"error: cannot write into {out}" in done.stderr
+    assert "Traceback" not in done.stderr
+    assert _leftovers(out) == []
