@@ -8,26 +8,14 @@ from __future__ import annotations
 
 import resource
 import subprocess
-import sys
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[2]
+from tests.limited import REPO, omnisurf_limited
 
 
 def _omnisurf(limit: int, *args: str) -> subprocess.CompletedProcess[str]:
     """``omnisurf ARGS`` whose files may reach ``limit`` bytes each."""
-
-    def limited() -> None:
-        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
-
-    return subprocess.run(
-        [sys.executable, "-m", "omnisurf_cli.main", *args],
-        cwd=REPO,
-        capture_output=True,
-        text=True,
-        timeout=900,
-        preexec_fn=limited,
-    )
+    return omnisurf_limited(resource.RLIMIT_FSIZE, limit, *args, timeout=900.0)
 
 
 def _leftovers(out: Path) -> list[str]:

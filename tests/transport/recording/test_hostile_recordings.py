@@ -9,12 +9,12 @@ import os
 import resource
 import struct
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from tests.limited import omnisurf_limited
 from transport.recording.reader import MAX_CHUNK, RecordingError, check_recording, recording_info
 from transport.recording.writer import SessionRecorder
 from transport.wire import msgtypes as t
@@ -83,19 +83,8 @@ def test_the_bomb_and_the_huge_record_are_refused_naming_the_bound(tmp_path: Pat
     assert not info["complete"] and info["message_count"] > 0
 
 
-def _limited() -> None:
-    resource.setrlimit(resource.RLIMIT_AS, (ADDRESS_SPACE, ADDRESS_SPACE))
-
-
 def _omnisurf(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "omnisurf_cli.main", *args],
-        cwd=REPO,
-        capture_output=True,
-        text=True,
-        timeout=300,
-        preexec_fn=_limited,
-    )
+    return omnisurf_limited(resource.RLIMIT_AS, ADDRESS_SPACE, *args)
 
 
 @pytest.mark.parametrize("make", [_bomb, _huge_record, _random])
