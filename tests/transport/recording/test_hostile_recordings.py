@@ -20,7 +20,6 @@ from transport.recording.writer import SessionRecorder
 from transport.wire import msgtypes as t
 from transport.wire import ros_messages
 
-REPO = Path(__file__).resolve().parents[3]
 ADDRESS_SPACE = 400 << 20  # [bytes]: the limit the commands run under
 
 
