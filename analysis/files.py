@@ -1,7 +1,7 @@
 """Output files written whole: into a hidden file beside the name first, then renamed over it.
 
-A full disk, an error while writing or a kill between the two leaves the file as it was (or
-none), never half of one; the hidden file of a failed write is removed.
+A full disk, an error while writing, a kill or a power cut between the two leaves the file as it
+was (or none), never half of one; the hidden file of a failed write is removed.
 """
 
 from __future__ import annotations
@@ -26,6 +26,8 @@ def write_whole(path: Path, write: Callable[[BinaryIO], object]) -> Path:
     try:
         with open(fresh, "wb") as f:
             write(f)
+            f.flush()
+            os.fsync(f.fileno())  # on disk before the rename makes it the file
         os.replace(fresh, path)
     except BaseException:
         with contextlib.suppress(OSError):

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 import typer
 
@@ -81,6 +81,18 @@ def load_or_exit(path: Path, overrides: list[str], seed: int | None):  # noqa: A
     except (SimError, ValueError) as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(2) from None
+
+
+def cannot_write(out: Path, exc: BaseException, again: str) -> NoReturn:
+    """Exits 1 on outputs that could not be written into ``out`` (a full disk, a path that is a
+    folder, no permission): what failed, that each file there is whole (``analysis.files``),
+    and ``again``, what to do once the cause is gone."""
+    typer.echo(
+        f"error: cannot write into {out}: {exc}. Each file there is whole: this command's, or an "
+        f"earlier one's where it stopped before writing it; {again}.",
+        err=True,
+    )
+    raise typer.Exit(1)
 
 
 def run_with_progress(sc, runner, label: str = ""):  # noqa: ANN001, ANN202

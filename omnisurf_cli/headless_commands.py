@@ -7,7 +7,7 @@ from typing import Any
 
 import typer
 
-from omnisurf_cli.app import app, load_or_exit, run_with_progress
+from omnisurf_cli.app import app, cannot_write, load_or_exit, run_with_progress
 
 
 @app.command("run")
@@ -66,14 +66,10 @@ def run(
         try:
             metrics = write_outputs(result, out, recorder=recorder)  # closes the recording
         except (OSError, RecorderError) as exc:
-            if recorder is not None:  # a recording that could not be finished is no recording
-                recorder.recorder.path.unlink(missing_ok=True)
-            typer.echo(
-                f"error: cannot write into {out}: {exc}. Each file there is whole or absent; "
-                "the run is deterministic: run it again with room to write.",
-                err=True,
-            )
-            raise typer.Exit(1) from None
+            part = out / "session.mcap.part"
+            if recorder is not None and recorder.recorder.path == part:
+                part.unlink(missing_ok=True)  # a recording that could not be finished is none
+            cannot_write(out, exc, "the run is deterministic: run it again")
     finally:
         signal.signal(signal.SIGTERM, previous)
     typer.echo(json.dumps(metrics, indent=2))
@@ -130,7 +126,10 @@ def plot(
         raise typer.Exit(2) from None
     if not has_footer(file):
         typer.echo(killed_note(file), err=True)
-    metrics = write_recorded_outputs(run_, out)
+    try:
+        metrics = write_recorded_outputs(run_, out)
+    except OSError as exc:
+        cannot_write(out, exc, "the recording is unchanged: plot it again")
     typer.echo(json.dumps(metrics, indent=2))
     if not run_.has_truth:
         missing = ", ".join(str(k) for k in metrics.get("needs_sim_truth") or [])
@@ -172,13 +171,16 @@ def ablate(
     def runner(s, on_progress):  # noqa: ANN001, ANN202
         return run_scenario(s, on_progress=on_progress, world=world)
 
-    results = run_ablation(
-        scenario,
-        out,
-        lambda sc, name: run_with_progress(sc, runner, label=name),
-        set_,
-        seed,
-    )
+    try:
+        results = run_ablation(
+            scenario,
+            out,
+            lambda sc, name: run_with_progress(sc, runner, label=name),
+            set_,
+            seed,
+        )
+    except OSError as exc:
+        cannot_write(out, exc, "the runs are deterministic: run it again")
     typer.echo(format_table(results))
 
 

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import typer
 
-from omnisurf_cli.app import app
+from omnisurf_cli.app import app, cannot_write
 from omnisurf_cli.tune_commands import WORLD_HELP, _check_world
 
 TARGET_HELP = (
@@ -43,7 +43,7 @@ def suite(
     writes OUT/suite.csv, OUT/suite.md (the table in Markdown),
     OUT/suite_<METRIC>.png (each metric across the scenarios, its target a
     line) and each run's metrics in OUT/runs/. Exit 0 when every run passes,
-    1 when one fails, 2 on bad input. docs/scenarios.md.
+    1 when one fails or OUT cannot be written, 2 on bad input. docs/scenarios.md.
     """
     # lazy: MuJoCo and matplotlib only for this command
     from tuning.errors import TuningError
@@ -79,11 +79,7 @@ def suite(
         if not result.stopped:
             plots = write_plots(out, result.rows, metric_columns(targets), targets)
     except OSError as exc:
-        typer.echo(
-            f"error: cannot write into {out}: {exc}. Each file there is whole or absent.",
-            err=True,
-        )
-        raise typer.Exit(1) from None
+        cannot_write(out, exc, "the runs are deterministic: run the suite again")
     finally:
         executor.close()
         lock.close()

@@ -8,6 +8,7 @@ import json
 from collections.abc import Callable
 from pathlib import Path
 
+from analysis.files import write_text_whole
 from sim.headless import RunResult, write_outputs
 from sim.scenario import Scenario, load_scenario
 
@@ -51,7 +52,7 @@ def ablate(
         result = run(scenario, name)
         results[name] = dict(write_outputs(result, out / name))
     out.mkdir(parents=True, exist_ok=True)
-    (out / "ablation.json").write_text(json.dumps(results, indent=2) + "\n")
+    write_text_whole(out / "ablation.json", json.dumps(results, indent=2) + "\n")
     return results
 
 

@@ -22,7 +22,8 @@ def wait_until(
         if condition():
             return
         time.sleep(poll)
-    pytest.fail(f"timed out after {timeout} s waiting for {what}")
+    if not condition():  # one last look: the sleep may have spanned the deadline
+        pytest.fail(f"timed out after {timeout} s waiting for {what}")
 
 
 def value_within(what: str, get: Callable[[], T], timeout: float, poll: float = 0.005) -> T:

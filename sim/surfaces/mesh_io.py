@@ -25,6 +25,7 @@ from sim.surfaces.pose import _EPS
 MAX_MESH_BYTES = 256 << 20  # a mesh file at most [bytes] (a 10 k-triangle binary STL is 0.5 MB)
 MAX_MESH_TRIANGLES = 1_000_000  # triangles at most in a mesh file
 MAX_MESH_EXTENT = 1000.0  # the largest side of a mesh's box, scaled [m]
+MAX_MESH_REACH = 1e6  # how far a scaled mesh's vertices may lie from its own origin [m]
 FORMATS = {".stl": "stl", ".obj": "obj", ".ply": "ply", ".glb": "glb", ".gltf": "gltf"}
 """File suffix (any case) -> trimesh's file type."""
 

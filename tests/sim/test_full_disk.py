@@ -48,6 +48,23 @@ def test_a_run_whose_outputs_do_not_fit_says_so_and_leaves_no_half_file(tmp_path
     assert not (out / "session.mcap").exists()  # the recording that could not be finished
 
 
+def test_a_run_that_cannot_write_a_plot_keeps_its_finished_recording(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    (out / "tilt.png").mkdir(parents=True)  # a folder where a plot goes: not a space problem
+    done = _omnisurf(1 << 30, "run", str(_short_scenario(tmp_path)), "--out", str(out))
+    assert done.returncode == 1, done.stderr
+    assert f"error: cannot write into {out}" in done.stderr and "Traceback" not in done.stderr
+    assert (out / "session.mcap").stat().st_size > 0  # closed whole, kept
+    assert _leftovers(out) == []
+    # Plotted again from that recording, where the plots do not fit: the same kind of error.
+    plotted = tmp_path / "plotted"
+    again = _omnisurf(64 << 10, "plot", str(out / "session.mcap"), "--out", str(plotted))
+    assert again.returncode == 1, again.stderr
+    assert f"error: cannot write into {plotted}" in again.stderr
+    assert "Traceback" not in again.stderr
+    assert _leftovers(plotted) == []
+
+
 def test_a_suite_whose_outputs_do_not_fit_says_so_and_leaves_no_half_file(tmp_path: Path) -> None:
     folder = tmp_path / "scenarios"
     folder.mkdir()

@@ -124,6 +124,18 @@ def test_extent_bound_names_the_scale(tmp_path: Path) -> None:
     )
     with pytest.raises(SurfaceError, match=r"spans 1e\+200 m, at most 1000 m$"):
         MeshSurface(path=huge, pos=(0, 0, 0))
+    # Already in metres per millimetre: no hint to do what was done.
+    with pytest.raises(SurfaceError, match=r"spans 2e\+03 m, at most 1000 m$"):
+        MeshSurface(path=path, pos=(0, 0, 0), scale=1.0 - 1e-9)  # not 1: a scale was chosen
+    # A small mesh far from its own origin (a site's coordinates): refused, naming the reach.
+    far = tmp_path / "far.obj"
+    corners = [(0, 0, 0), (1, 0, 0), (0, 1, 0), (0, 0, 1)]
+    far.write_text(
+        "".join(f"v {x + 1e15} {y} {z}\n" for x, y, z in corners)
+        + "f 1 2 3\nf 1 3 4\nf 1 4 2\nf 2 4 3\n"
+    )
+    with pytest.raises(SurfaceError, match=r"lies 1e\+15 m from its own origin, at most 1e\+06 m"):
+        MeshSurface(path=far, pos=(0, 0, 0))
 
 
 SECRET = "do-not-echo-4f2a"
