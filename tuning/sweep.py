@@ -15,6 +15,7 @@ key, every run a point, the mean over the other keys and the seeds a line).
 from __future__ import annotations
 
 import csv
+import io
 import itertools
 import math
 import tomllib
@@ -29,7 +30,7 @@ matplotlib.use("Agg")  # files only, never a window
 
 import matplotlib.pyplot as plt  # noqa: E402
 
-from analysis.files import write_figure
+from analysis.files import write_figure, write_text_whole
 from controller.errors import ParameterError  # noqa: E402
 from controller.params import ControllerParams, with_overrides  # noqa: E402
 from tuning.errors import TuningError  # noqa: E402
@@ -131,11 +132,12 @@ def run_sweep(
 
 def write_csv(path: Path, rows: list[dict[str, Any]], axes: list[Axis]) -> None:
     columns = ["run", *(a.key for a in axes), "seed", *METRICS, "error"]
-    with path.open("w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=columns)
-        writer.writeheader()
-        for row in rows:
-            writer.writerow({k: _csv_value(row.get(k)) for k in columns})
+    text = io.StringIO(newline="")
+    writer = csv.DictWriter(text, fieldnames=columns)
+    writer.writeheader()
+    for row in rows:
+        writer.writerow({k: _csv_value(row.get(k)) for k in columns})
+    write_text_whole(path, text.getvalue())
 
 
 def _csv_value(value: Any) -> Any:
