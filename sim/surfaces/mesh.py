@@ -38,12 +38,8 @@ from sim.surfaces.mesh_io import (
     weld,
 )
 from sim.surfaces.pose import _EPS, _fail, _normal_query, _pose, _positive
-from sim.surfaces.triangle_search import (
-    TriangleIndex,
-    corner_normals,
-    settle_creases,
-    vertex_faces,
-)
+from sim.surfaces.smooth_normals import corner_normals, settle_creases, vertex_faces
+from sim.surfaces.triangle_search import TriangleIndex
 from transport.wire.surface_schema import DEFAULTS
 
 CONCAVE = ("decompose", "exact", "heightfield", "refuse")

@@ -10,7 +10,7 @@ plane there, tangent to the surface, for MuJoCo to collide the pad with (its own
 contact: depth, friction cone, solver parameters all unchanged).
 
 Contacts per smooth region: the mesh is split along its sharp edges (faces meeting at more than
-:data:`~sim.surfaces.triangle_search.CREASE`, and open borders) into regions. In each region
+:data:`~sim.surfaces.smooth_normals.CREASE`, and open borders) into regions. In each region
 near the sphere the closest point is one contact: on a smooth region (the bowl: one region) a
 sphere whose radius is below the surface's radii of curvature touches at one point; a step's
 inner corner (tread and riser) gives two. The contact normal is the smooth normal there (corner
@@ -30,7 +30,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from sim.surfaces.triangle_search import CREASE
+from sim.surfaces.smooth_normals import CREASE
 
 MERGE_DISTANCE = 1e-6  # [m]: two regions' closest points nearer than this are one contact
 MERGE_COS = math.cos(math.radians(2.0))  # ... if their normals also agree within this
