@@ -41,11 +41,12 @@ def run(
     sc = load_or_exit(scenario, set_, seed)
     _check_world(world)
     recorder = None
+    part = out / "session.mcap.part"  # the recording while it is written
     if record:
         from analysis.to_recording import headless_recorder
 
         out.mkdir(parents=True, exist_ok=True)
-        recorder = headless_recorder(out / "session.mcap.part", sc)
+        recorder = headless_recorder(part, sc)
 
     def runner(s, on_progress):  # noqa: ANN001, ANN202
         return run_scenario(s, on_progress=on_progress, recorder=recorder, world=world)
@@ -66,7 +67,6 @@ def run(
         try:
             metrics = write_outputs(result, out, recorder=recorder)  # closes the recording
         except (OSError, RecorderError) as exc:
-            part = out / "session.mcap.part"
             if recorder is not None and recorder.recorder.path == part:
                 part.unlink(missing_ok=True)  # a recording that could not be finished is none
             cannot_write(out, exc, "the run is deterministic: run it again")

@@ -23,13 +23,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from analysis.files import write_text_whole
 from sim.errors import SimError
 from sim.scenario import Scenario, load_scenario
 from tuning.errors import TuningError
 from tuning.executor import Executor, Job
 from tuning.runs import RunOutcome, write_outcome
 from tuning.suite import RunSpec, load_suite
-from tuning.suite_table import write_file, write_tables
+from tuning.suite_table import write_tables
 from tuning.suite_targets import Target, figure, metric_columns
 from tuning.sweep import grid_jobs
 
@@ -159,7 +160,7 @@ def run_suite(
     """
     for path, text in plan.scenarios.items():
         path.parent.mkdir(parents=True, exist_ok=True)
-        write_file(path, text)
+        write_text_whole(path, text)
     columns = metric_columns(targets)
     rows: list[dict[str, Any] | None] = [None] * len(plan.jobs)
 

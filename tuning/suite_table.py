@@ -20,11 +20,6 @@ CSV_FILE = "suite.csv"
 MARKDOWN_FILE = "suite.md"
 
 
-def write_file(path: Path, text: str) -> None:
-    """Writes ``path`` whole (``analysis.files.write_text_whole``)."""
-    write_text_whole(path, text)
-
-
 def write_tables(
     out: Path,
     rows: list[dict[str, Any]],
@@ -33,8 +28,8 @@ def write_tables(
     total: int,
 ) -> None:
     """``out/suite.csv`` and ``out/suite.md`` of ``rows`` (of ``total`` runs)."""
-    write_file(out / CSV_FILE, csv_text(rows, columns))
-    write_file(out / MARKDOWN_FILE, markdown(rows, columns, targets, total))
+    write_text_whole(out / CSV_FILE, csv_text(rows, columns))
+    write_text_whole(out / MARKDOWN_FILE, markdown(rows, columns, targets, total))
 
 
 def csv_text(rows: list[dict[str, Any]], columns: list[str]) -> str:

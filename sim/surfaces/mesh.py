@@ -29,14 +29,7 @@ from sim.surfaces.height_field import (
     _Raster,
     _rasterise_top,
 )
-from sim.surfaces.mesh_io import (
-    FORMATS,
-    MAX_MESH_EXTENT,
-    MAX_MESH_REACH,
-    parse_mesh,
-    read_mesh_bytes,
-    weld,
-)
+from sim.surfaces.mesh_io import FORMATS, parse_mesh, read_mesh_bytes, scaled, weld
 from sim.surfaces.pose import _EPS, _fail, _normal_query, _pose, _positive
 from sim.surfaces.smooth_normals import corner_normals, settle_creases, vertex_faces
 from sim.surfaces.triangle_search import TriangleIndex
@@ -118,29 +111,7 @@ class MeshSurface:
             raise _fail(owner, "path", str(path), "must name an existing file")
         raw = read_mesh_bytes(path)
         vertices, faces = parse_mesh(raw, suffix, path)
-        with np.errstate(over="ignore", invalid="ignore"):  # an overflow is refused just below
-            vertices = vertices * self.scale
-            used = vertices[np.unique(faces)] if len(faces) else vertices[:0]
-            extent = float(np.ptp(used, axis=0).max()) if len(used) else 0.0
-        if not extent <= MAX_MESH_EXTENT:  # also inf and NaN from a scale that overflows
-            mm = self.scale == 1.0 and extent <= 1e6
-            hint = " (a file in millimetres takes scale = 0.001)" if mm else ""
-            raise _fail(
-                owner,
-                "scale",
-                self.scale,
-                f"the mesh scaled by it spans {extent:.3g} m, at most {MAX_MESH_EXTENT:g} m{hint}",
-            )
-        reach = float(np.abs(used).max()) if len(used) else 0.0
-        if not reach <= MAX_MESH_REACH:
-            raise _fail(
-                owner,
-                "path",
-                str(path),
-                f"the mesh lies {reach:.3g} m from its own origin, at most {MAX_MESH_REACH:g} m "
-                "(export it near its origin and place it with pos)",
-            )
-        vertices, faces = weld(vertices, faces)
+        vertices, faces = weld(scaled(vertices, faces, self.scale, path), faces)
         flat = _fail(owner, "path", str(path), "the mesh encloses no volume (flat?); use a Plane")
         if len(faces) < 4:  # welded, fewer faces with three distinct corners than a tetrahedron
             raise flat

@@ -2,7 +2,8 @@
 
 A file is read once, as bytes (its hash keys the decomposition cache), bounded in size
 (:data:`MAX_MESH_BYTES`) and in triangles (:data:`MAX_MESH_TRIANGLES`: counted from the header
-or the text before trimesh parses it where the format allows, and after). Nothing outside the
+or the text before trimesh parses it where the format allows, and after), and once scaled in
+extent and distance from its origin (:func:`scaled`). Nothing outside the
 file is read: a glTF may hold its buffers only inline (``data:`` URIs) and an OBJ's material
 library is ignored. A refusal names the file and the bound or the format, never the file's
 contents.
@@ -20,7 +21,7 @@ import numpy as np
 import trimesh
 
 from sim.errors import SurfaceError
-from sim.surfaces.pose import _EPS
+from sim.surfaces.pose import _EPS, _fail
 
 MAX_MESH_BYTES = 256 << 20  # a mesh file at most [bytes] (a 10 k-triangle binary STL is 0.5 MB)
 MAX_MESH_TRIANGLES = 1_000_000  # triangles at most in a mesh file
@@ -132,6 +133,35 @@ def _gltf_declared(raw: bytes, kind: str, path: Path) -> int:
                 "only a GLB or a glTF with its buffers inline (data: URIs)"
             )
     return max(counts, default=0) // 3
+
+
+def scaled(vertices: np.ndarray, faces: np.ndarray, scale: float, path: Path) -> np.ndarray:
+    """The vertices in metres (times ``scale``), refused when the faces' vertices span more than
+    :data:`MAX_MESH_EXTENT` or lie farther than :data:`MAX_MESH_REACH` from the origin (an
+    overflow of the product included)."""
+    with np.errstate(over="ignore", invalid="ignore"):  # an overflow is refused just below
+        vertices = vertices * scale
+        used = vertices[np.unique(faces)] if len(faces) else vertices[:0]
+        extent = float(np.ptp(used, axis=0).max()) if len(used) else 0.0
+    if not extent <= MAX_MESH_EXTENT:  # also inf and NaN from a scale that overflows
+        mm = scale == 1.0 and extent <= 1e6
+        hint = " (a file in millimetres takes scale = 0.001)" if mm else ""
+        raise _fail(
+            "MeshSurface",
+            "scale",
+            scale,
+            f"the mesh scaled by it spans {extent:.3g} m, at most {MAX_MESH_EXTENT:g} m{hint}",
+        )
+    reach = float(np.abs(used).max()) if len(used) else 0.0
+    if not reach <= MAX_MESH_REACH:
+        raise _fail(
+            "MeshSurface",
+            "path",
+            str(path),
+            f"the mesh lies {reach:.3g} m from its own origin, at most {MAX_MESH_REACH:g} m "
+            "(export it near its origin and place it with pos)",
+        )
+    return vertices
 
 
 def weld(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
