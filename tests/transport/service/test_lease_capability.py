@@ -81,8 +81,11 @@ def test_the_holders_name_borrows_nothing_and_its_commands_keep_flowing(rig: Rig
     assert c1.state().operator_base_command.linear.y == 0.02
     assert c1.state().mode == "idle"
     after = rig.service.status.refusals()
-    # 8 operator commands refused by the lease; not one counted against the holder's order.
-    assert wait_for(lambda: rig.service.status.refusals().get("lease", 0) >= 8, 2.0)
+    # The operator commands refused by the lease; not one counted against the holder's order.
+    # The stream keeps the newest sample only (qos.OPERATOR, a RingChannel(1)): of each burst of
+    # four a loaded reader may see just the last, so at least one refusal per burst.
+    refused = before.get("lease", 0) + 2
+    assert wait_for(lambda: rig.service.status.refusals().get("lease", 0) >= refused, 2.0)
     assert after.get("sequence", 0) == before.get("sequence", 0)
     assert wait_for(
         lambda: sum("trajectory refused: console 'c1' does not hold" in e for e in c1.events) >= 2,
